@@ -1,0 +1,48 @@
+"""Physics of the 7-DOF ambulance with conventional or pitch-roll-interconnected hydro-pneumatic suspension.
+
+Pure functions of parameters (numpy and scipy only). Start from :func:`model.paper.configuration` or build
+:class:`Vehicle` / :class:`PRIHPS` and call :func:`conventional_model` / :func:`interconnected_model`, then
+:class:`Evaluator` for the random-road indexes, :func:`modal_decomposition` for the modes and
+:mod:`model.statics` for the static handling.
+"""
+
+from .comfort import ComfortPoint
+from .hydraulics import PRIHPS, Accumulator, Cylinder, Fluid, Pipe, paper_cylinders
+from .indexes import INDEX_UNITS, Evaluation, Evaluator, evaluate
+from .modal import MODE_LABELS, modal_decomposition
+from .parameters import ParameterError
+from .response import FrequencyGrid
+from .road import ISO8608_CLASSES, RoadInput
+from .statics import steady_roll, suspension_roll_moment
+from .system import LinearModel, conventional_model, interconnected_model
+from .vehicle import Vehicle
+
+MODEL_VERSION = "1.0.0"
+"""Bumped whenever a change alters any computed number; part of every cache key."""
+
+__all__ = [
+    "INDEX_UNITS",
+    "ISO8608_CLASSES",
+    "MODEL_VERSION",
+    "MODE_LABELS",
+    "PRIHPS",
+    "Accumulator",
+    "ComfortPoint",
+    "Cylinder",
+    "Evaluation",
+    "Evaluator",
+    "Fluid",
+    "FrequencyGrid",
+    "LinearModel",
+    "ParameterError",
+    "Pipe",
+    "RoadInput",
+    "Vehicle",
+    "conventional_model",
+    "evaluate",
+    "interconnected_model",
+    "modal_decomposition",
+    "paper_cylinders",
+    "steady_roll",
+    "suspension_roll_moment",
+]

@@ -1,0 +1,180 @@
+"""Static handling: roll moments and the steady roll angle under lateral acceleration.
+
+The PR-IHPS moment is nonlinear through the gas law: a body roll ``phi`` with the wheels held draws
+``dV_c = g_c[phi] * phi`` from circuit ``c``'s accumulator, whose pressure becomes
+``Pbar (Vbar / (Vbar + dV_c))^gamma``; the moment is ``-sum_c (P_c - Pbar) g_c[phi]``. Its slope at zero is
+the linearised roll stiffness ``sum_c g_c[phi]^2 / C_a`` when ``C_a`` is the polytropic linearisation (with the
+default gamma = 1 the paper's formula is that). The anti-roll bars' moment is linear, ``(k_ARBf + k_ARBr) phi``.
+
+Steady cornering (positive lateral acceleration = left turn, the body rolls left side up, ``phi > 0``): the
+body meets the moment ``m_s a_y h_r`` about the roll axis (``h_r`` = :attr:`Vehicle.roll_arm`) and the
+gravity moment ``m_s g h_r phi``; the rest of the overturning moment, ``m_s a_y (h_cg - h_r)``, goes to the
+tyres through the links (shared by axle in proportion to the static load) and deflects only the tyres. The
+7-DOF static equilibrium is solved with the nonlinear accumulators (``scipy.optimize.root``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq, root
+
+from .constants import N_DOF, STANDARD_GRAVITY
+from .hydraulics import PRIHPS, circuit_volume_vectors
+from .suspension import conventional_matrices
+from .system import LinearModel
+from .vehicle import Vehicle
+
+__all__ = [
+    "SteadyRoll",
+    "arb_roll_moment",
+    "capacity_for_roll_moment",
+    "prihps_roll_moment",
+    "steady_roll",
+    "suspension_roll_moment",
+]
+
+
+def arb_roll_moment(vehicle: Vehicle, roll_angle: np.ndarray) -> np.ndarray:
+    """Restoring moment of both anti-roll bars for a body roll with the wheels held, N m.
+
+    Parameters
+    ----------
+    roll_angle : array_like, rad
+    """
+    return (vehicle.arb_rate_front + vehicle.arb_rate_rear) * np.asarray(roll_angle, dtype=float)
+
+
+def prihps_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: np.ndarray, *, linear: bool = False) -> np.ndarray:
+    """Restoring moment of the PR-IHPS for a body roll with the wheels held, N m.
+
+    Parameters
+    ----------
+    roll_angle : array_like, rad
+    linear : bool
+        Use the linearised stiffness instead of the gas law.
+    """
+    phi = np.asarray(roll_angle, dtype=float)
+    g_phi = circuit_volume_vectors(vehicle, prihps)[:, 2]  # m^3/rad, per circuit
+    acc = prihps.accumulator
+    if linear:
+        return np.sum(g_phi**2) / acc.capacity * phi
+    drawn = phi[..., None] * g_phi  # (..., 4)
+    return -np.sum((acc.gas_pressure(drawn) - acc.mean_pressure) * g_phi, axis=-1)
+
+
+def capacity_for_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: float, moment: float) -> float:
+    """Accumulator capacity ``C_a`` at which the nonlinear PR-IHPS moment at ``roll_angle`` (rad) equals
+    ``moment`` (N m), keeping the pressures and gamma; m^3/Pa."""
+
+    def excess(log_c: float) -> float:
+        p = prihps.replace(accumulator=prihps.accumulator.with_capacity(float(np.exp(log_c))))
+        return float(prihps_roll_moment(vehicle, p, roll_angle)) - moment  # type: ignore[arg-type]
+
+    high = np.log(1e-7)
+    if not excess(high) < 0:
+        raise ValueError(f"even C_a = 1e-7 m^3/Pa gives more than {moment:g} N m at {roll_angle:g} rad")
+    # a small accumulator bottoms out (NaN) before it reaches the angle; walk up to the first that does not
+    low = np.log(1e-13)
+    while not excess(low) > 0:
+        low += 0.25
+        if low >= high:
+            raise ValueError(
+                f"no accumulator capacity gives {moment:g} N m at {roll_angle:g} rad without bottoming out"
+            )
+    return float(np.exp(brentq(excess, low, high, xtol=1e-9)))
+
+
+def _external_load(vehicle: Vehicle, lateral_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Constant load vector (N, N m) and the gravity roll stiffness matrix (negative) of steady cornering."""
+    m_s, h_r, h_cg = vehicle.sprung_mass, vehicle.roll_arm, vehicle.cg_height
+    load = np.zeros(N_DOF)
+    load[2] = m_s * lateral_acceleration * h_r
+    transfer = m_s * lateral_acceleration * (h_cg - h_r)
+    l = vehicle.wheelbase
+    for (left, right), share, half_track in (
+        ((3, 4), vehicle.cg_to_rear_axle / l, vehicle.half_track_front),
+        ((5, 6), vehicle.cg_to_front_axle / l, vehicle.half_track_rear),
+    ):
+        force = transfer * share / (2.0 * half_track)
+        load[left] += force  # the links lift the inner (left) wheel and press the outer one down
+        load[right] -= force
+    gravity = np.zeros((N_DOF, N_DOF))
+    gravity[2, 2] = -m_s * STANDARD_GRAVITY * h_r
+    return load, gravity
+
+
+@dataclass(frozen=True)
+class SteadyRoll:
+    """Steady cornering equilibrium.
+
+    Attributes
+    ----------
+    body : float, rad; roll angle of the body (relative to the ground, tyres included)
+    suspension : float, rad; body roll relative to the axles, ``phi - (z_ul - z_ur) / (2 t)``, mean of the axles
+    displacement : numpy.ndarray, shape (7,); the equilibrium coordinates
+    """
+
+    body: float
+    suspension: float
+    displacement: np.ndarray
+
+
+def _steady(vehicle: Vehicle, x: np.ndarray) -> SteadyRoll:
+    front = x[2] - (x[3] - x[4]) / (2.0 * vehicle.half_track_front)
+    rear = x[2] - (x[5] - x[6]) / (2.0 * vehicle.half_track_rear)
+    return SteadyRoll(float(x[2]), float(0.5 * (front + rear)), x)
+
+
+def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlinear: bool = True) -> SteadyRoll:
+    """Steady-cornering roll equilibrium (module docstring).
+
+    Parameters
+    ----------
+    model : LinearModel; an APR-IHPS model uses its accumulators' gas law when ``nonlinear``
+    lateral_acceleration : float, m/s^2
+    nonlinear : bool
+
+    Returns
+    -------
+    SteadyRoll
+
+    Raises
+    ------
+    ValueError
+        If no equilibrium is found (e.g. an accumulator bottoms out first).
+    """
+    vehicle = model.vehicle
+    load, gravity = _external_load(vehicle, lateral_acceleration)
+    x_lin = np.linalg.solve(model.stiffness + gravity, load)
+    if model.prihps is None or not nonlinear:
+        return _steady(vehicle, x_lin)
+    prihps = model.prihps
+    _, _, k_base = conventional_matrices(vehicle, anti_roll_bars=False)
+    k_base = k_base + gravity
+    g = circuit_volume_vectors(vehicle, prihps)
+    acc = prihps.accumulator
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        p = acc.gas_pressure(g @ x)
+        return k_base @ x - g.T @ (p - acc.mean_pressure) - load
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        drawn = g @ x
+        dp = -acc.polytropic_index * acc.gas_pressure(drawn) / (acc.mean_gas_volume + drawn)
+        return k_base - g.T @ (dp[:, None] * g)
+
+    sol = root(residual, x_lin, jac=jacobian, method="hybr", options={"xtol": 1e-12})
+    if not sol.success or not np.all(np.isfinite(sol.fun)):
+        raise ValueError(f"the static roll equilibrium did not converge: {sol.message}")
+    return _steady(vehicle, sol.x)
+
+
+def suspension_roll_moment(model: LinearModel, roll_angle: float = 0.0436) -> float:
+    """Roll moment of the roll-resisting element at ``roll_angle`` (rad, wheels held), N m: the PR-IHPS (gas
+    law) for an APR-IHPS model, both anti-roll bars for an ACS model. The coil springs, common to both, are
+    left out, as in the paper's comparison (4578 N m at 0.0436 rad)."""
+    if model.prihps is not None:
+        return float(prihps_roll_moment(model.vehicle, model.prihps, roll_angle))
+    return float(arb_roll_moment(model.vehicle, roll_angle))

@@ -1,0 +1,1 @@
+"""Design studies on top of :mod:`model`: campaigns, evaluation, optimisation, results and reports."""

@@ -25,13 +25,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import simpson
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
 from .iso2631 import weighting
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
-from .response import FrequencyGrid, direct_response
+from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
 from .road import RoadInput
 from .system import LinearModel
 from .vehicle import Vehicle, corner_deflection_matrix, static_suspension_deflection, static_tyre_load, wheel_selector
@@ -122,11 +121,6 @@ def psd(transfer: np.ndarray, source_psd: np.ndarray) -> np.ndarray:
     return np.einsum("fos,fs->fo", transfer.real**2 + transfer.imag**2, source_psd)
 
 
-def simpson_weights(frequency: np.ndarray) -> np.ndarray:
-    """Weights ``w`` with ``w @ y == scipy.integrate.simpson(y, x=frequency)``, shape (n_freq,)."""
-    return simpson(np.eye(frequency.size), x=frequency, axis=1)
-
-
 class Evaluator:
     """Evaluates designs on one road, grid and comfort definition; everything that does not depend on the
     design (grid, road sources, weightings, quadrature weights, output maps) is computed once here.
@@ -190,7 +184,7 @@ class Evaluator:
         a, b = model.state_space()
         modal = modal_decomposition(a)
         if modal.reliable:
-            q = ((modal.left @ b) @ self._directions) / (self._jw[None, :] - modal.eigenvalues[:, None])
+            q = modal_state_response(modal.eigenvalues, modal.left, b, self._directions, self._jw)
             x = (self._x_rows @ modal.right[:N_DOF]) @ q
             v = (self._a_rows @ modal.right[N_DOF:]) @ q
         else:

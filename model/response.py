@@ -20,7 +20,49 @@ from .parameters import ParameterError, ParameterSet, quantity
 from .road import RoadSources
 from .system import LinearModel
 
-__all__ = ["FrequencyGrid", "Response", "direct_response", "frequency_response", "modal_coordinates"]
+__all__ = [
+    "FrequencyGrid",
+    "Response",
+    "direct_response",
+    "frequency_response",
+    "modal_coordinates",
+    "modal_state_response",
+    "output_variances",
+]
+
+
+def simpson_weights(x: np.ndarray) -> np.ndarray:
+    """Quadrature weights of Simpson's rule on a (non-uniform) grid: ``w @ y == scipy.integrate.simpson(y, x=x)``.
+
+    Pairs of intervals use the non-uniform composite rule; an odd number of intervals ends with the
+    three-point correction for the last interval that :func:`scipy.integrate.simpson` uses.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (n,), increasing, n >= 3
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+    """
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if n < 3:
+        raise ValueError("Simpson's rule needs at least three points")
+    h = np.diff(x)
+    w = np.zeros(n)
+    pairs = (n - 1) // 2
+    h0, h1 = h[0 : 2 * pairs : 2], h[1 : 2 * pairs : 2]
+    hs = h0 + h1
+    np.add.at(w, np.arange(0, 2 * pairs, 2), hs / 6.0 * (2.0 - h1 / h0))
+    np.add.at(w, np.arange(1, 2 * pairs, 2), hs / 6.0 * hs**2 / (h0 * h1))
+    np.add.at(w, np.arange(2, 2 * pairs + 1, 2), hs / 6.0 * (2.0 - h0 / h1))
+    if (n - 1) % 2:
+        h0, h1 = h[-2], h[-1]
+        w[-1] += (2.0 * h1**2 + 3.0 * h0 * h1) / (6.0 * (h0 + h1))
+        w[-2] += (h1**2 + 3.0 * h0 * h1) / (6.0 * h0)
+        w[-3] -= h1**3 / (6.0 * h0 * (h0 + h1))
+    return w
 
 
 @dataclass(frozen=True)
@@ -171,5 +213,55 @@ def modal_coordinates(
     -------
     numpy.ndarray, shape (n_freq, 14, n_sources), complex; the state is ``V q``.
     """
-    forcing = (modal.left @ b)[None] @ directions
-    return forcing / (1j * omega[:, None, None] - modal.eigenvalues[None, :, None])
+    flat = directions.transpose(1, 0, 2).reshape(directions.shape[1], -1)
+    jw = np.repeat(1j * omega, directions.shape[2])
+    q = modal_state_response(modal.eigenvalues, modal.left, b, flat, jw)
+    return q.reshape(q.shape[0], omega.size, directions.shape[2]).transpose(1, 0, 2)
+
+
+def modal_state_response(
+    eigenvalues: np.ndarray, left: np.ndarray, b: np.ndarray, inputs: np.ndarray, jw: np.ndarray
+) -> np.ndarray:
+    """Modal coordinates of any linear system ``x' = A x + B u`` with ``A = V diag(lambda) V^-1``.
+
+    Parameters
+    ----------
+    eigenvalues : numpy.ndarray, shape (n,), rad/s
+    left : numpy.ndarray, shape (n, n); ``V^-1``
+    b : numpy.ndarray, shape (n, m)
+    inputs : numpy.ndarray, shape (m, k); input vectors, one per column
+    jw : numpy.ndarray, shape (k,); ``j omega`` of each column, rad/s
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, k); the state response is ``V`` times this.
+    """
+    return ((left @ b) @ inputs) / (jw[None, :] - eigenvalues[:, None])
+
+
+def output_variances(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray, frequency: np.ndarray, input_psd: np.ndarray
+) -> np.ndarray:
+    """Variances of ``y = C x + D u`` of any stable system ``x' = A x + B u`` driven by uncorrelated inputs.
+
+    The evaluator's core, for any state-space model: modal superposition on the grid, then Simpson's rule.
+
+    Parameters
+    ----------
+    a : shape (n, n); b : shape (n, m); c : shape (p, n); d : shape (p, m)
+    frequency : shape (n_freq,), Hz; the integration band and grid
+    input_psd : shape (n_freq, m); one-sided PSD of each input
+
+    Returns
+    -------
+    numpy.ndarray, shape (p,)
+    """
+    lam, right = np.linalg.eig(a)
+    left = np.linalg.inv(right)
+    m = b.shape[1]
+    f = np.asarray(frequency, dtype=float)
+    inputs = np.tile(np.eye(m), f.size)  # column f * m + i is input i at frequency f
+    jw = np.repeat(2j * np.pi * f, m)
+    y = (c @ right) @ modal_state_response(lam, left, b, inputs, jw) + d @ inputs
+    weights = (input_psd * simpson_weights(f)[:, None]).ravel()
+    return (y.real**2 + y.imag**2) @ weights

@@ -29,6 +29,8 @@ def _parser() -> argparse.ArgumentParser:
         default="adopted_ratios",
         help="reading of Appendix 2's D_B for the original APR-IHPS",
     )
+    conv = commands.add_parser("convergence", help="print every index against grid density and band")
+    conv.add_argument("--configuration", choices=("acs", "apr_ihps_original", "apr_ihps_optimized"), default="acs")
     return parser
 
 
@@ -39,6 +41,10 @@ def main(argv: list[str] | None = None) -> int:
         from .reproduce import reproduce
 
         return reproduce(args.out, arb=args.arb_convention, reading=args.original_reading)
+    if args.command == "convergence":
+        from .convergence import main as convergence
+
+        return convergence(args.configuration)
     raise AssertionError(args.command)  # argparse restricts the choices
 
 

@@ -1,11 +1,18 @@
-"""Command line: ``python -m study <command>``."""
+"""Command line: ``python -m study <command>``; ``python -m study --help`` lists the commands.
+
+Bad input (an unreadable or invalid campaign, a run directory that holds another run) prints one message
+naming the file and the key and exits with status 2 before anything is written.
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 __all__ = ["main"]
+
+EXIT_BAD_INPUT = 2
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -13,6 +20,24 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m study", description="Multi-objective design studies of vehicle suspensions."
     )
     commands = parser.add_subparsers(dest="command", required=True)
+
+    def execution(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--n-jobs", type=int, help="worker processes (overrides the campaign's [execution] n_jobs)")
+        p.add_argument("--backend", choices=("loky", "dask"), help="worker pool (overrides [execution] backend)")
+        p.add_argument("--scheduler", help="dask scheduler address, or 'local' to start a LocalCluster")
+        p.add_argument("--resume", action="store_true", help="continue an interrupted run (or replay a finished one)")
+        p.add_argument("--no-progress", action="store_true", help="plain log lines even on a terminal")
+
+    run = commands.add_parser("run", help="run one campaign")
+    run.add_argument("campaign", type=Path)
+    run.add_argument("--out", type=Path, help="run directory (default: the campaign's [output] directory)")
+    execution(run)
+    batch = commands.add_parser("batch", help="run several campaigns side by side, sharing workers and the cache")
+    batch.add_argument("campaigns", type=Path, nargs="+")
+    batch.add_argument("--out", type=Path, help="parent directory; each run goes to OUT/<campaign name>")
+    execution(batch)
+    val = commands.add_parser("validate", help="check campaign files without running them")
+    val.add_argument("campaigns", type=Path, nargs="+")
     rep = commands.add_parser(
         "reproduce", help="evaluate the paper's three configurations and compare with every printed number"
     )
@@ -34,9 +59,61 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_campaign_out: bool) -> int:
+    from .campaign import load_campaign
+    from .engine import Run, execute
+    from .parallel import Executor
+    from .progress import Progress
+
+    campaigns = [load_campaign(p) for p in paths]
+    names = [c.name for c in campaigns]
+    if len(set(names)) != len(names):
+        raise ValueError(f"{paths}: campaign names must differ within a batch; got {names}")
+    first = campaigns[0]
+    n_jobs = args.n_jobs or max(c.n_jobs for c in campaigns)
+    if n_jobs < 1:
+        raise ValueError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
+    backend = args.backend or first.backend
+    scheduler = args.scheduler or first.scheduler
+    dirs = []
+    for c in campaigns:
+        if out is None:
+            dirs.append(c.output)
+        else:
+            dirs.append(out / c.name if per_campaign_out else out)
+    caches: dict = {}
+    runs = [Run(c, d, resume=args.resume, caches=caches) for c, d in zip(campaigns, dirs, strict=True)]
+    progress = Progress(tty=False if args.no_progress else None)
+    with Executor(n_jobs, backend, scheduler, first.chunks_per_worker) as executor:
+        execute(runs, executor, progress)
+    for cache in caches.values():
+        cache.close()
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     args = _parser().parse_args(argv)
+    if args.command in ("run", "batch", "validate"):
+        from .campaign import CampaignError, load_campaign
+        from .engine import RunError
+        from .store import StoreError
+
+        try:
+            if args.command == "validate":
+                for path in args.campaigns:
+                    c = load_campaign(path)
+                    print(
+                        f"{path}: valid {c.kind} campaign {c.name!r}: {len(c.variables)} variables, "
+                        f"{len(c.objectives)} objectives, {len(c.constraints)} constraints"
+                    )
+                return 0
+            if args.command == "run":
+                return _run(args, [args.campaign], args.out, per_campaign_out=False)
+            return _run(args, list(args.campaigns), args.out, per_campaign_out=True)
+        except (CampaignError, RunError, StoreError) as error:
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
     if args.command == "reproduce":
         from .reproduce import reproduce
 
@@ -45,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         from .convergence import main as convergence
 
         return convergence(args.configuration)
-    raise AssertionError(args.command)  # argparse restricts the choices
+    raise AssertionError(args.command)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,379 @@
+"""Campaign files (TOML, read with :mod:`tomllib`) and their validation.
+
+Every problem is reported as a :class:`CampaignError` naming the file, the key and what is allowed; the
+command line turns it into one message and exit status 2 before anything is written.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from model import ParameterError
+from model.paper import CONFIGURATIONS, ORIGINAL_READINGS
+from model.road import COHERENCE_MODELS, ISO8608_CLASSES
+from model.suspension import ARB_CONVENTIONS
+
+from .design import VARIABLES, BaseConfig, output_units
+
+__all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
+
+KINDS = ("nsga2", "grid")
+BACKENDS = ("loky", "dask")
+REFERENCES = CONFIGURATIONS
+
+
+class CampaignError(ValueError):
+    """A campaign file is unreadable or invalid."""
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """A design variable with its bounds; ``points`` (grid studies) and ``scale`` ("linear" or "log")."""
+
+    name: str
+    low: float
+    high: float
+    scale: str = "linear"
+    points: int | None = None
+
+    @property
+    def unit(self) -> str:
+        return VARIABLES[self.name].unit
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A constraint bound: an absolute ``value`` or ``factor`` times a reference configuration's value."""
+
+    value: float | None = None
+    relative_to: str | None = None
+    factor: float = 1.0
+
+    def resolve(self, index: str, references: dict[str, dict[str, float]]) -> float:
+        if self.relative_to is None:
+            return float(self.value)  # type: ignore[arg-type]
+        return self.factor * references[self.relative_to][index]
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``lower <= index <= upper`` (either may be absent)."""
+
+    index: str
+    upper: Bound | None = None
+    lower: Bound | None = None
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A validated campaign (module docstring of :mod:`study.campaign` and the README)."""
+
+    name: str
+    path: Path
+    source: str
+    kind: str
+    base: BaseConfig
+    variables: tuple[DesignVariable, ...]
+    objectives: tuple[str, ...]
+    constraints: tuple[Constraint, ...]
+    population: int = 40
+    generations: int = 20
+    seed: int = 1
+    n_jobs: int = 1
+    backend: str = "loky"
+    scheduler: str = "local"
+    chunks_per_worker: int = 1
+    output: Path = field(default_factory=lambda: Path("reports/runs"))
+    cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
+
+    @property
+    def variable_names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.variables)
+
+    def references_needed(self) -> set[str]:
+        names = {"acs"}
+        for c in self.constraints:
+            for b in (c.upper, c.lower):
+                if b is not None and b.relative_to:
+                    names.add(b.relative_to)
+        return names
+
+
+class _Reader:
+    """Typed access to a TOML table with file/key-qualified errors."""
+
+    def __init__(self, path: Path, table: dict[str, Any], where: str) -> None:
+        self.path, self.table, self.where = path, table, where
+        self.used: set[str] = set()
+
+    def fail(self, key: str, message: str) -> CampaignError:
+        location = f"{self.where}.{key}" if self.where else key
+        return CampaignError(f"{self.path}: [{location}] {message}")
+
+    def get(self, key: str, kinds: type | tuple[type, ...], default: Any = ..., *, allowed: tuple | None = None) -> Any:
+        self.used.add(key)
+        if key not in self.table:
+            if default is ...:
+                raise self.fail(key, "is required")
+            return default
+        value = self.table[key]
+        kinds_t = kinds if isinstance(kinds, tuple) else (kinds,)
+        if float in kinds_t and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if (isinstance(value, bool) and bool not in kinds_t) or not isinstance(value, kinds_t):
+            names = " or ".join(k.__name__ for k in kinds_t)
+            raise self.fail(key, f"must be {names}; got {value!r} ({type(value).__name__})")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise self.fail(key, f"must be finite; got {value!r}")
+        if allowed is not None and value not in allowed:
+            raise self.fail(key, f"= {value!r} is not allowed; expected one of {', '.join(map(repr, allowed))}")
+        return value
+
+    def table_at(self, key: str, default: Any = ...) -> _Reader:
+        value = self.get(key, dict, {} if default is ... else default)
+        return _Reader(self.path, value, f"{self.where}.{key}" if self.where else key)
+
+    def done(self) -> None:
+        unknown = sorted(set(self.table) - self.used)
+        if unknown:
+            allowed = ", ".join(sorted(self.used))
+            raise self.fail(unknown[0], f"is not a known key; allowed here: {allowed}")
+
+
+def _base(r: _Reader) -> BaseConfig:
+    defaults = BaseConfig()
+    base = BaseConfig(
+        suspension=r.get("suspension", str, defaults.suspension, allowed=("acs", "apr_ihps")),
+        start=r.get("start", str, defaults.start, allowed=CONFIGURATIONS),
+        arb_convention=r.get("arb_convention", str, defaults.arb_convention, allowed=ARB_CONVENTIONS),
+        original_reading=r.get("original_reading", str, defaults.original_reading, allowed=tuple(ORIGINAL_READINGS)),
+        road_class=r.get("road_class", str, defaults.road_class, allowed=tuple(ISO8608_CLASSES)),
+        roughness=r.get("roughness", float, None),
+        speed_kmh=r.get("speed_kmh", float, defaults.speed_kmh),
+        waviness=r.get("waviness", float, defaults.waviness),
+        coherence=r.get("coherence", str, defaults.coherence, allowed=COHERENCE_MODELS),
+        comfort=r.get("comfort", dict, {"kind": "cg"}),
+        grid=r.get("grid", dict, {}),
+        lateral_acceleration=r.get("lateral_acceleration", float, defaults.lateral_acceleration),
+        limit_roll_angle=r.get("limit_roll_angle", float, defaults.limit_roll_angle),
+    )
+    r.done()
+    if base.suspension == "apr_ihps" and base.start == "acs":
+        raise r.fail(
+            "start",
+            "= 'acs' has no PR-IHPS; an 'apr_ihps' study starts from 'apr_ihps_original' or 'apr_ihps_optimized'",
+        )
+    if base.suspension == "acs" and base.start != "acs":
+        raise r.fail("start", f"= {base.start!r} is not an ACS; an 'acs' study starts from 'acs'")
+    for key, build in (("speed_kmh", base.road), ("comfort", base.comfort_point), ("grid", base.frequency_grid)):
+        try:
+            build()
+        except (ParameterError, TypeError) as error:
+            raise r.fail(key, str(error)) from None
+    if not 0.0 < base.limit_roll_angle < 0.5:
+        raise r.fail(
+            "limit_roll_angle", f"= {base.limit_roll_angle!r} rad is not allowed; expected a value in (0, 0.5)"
+        )
+    if not -20.0 <= base.lateral_acceleration <= 20.0:
+        raise r.fail("lateral_acceleration", "must lie in [-20, 20] m/s^2")
+    return base
+
+
+def _variables(r: _Reader, base: BaseConfig, kind: str) -> tuple[DesignVariable, ...]:
+    if not r.table:
+        raise CampaignError(
+            f"{r.path}: [variables] needs at least one design variable; allowed: {', '.join(VARIABLES)}"
+        )
+    out = []
+    for name in r.table:
+        if name not in VARIABLES:
+            raise r.fail(name, f"is not a design variable; allowed: {', '.join(VARIABLES)}")
+        spec = VARIABLES[name]
+        if base.suspension not in spec.suspensions:
+            raise r.fail(name, f"does not apply to suspension {base.suspension!r} (only {', '.join(spec.suspensions)})")
+        v = r.table_at(name)
+        low = v.get("low", float)
+        high = v.get("high", float)
+        scale = v.get("scale", str, "linear", allowed=("linear", "log"))
+        points = v.get("points", int, None)
+        v.done()
+        if not low < high:
+            raise v.fail("low", f"= {low:g} must be below high = {high:g} {spec.unit}")
+        if low < spec.low or high > spec.high:
+            raise v.fail(
+                "low" if low < spec.low else "high",
+                f"bounds [{low:g}, {high:g}] {spec.unit} leave the physical range "
+                f"[{spec.low:g}, {spec.high:g}] {spec.unit}",
+            )
+        if scale == "log" and low <= 0:
+            raise v.fail("scale", "= 'log' needs a positive low bound")
+        if kind == "grid" and (points is None or points < 2):
+            raise v.fail("points", "is required for a grid study: an integer of at least 2")
+        if points is not None and not 2 <= points <= 1000:
+            raise v.fail("points", f"= {points} is not allowed; expected an integer in [2, 1000]")
+        out.append(DesignVariable(name, low, high, scale, points))
+    r.used.update(r.table)
+    if kind == "grid" and len(out) > 2:
+        raise CampaignError(f"{r.path}: [variables] a grid study sweeps one or two variables; got {len(out)}")
+    names = {v.name for v in out}
+    if "C_a" in names and "V_p" in names:
+        raise CampaignError(f"{r.path}: [variables] C_a and V_p cannot both be design variables (C_a sets V_p)")
+    return tuple(out)
+
+
+def _fixed(r: _Reader, base: BaseConfig, variables: tuple[DesignVariable, ...]) -> dict[str, float]:
+    out = {}
+    designed = {v.name for v in variables}
+    for name in list(r.table):
+        if name not in VARIABLES:
+            raise r.fail(name, f"is not a design variable; allowed: {', '.join(VARIABLES)}")
+        spec = VARIABLES[name]
+        if base.suspension not in spec.suspensions:
+            raise r.fail(name, f"does not apply to suspension {base.suspension!r} (only {', '.join(spec.suspensions)})")
+        if name in designed:
+            raise r.fail(name, "is also a design variable; fix it or vary it, not both")
+        value = r.get(name, float)
+        if not spec.low <= value <= spec.high:
+            raise r.fail(
+                name, f"= {value:g} {spec.unit} leaves the physical range [{spec.low:g}, {spec.high:g}] {spec.unit}"
+            )
+        out[name] = value
+    r.done()
+    if ("C_a" in out and ("V_p" in out or "V_p" in designed)) or ("C_a" in designed and "V_p" in out):
+        raise CampaignError(f"{r.path}: [fixed] C_a and V_p cannot both be set (C_a sets V_p)")
+    return out
+
+
+def _bound(r: _Reader, key: str) -> Bound | None:
+    if key not in r.table:
+        r.used.add(key)
+        return None
+    value = r.get(key, (float, str, dict))
+    if isinstance(value, float):
+        return Bound(value=value)
+    if isinstance(value, str):
+        if value not in REFERENCES:
+            raise r.fail(
+                key, f"= {value!r} is not allowed; expected a number or one of {', '.join(map(repr, REFERENCES))}"
+            )
+        return Bound(relative_to=value)
+    b = r.table_at(key)
+    ref = b.get("relative_to", str, allowed=REFERENCES)
+    factor = b.get("factor", float, 1.0)
+    b.done()
+    return Bound(relative_to=ref, factor=factor)
+
+
+def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Campaign:
+    """Validate a campaign from its TOML text.
+
+    Raises
+    ------
+    CampaignError
+        With the file, the key and what is allowed.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise CampaignError(f"{path}: not valid TOML: {error}") from None
+    top = _Reader(path, data, "")
+    meta = top.table_at("campaign")
+    name = meta.get("name", str)
+    kind = meta.get("kind", str, allowed=KINDS)
+    meta.get("description", str, "")
+    meta.done()
+    base = _base(top.table_at("base"))
+    variables = _variables(top.table_at("variables"), base, kind)
+    base = replace(base, fixed=_fixed(top.table_at("fixed"), base, variables))
+    outputs = output_units(base.comfort_point())
+    objectives_raw = top.get("objectives", list, [])
+    objectives = []
+    for i, item in enumerate(objectives_raw):
+        if not isinstance(item, dict):
+            raise CampaignError(f"{path}: [objectives] entry {i + 1} must be a table with key 'index'")
+        o = _Reader(path, item, f"objectives.{i + 1}")
+        index = o.get("index", str, allowed=tuple(outputs))
+        o.done()
+        objectives.append(index)
+    if kind == "nsga2" and not objectives:
+        raise CampaignError(
+            f"{path}: [objectives] an nsga2 study needs at least one objective; allowed indexes: {', '.join(outputs)}"
+        )
+    if len(set(objectives)) != len(objectives):
+        raise CampaignError(f"{path}: [objectives] lists an index twice")
+    constraints = []
+    for i, item in enumerate(top.get("constraints", list, [])):
+        if not isinstance(item, dict):
+            raise CampaignError(f"{path}: [constraints] entry {i + 1} must be a table with keys index, upper, lower")
+        c = _Reader(path, item, f"constraints.{i + 1}")
+        index = c.get("index", str, allowed=tuple(outputs))
+        upper, lower = _bound(c, "upper"), _bound(c, "lower")
+        c.done()
+        if upper is None and lower is None:
+            raise c.fail("upper", "a constraint needs an upper or a lower bound")
+        if upper and lower and upper.value is not None and lower.value is not None and lower.value > upper.value:
+            raise c.fail("lower", f"= {lower.value:g} exceeds upper = {upper.value:g}")
+        constraints.append(Constraint(index, upper, lower))
+    alg = top.table_at("algorithm")
+    population = alg.get("population", int, 40)
+    generations = alg.get("generations", int, 20)
+    seed = alg.get("seed", int, 1)
+    alg.done()
+    if not 4 <= population <= 100000:
+        raise alg.fail("population", f"= {population} is not allowed; expected an integer in [4, 100000]")
+    if not 1 <= generations <= 100000:
+        raise alg.fail("generations", f"= {generations} is not allowed; expected an integer in [1, 100000]")
+    if not 0 <= seed < 2**32:
+        raise alg.fail("seed", f"= {seed} is not allowed; expected an integer in [0, 2^32)")
+    ex = top.table_at("execution")
+    n_jobs = ex.get("n_jobs", int, 1)
+    backend = ex.get("backend", str, "loky", allowed=BACKENDS)
+    scheduler = ex.get("scheduler", str, "local")
+    chunks = ex.get("chunks_per_worker", int, 1)
+    ex.done()
+    if not 1 <= n_jobs <= 1024:
+        raise ex.fail("n_jobs", f"= {n_jobs} is not allowed; expected an integer in [1, 1024]")
+    if not 1 <= chunks <= 64:
+        raise ex.fail("chunks_per_worker", f"= {chunks} is not allowed; expected an integer in [1, 64]")
+    out = top.table_at("output")
+    directory = out.get("directory", str, f"reports/runs/{name}")
+    cache = out.get("cache", (str, bool), "reports/cache")
+    out.done()
+    if cache is True:
+        raise out.fail("cache", "must be a directory path, or false to disable the cache")
+    top.done()
+    return Campaign(
+        name=name,
+        path=path,
+        source=text,
+        kind=kind,
+        base=base,
+        variables=variables,
+        objectives=tuple(objectives),
+        constraints=tuple(constraints),
+        population=population,
+        generations=generations,
+        seed=seed,
+        n_jobs=n_jobs,
+        backend=backend,
+        scheduler=scheduler,
+        chunks_per_worker=chunks,
+        output=Path(directory),
+        cache=Path(cache) if cache else None,
+    )
+
+
+def load_campaign(path: str | os.PathLike[str]) -> Campaign:
+    """Read and validate a campaign file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise CampaignError(f"{path}: cannot be read: {error}") from None
+    return parse_campaign(text, path)

@@ -1,0 +1,202 @@
+"""Design variables and the base configuration: from a design vector to a model and all its indexes.
+
+A design vector sets named physical quantities on top of a base configuration. Every variable has a unit and
+a physical range (checked when a campaign is validated); the campaign's bounds must lie inside it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from model import MODEL_VERSION, ComfortPoint, Evaluator, FrequencyGrid, RoadInput
+from model.hydraulics import cylinder_from_areas
+from model.indexes import INDEX_UNITS
+from model.paper import configuration
+from model.statics import steady_roll, suspension_roll_moment
+from model.system import LinearModel, conventional_model, interconnected_model
+
+__all__ = ["VARIABLES", "BaseConfig", "DesignContext", "Variable", "output_units"]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A design variable: unit, physical range, which suspensions it applies to, and what it is."""
+
+    unit: str
+    low: float
+    high: float
+    suspensions: tuple[str, ...]
+    description: str
+
+
+_APR = ("apr_ihps",)
+_BOTH = ("acs", "apr_ihps")
+VARIABLES: dict[str, Variable] = {
+    "C_a": Variable("m^3/Pa", 1e-12, 1e-7, _APR, "accumulator capacity (sets V_p at the base pressures)"),
+    "Z_A": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "accumulator valve loss coefficient"),
+    "Z_H": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "T (head-side) chamber valve loss coefficient"),
+    "Z_R": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "B (rod-side) chamber valve loss coefficient"),
+    "P_p": Variable("Pa", 1e4, 1e8, _APR, "accumulator pre-charge pressure"),
+    "V_p": Variable("m^3", 1e-6, 1e-1, _APR, "accumulator pre-charge gas volume"),
+    "P_bar": Variable("Pa", 1e4, 1e8, _APR, "mean circuit pressure"),
+    "eta_f": Variable("1", 0.05, 20.0, _APR, "front area ratio S_fB / S_fT (rear T area kept)"),
+    "eta_r": Variable("1", 0.05, 20.0, _APR, "rear area ratio S_rB / S_rT"),
+    "mu": Variable("1", 0.05, 20.0, _APR, "area ratio S_fT / S_rT"),
+    "k_s_front": Variable("N/m", 1e3, 1e7, _BOTH, "front spring rate"),
+    "k_s_rear": Variable("N/m", 1e3, 1e7, _BOTH, "rear spring rate"),
+    "c_s_front": Variable("N s/m", 0.0, 1e6, _BOTH, "front damping coefficient"),
+    "c_s_rear": Variable("N s/m", 0.0, 1e6, _BOTH, "rear damping coefficient"),
+    "k_arb_front": Variable("N m/rad", 0.0, 1e7, ("acs",), "front anti-roll bar rate"),
+    "k_arb_rear": Variable("N m/rad", 0.0, 1e7, ("acs",), "rear anti-roll bar rate"),
+}
+
+STATIC_UNITS = {"M_roll_limit": "N m", "phi_static": "rad", "phi_static_suspension": "rad", "C_a": "m^3/Pa"}
+
+
+def output_units(comfort: ComfortPoint) -> dict[str, str]:
+    """Every quantity a design evaluation reports, with its unit, in a fixed order."""
+    from model.comfort import comfort_channels
+
+    units = {f"a_w_{name}": "m/s^2" for name, _, _ in comfort_channels(comfort)}
+    return units | INDEX_UNITS | STATIC_UNITS
+
+
+@dataclass(frozen=True)
+class BaseConfig:
+    """Everything a design does not change (campaign section ``[base]``)."""
+
+    suspension: str = "apr_ihps"
+    start: str = "apr_ihps_optimized"
+    arb_convention: str = "paper_lever"
+    original_reading: str = "adopted_ratios"
+    road_class: str | None = "B"
+    roughness: float | None = None
+    speed_kmh: float = 50.0
+    waviness: float = 2.0
+    coherence: str = "independent"
+    comfort: dict[str, Any] = field(default_factory=lambda: {"kind": "cg"})
+    grid: dict[str, Any] = field(default_factory=dict)
+    lateral_acceleration: float = 5.0
+    limit_roll_angle: float = 0.0436
+    fixed: dict[str, float] = field(default_factory=dict)
+
+    def road(self) -> RoadInput:
+        speed = self.speed_kmh / 3.6
+        kw = {"speed": speed, "waviness": self.waviness, "coherence": self.coherence}
+        if self.roughness is not None:
+            return RoadInput(roughness=self.roughness, **kw)
+        return RoadInput.iso_class(self.road_class or "B", **kw)
+
+    def comfort_point(self) -> ComfortPoint:
+        return ComfortPoint(**self.comfort)
+
+    def frequency_grid(self) -> FrequencyGrid:
+        return FrequencyGrid(**self.grid)
+
+    def start_model(self) -> LinearModel:
+        return configuration(self.start, arb_convention=self.arb_convention, original_reading=self.original_reading)
+
+
+class DesignContext:
+    """Builds and evaluates designs of one base configuration and one ordered list of variables.
+
+    Parameters
+    ----------
+    base : BaseConfig
+    variables : sequence of str, names from :data:`VARIABLES`
+    """
+
+    def __init__(self, base: BaseConfig, variables: tuple[str, ...]) -> None:
+        overlap = set(base.fixed) & set(variables)
+        if overlap:
+            raise ValueError(f"variables {sorted(overlap)} are both fixed and designed")
+        self.base = base
+        self.variables = tuple(variables)
+        self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point())
+        self.outputs = output_units(self.evaluator.comfort)
+        self.columns = tuple(self.outputs)
+        start = base.start_model()
+        self._vehicle = start.vehicle
+        self._prihps = start.prihps
+
+    def fingerprint(self) -> str:
+        """Hash of everything that determines the evaluation of a design vector (cache namespace)."""
+        spec = {
+            "base": asdict(self.base),
+            "variables": self.variables,
+            "model_version": MODEL_VERSION,
+            "columns": self.columns,
+        }
+        return hashlib.sha256(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+    def model(self, x: np.ndarray) -> LinearModel:
+        """The model of design vector ``x`` (values of :attr:`variables`, in their units)."""
+        values = dict(self.base.fixed) | dict(zip(self.variables, (float(v) for v in x), strict=True))
+        vehicle = self._vehicle
+        vehicle_changes = {
+            "spring_rate_front": values.get("k_s_front"),
+            "spring_rate_rear": values.get("k_s_rear"),
+            "damping_front": values.get("c_s_front"),
+            "damping_rear": values.get("c_s_rear"),
+            "arb_rate_front": values.get("k_arb_front"),
+            "arb_rate_rear": values.get("k_arb_rear"),
+        }
+        vehicle_changes = {k: v for k, v in vehicle_changes.items() if v is not None}
+        if vehicle_changes:
+            vehicle = vehicle.replace(**vehicle_changes)
+        if self.base.suspension == "acs":
+            return conventional_model(vehicle, arb_convention=self.base.arb_convention)
+        p = self._prihps
+        acc = p.accumulator
+        acc_changes = {
+            "precharge_pressure": values.get("P_p"),
+            "precharge_volume": values.get("V_p"),
+            "mean_pressure": values.get("P_bar"),
+        }
+        acc_changes = {k: v for k, v in acc_changes.items() if v is not None}
+        if acc_changes:
+            acc = acc.replace(**acc_changes)
+        if "C_a" in values:
+            acc = acc.with_capacity(values["C_a"])
+        changes: dict[str, Any] = {"accumulator": acc}
+        for name, attr in (("Z_A", "accumulator_valve"), ("Z_H", "head_valve"), ("Z_R", "rod_valve")):
+            if name in values:
+                changes[attr] = values[name]
+        if {"eta_f", "eta_r", "mu"} & values.keys():
+            ratios = p.area_ratios
+            eta_f, eta_r, mu = (values.get(k, ratios[k]) for k in ("eta_f", "eta_r", "mu"))
+            s_rt = p.rear.t_area
+            changes["front"] = cylinder_from_areas(mu * s_rt, eta_f * mu * s_rt)
+            changes["rear"] = cylinder_from_areas(s_rt, eta_r * s_rt)
+        return interconnected_model(vehicle, p.replace(**changes))
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, str]:
+        """All outputs of design ``x`` in :attr:`columns` order, and an error message ("" if none).
+
+        A failed evaluation (invalid physics, unstable system, no static equilibrium) returns NaN outputs and
+        the exception's message; it never raises.
+        """
+        try:
+            values = self._outputs(self.model(x))
+            return np.array([values[c] for c in self.columns], dtype=float), ""
+        except (ValueError, np.linalg.LinAlgError) as error:
+            return np.full(len(self.columns), np.nan), f"{type(error).__name__}: {error}"
+
+    def _outputs(self, model: LinearModel) -> dict[str, float]:
+        values = dict(self.evaluator(model).indexes)
+        values["M_roll_limit"] = suspension_roll_moment(model, self.base.limit_roll_angle)
+        roll = steady_roll(model, self.base.lateral_acceleration)
+        values["phi_static"], values["phi_static_suspension"] = roll.body, roll.suspension
+        values["C_a"] = model.prihps.accumulator.capacity if model.prihps is not None else float("nan")
+        return values
+
+    def reference(self, name: str) -> dict[str, float]:
+        """Outputs of one of the paper's configurations under this base (road, grid, comfort, statics)."""
+        return self._outputs(
+            configuration(name, arb_convention=self.base.arb_convention, original_reading=self.base.original_reading)
+        )

@@ -1,0 +1,64 @@
+import textwrap
+
+import pytest
+
+TINY = """
+[campaign]
+name = "tiny"
+kind = "nsga2"
+
+[base]
+suspension = "apr_ihps"
+start = "apr_ihps_optimized"
+grid = {{ n_points = 300 }}
+
+[variables]
+C_a = {{ low = 3e-10, high = 6.19e-10 }}
+Z_A = {{ low = 1e7, high = 2e9, scale = "log" }}
+Z_H = {{ low = 1e7, high = 2e9, scale = "log" }}
+Z_R = {{ low = 1e7, high = 2e9, scale = "log" }}
+
+[[objectives]]
+index = "R_I"
+[[objectives]]
+index = "D_pitch"
+
+[[constraints]]
+index = "R_I"
+upper = "acs"
+[[constraints]]
+index = "D_roll"
+upper = {{ relative_to = "acs", factor = 0.5 }}
+
+[algorithm]
+population = {population}
+generations = {generations}
+seed = 3
+
+[execution]
+n_jobs = 1
+
+[output]
+directory = "{out}"
+cache = "{cache}"
+"""
+
+
+@pytest.fixture
+def tiny_campaign(tmp_path):
+    def make(population=12, generations=4, name="tiny.toml", cache=None):
+        cache = cache or (tmp_path / "cache")
+        path = tmp_path / name
+        path.write_text(
+            textwrap.dedent(
+                TINY.format(
+                    population=population,
+                    generations=generations,
+                    out=(tmp_path / "run").as_posix(),
+                    cache=cache.as_posix(),
+                )
+            )
+        )
+        return path
+
+    return make

@@ -264,6 +264,7 @@ class Run:
             "cached": self.cached,
             "feasible_share": float(feasible.mean()) if len(feasible) else 0.0,
             "hypervolume": self._hypervolume(pop_values[feasible]),
+            "elapsed_s": time.perf_counter() - self.t0,
         }
         for o, col in zip(self.campaign.objectives, self.objective_cols, strict=True):
             entry[f"best_{o}"] = float(np.min(pop_values[feasible, col])) if feasible.any() else float("nan")

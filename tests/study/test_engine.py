@@ -246,3 +246,23 @@ def test_batch_runs_campaigns_side_by_side(tiny_campaign, tmp_path):
     run_cli("batch", a, b, "--out", tmp_path / "batch", "--n-jobs", "2")
     assert load_run(tmp_path / "batch" / "tiny").manifest["seed"] == 3
     assert load_run(tmp_path / "batch" / "other").manifest["seed"] == 4
+
+
+def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
+    import io
+
+    from study.progress import Progress
+
+    class FakeRun:
+        generation, total_steps, cached, computed, t0 = 2, 4, 3, 5, time.perf_counter()
+        history = [{"evaluations": 8, "feasible_share": 0.5, "hypervolume": 1.25}]
+        campaign = type("C", (), {"name": "demo"})
+        directory = "runs/demo"
+
+    tty, plain = io.StringIO(), io.StringIO()
+    Progress(tty, tty=True).update(FakeRun)
+    Progress(plain, tty=False).update(FakeRun)
+    assert tty.getvalue().startswith("\r[") and "\n" not in tty.getvalue()
+    line = plain.getvalue()
+    assert line.endswith("\n") and "generation 2/4" in line and "cache hits 3" in line and "feasible 50%" in line
+    assert "hypervolume 1.25" in line and "ETA" in line

@@ -7,15 +7,15 @@ from __future__ import annotations
 
 import study  # noqa: F401  (first: one BLAS thread per process)
 
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import tempfile
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-from joblib import Memory  # noqa: E402
+import numpy as np
+from joblib import Memory
 
-from study.design import BaseConfig, DesignContext  # noqa: E402
-from study.store import ResultStore  # noqa: E402
+from study.design import BaseConfig, DesignContext
+from study.store import ResultStore
 
 VARIABLES = ("C_a", "Z_A", "Z_H", "Z_R")
 
@@ -54,11 +54,13 @@ def main() -> None:
             cached(x)
         t_memory = (time.perf_counter() - start) / 50
     print(
-        f"evaluation: {t_eval * 1e3:.3f} ms; store hit: {t_hit * 1e6:.2f} us; joblib.Memory hit: {t_memory * 1e3:.3f} ms "
+        f"evaluation: {t_eval * 1e3:.3f} ms; store hit: {t_hit * 1e6:.2f} us; "
+        f"joblib.Memory hit: {t_memory * 1e3:.3f} ms "
         f"({t_memory / t_eval:.0%} of an evaluation); opening a store of {len(xs)} entries: {t_open * 1e3:.1f} ms"
     )
     print(
-        f"cache hit cost as a share of one evaluation: {t_hit / t_eval:.4%}; ratio evaluation / hit: {t_eval / t_hit:.0f}x"
+        f"cache hit cost as a share of one evaluation: {t_hit / t_eval:.4%}; "
+        f"ratio evaluation / hit: {t_eval / t_hit:.0f}x"
     )
 
 

@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import study  # noqa: F401  (first: one BLAS thread per process, before numpy loads)
 
-import argparse  # noqa: E402
-import dataclasses  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
 
-from study.campaign import load_campaign  # noqa: E402
-from study.engine import Run, execute  # noqa: E402
-from study.parallel import Executor  # noqa: E402
+from study.campaign import load_campaign
+from study.engine import Run, execute
+from study.parallel import Executor
 
 QUICK = Path(__file__).resolve().parents[1] / "campaigns" / "quick.toml"
 
@@ -50,10 +50,11 @@ def main() -> None:
     print(f"n_jobs=2: {two:.2f} s")
     short = dataclasses.replace(campaign, generations=10)
     (loky_total, loky_step), (dask_total, dask_step) = timed_run(short, 2, "loky"), timed_run(short, 2, "dask")
+    startup = dask_total - loky_total - 9 * (dask_step - loky_step)
     print(
         f"10 generations on 2 workers: loky {loky_total:.2f} s ({loky_step * 1e3:.0f} ms per generation), dask "
         f"LocalCluster {dask_total:.2f} s ({dask_step * 1e3:.0f} ms per generation): the dask backend costs "
-        f"{(dask_step - loky_step) * 1e3:.0f} ms more per generation, plus {dask_total - loky_total - 9 * (dask_step - loky_step):.1f} s "
+        f"{(dask_step - loky_step) * 1e3:.0f} ms more per generation, plus {startup:.1f} s "
         "to start the cluster"
     )
     print(f"speed-up of n_jobs=2 over n_jobs=1 on the quick campaign: {one / two:.2f}x")

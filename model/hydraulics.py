@@ -47,6 +47,7 @@ __all__ = [
     "chamber_volume_vectors",
     "circuit_impedance",
     "circuit_volume_vectors",
+    "corner_forces",
     "cylinder_from_areas",
     "linearised_matrices",
     "paper_cylinders",
@@ -419,3 +420,35 @@ def added_dynamic_stiffness(frequency: np.ndarray, vehicle: Vehicle, prihps: PRI
         dc = d[[first, second]]
         out += s[:, None, None] * np.einsum("ki,fkl,lj->fij", dc, z, dc)
     return out
+
+
+def corner_forces(frequency: np.ndarray, vehicle: Vehicle, prihps: PRIHPS, displacement: np.ndarray) -> np.ndarray:
+    """Dynamic cylinder force at each corner from the coordinates' response (transfer-matrix model).
+
+    The force along the suspension (positive extending it) is ``F_i = sum over the corner's chambers of
+    P_k dV_k/de_i``, with the chamber pressures ``P = Z_c(s) Q`` of each circuit and the flows out of the
+    chambers ``Q = -s d x``.
+
+    Parameters
+    ----------
+    frequency : numpy.ndarray, shape (n_freq,), Hz, positive
+    displacement : numpy.ndarray, shape (n_freq, 7, n_sources); the coordinates per unit source
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_freq, 4, n_sources), complex, N per unit source; corners (fl, fr, rl, rr)
+    """
+    frequency = np.asarray(frequency, dtype=float).ravel()
+    s = 2j * np.pi * frequency
+    d = chamber_volume_vectors(vehicle, prihps)
+    flow = -s[:, None, None] * np.einsum("kd,fds->fks", d, displacement)
+    pressure = np.zeros_like(flow)
+    valves = prihps.branch_valves()
+    for first, second in CIRCUITS:
+        z = circuit_impedance(s, prihps, valves[first], valves[second])
+        pressure[:, [first, second]] = np.einsum("fkl,fls->fks", z, flow[:, [first, second]])
+    rates = []
+    for cylinder in (prihps.front, prihps.front, prihps.rear, prihps.rear):
+        rates.extend(cylinder.chamber_volume_rates())
+    weighted = pressure * np.array(rates)[None, :, None]
+    return weighted[:, 0::2] + weighted[:, 1::2]

@@ -8,9 +8,10 @@ pair of real eigenvalues, with ``f = sqrt(lambda_1 lambda_2) / 2 pi`` and ``zeta
 Labels (the paper's, Appendix 3): each mode is projected on an orthonormal basis of motion patterns, body
 bounce ``z_s``, body pitch ``theta``, body roll ``phi``, and per axle the in-phase and anti-phase wheel motion:
 "wheel bounce" = front in phase, "articulation" = front anti-phase, "wheel pitch" = rear in phase,
-"wheel roll" = rear anti-phase. Labels are assigned one to one by maximum total projected energy
-(``scipy.optimize.linear_sum_assignment``), which reduces to "the largest modal coordinate" whenever that is
-unambiguous. Mode shapes are the displacement part of the eigenvector, scaled so that its largest component
+"wheel roll" = rear anti-phase. Each mode scores, for each label, the magnitude of that body coordinate or
+the mean in/anti-phase motion of that axle's wheels, relative to the mode's largest coordinate; labels are
+assigned one to one by maximum total score (``scipy.optimize.linear_sum_assignment``), which reduces to "the
+largest modal coordinate" whenever that is unambiguous. Mode shapes are the displacement part of the eigenvector, scaled so that its largest component
 is exactly 1 (mixed units, m and rad, as in the paper).
 """
 
@@ -36,17 +37,17 @@ MODE_LABELS = (
 )
 BODY_MODES = {"bounce": "body_bounce", "pitch": "body_pitch", "roll": "body_roll"}
 
-_SQ = 1.0 / np.sqrt(2.0)
-# Rows: motion pattern of each label over (z_s, theta, phi, z_fl, z_fr, z_rl, z_rr); orthonormal.
+# Rows: motion pattern of each label over (z_s, theta, phi, z_fl, z_fr, z_rl, z_rr); a wheel pattern averages
+# its axle's two wheels (in or anti-phase), so a pure pattern scores 1 like a body coordinate does.
 PATTERNS = np.array(
     [
         [1, 0, 0, 0, 0, 0, 0],
         [0, 0, 1, 0, 0, 0, 0],
         [0, 1, 0, 0, 0, 0, 0],
-        [0, 0, 0, 0, 0, _SQ, _SQ],
-        [0, 0, 0, _SQ, _SQ, 0, 0],
-        [0, 0, 0, 0, 0, _SQ, -_SQ],
-        [0, 0, 0, _SQ, -_SQ, 0, 0],
+        [0, 0, 0, 0, 0, 0.5, 0.5],
+        [0, 0, 0, 0.5, 0.5, 0, 0],
+        [0, 0, 0, 0, 0, 0.5, -0.5],
+        [0, 0, 0, 0.5, -0.5, 0, 0],
     ]
 )
 
@@ -111,9 +112,9 @@ def _normalised_shape(vector: np.ndarray) -> np.ndarray:
 
 
 def _pattern_scores(shapes: np.ndarray) -> np.ndarray:
-    """Energy share of each (n, 7) displacement shape in each label's pattern, shape (n, 7)."""
-    proj = np.abs(shapes @ PATTERNS.T) ** 2
-    return proj / np.maximum(proj.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+    """Score of each (n, 7) displacement shape in each label's pattern, relative to its largest coordinate:
+    a body coordinate's magnitude, or the mean (in or anti-phase) of an axle's wheels; shape (n, 7)."""
+    return np.abs(shapes @ PATTERNS.T) / np.maximum(np.abs(shapes).max(axis=1, keepdims=True), np.finfo(float).tiny)
 
 
 def modal_decomposition(a: np.ndarray) -> ModalDecomposition:

@@ -27,6 +27,9 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--scheduler", help="dask scheduler address, or 'local' to start a LocalCluster")
         p.add_argument("--resume", action="store_true", help="continue an interrupted run (or replay a finished one)")
         p.add_argument("--no-progress", action="store_true", help="plain log lines even on a terminal")
+        p.add_argument(
+            "--no-report", action="store_true", help="skip writing report/ (python -m study report DIR later)"
+        )
 
     run = commands.add_parser("run", help="run one campaign")
     run.add_argument("campaign", type=Path)
@@ -36,6 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("campaigns", type=Path, nargs="+")
     batch.add_argument("--out", type=Path, help="parent directory; each run goes to OUT/<campaign name>")
     execution(batch)
+    report = commands.add_parser("report", help="(re)build RUN_DIR/report from a saved run")
+    report.add_argument("run_dirs", type=Path, nargs="+")
     val = commands.add_parser("validate", help="check campaign files without running them")
     val.add_argument("campaigns", type=Path, nargs="+")
     rep = commands.add_parser(
@@ -85,7 +90,7 @@ def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_camp
     runs = [Run(c, d, resume=args.resume, caches=caches) for c, d in zip(campaigns, dirs, strict=True)]
     progress = Progress(tty=False if args.no_progress else None)
     with Executor(n_jobs, backend, scheduler, first.chunks_per_worker) as executor:
-        execute(runs, executor, progress)
+        execute(runs, executor, progress, report=not args.no_report)
     for cache in caches.values():
         cache.close()
     return 0
@@ -114,6 +119,17 @@ def main(argv: list[str] | None = None) -> int:
         except (CampaignError, RunError, StoreError) as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
+    if args.command == "report":
+        from .report import build_report
+
+        for directory in args.run_dirs:
+            try:
+                paths = build_report(directory)
+            except FileNotFoundError as error:
+                print(f"error: {error}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
+        return 0
     if args.command == "reproduce":
         from .reproduce import reproduce
 

@@ -337,7 +337,7 @@ class Run:
         out.columns = ["generation"] + [f"{k} [{units[k]}]" for k in keep]
         return out.reset_index(drop=True)
 
-    def finish(self) -> None:
+    def finish(self, *, report: bool = True) -> None:
         evaluations = self.evaluations_frame()
         write_csv(self.directory / "evaluations.csv", evaluations)
         write_csv(self.directory / "pareto.csv", self.pareto_frame(evaluations))
@@ -349,6 +349,11 @@ class Run:
             f"{int(evaluations.feasible.sum())} feasible"
         )
         self.store.close()
+        if report:
+            from .report import build_report
+
+            build_report(self.directory)
+            self.log(f"report written to {self.directory / 'report'}")
 
     def _write_manifest(self, status: str) -> None:
         c = self.campaign
@@ -382,8 +387,9 @@ class Run:
             handle.write(f"{stamp} {line}\n")
 
 
-def execute(runs: list[Run], executor: Executor, progress: Progress | None = None) -> None:
-    """Step every run to completion side by side, sharing ``executor``'s workers."""
+def execute(runs: list[Run], executor: Executor, progress: Progress | None = None, *, report: bool = True) -> None:
+    """Step every run to completion side by side, sharing ``executor``'s workers; then write each run's
+    results (and its report unless ``report`` is false)."""
     for run in runs:
         run.log(
             f"start {run.campaign.name}: {run.campaign.kind}, seed {run.campaign.seed}, "
@@ -414,6 +420,6 @@ def execute(runs: list[Run], executor: Executor, progress: Progress | None = Non
             if progress is not None:
                 progress.update(run)
     for run in runs:
-        run.finish()
+        run.finish(report=report)
         if progress is not None:
             progress.finish(run)

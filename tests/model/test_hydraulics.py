@@ -289,3 +289,21 @@ def test_accumulator_capacity_formulas():
     assert (
         3e-10 < Accumulator(precharge_pressure=1.12e6, precharge_volume=7.8e-4, mean_pressure=1.5e6).capacity < 6.19e-10
     )
+
+
+def test_corner_forces_add_up_to_the_added_generalised_force():
+    from model.hydraulics import corner_forces
+    from model.paper import configuration
+    from model.response import direct_response
+    from model.road import RoadInput
+    from model.vehicle import corner_deflection_matrix
+
+    model = configuration("apr_ihps_optimized")
+    f = np.geomspace(0.5, 80, 200)
+    x = direct_response(model, f, RoadInput().sources(f, model.vehicle.wheelbase).directions)
+    forces = corner_forces(f, model.vehicle, model.prihps, x)
+    generalised = np.einsum("ci,fcs->fis", corner_deflection_matrix(model.vehicle), forces)
+    _, c, k = linearised_matrices(model.vehicle, model.prihps)
+    s = 2j * np.pi * f[:, None, None]
+    expected = -(np.einsum("ij,fjs->fis", k, x) + s * np.einsum("ij,fjs->fis", c, x))
+    np.testing.assert_allclose(generalised, expected, atol=1e-12 * np.abs(expected).max())

@@ -153,3 +153,20 @@ def test_bottoming_accumulator_is_reported():
     assert np.isnan(prihps_roll_moment(Vehicle(), tiny, 0.05))
     with pytest.raises(ValueError, match="did not converge"):
         steady_roll(interconnected_model(Vehicle(), tiny), 8.0)
+
+
+def test_body_labels_stay_on_the_body_modes_along_a_capacity_sweep():
+    """Regression: an energy-share labelling once gave the body-pitch label to a wheel mode for some C_a."""
+    from model import Evaluator, FrequencyGrid
+
+    evaluator = Evaluator(grid=FrequencyGrid(n_points=300))
+    pitch_energy = []
+    for capacity in np.geomspace(1e-10, 1e-9, 25):
+        p = original_prihps()
+        model = interconnected_model(Vehicle(), p.replace(accumulator=p.accumulator.with_capacity(capacity)))
+        modal = modal_decomposition(model.state_space()[0])
+        body = [modal.mode(m).frequency_hz for m in MODE_LABELS[:3]]
+        wheels = [modal.mode(m).frequency_hz for m in MODE_LABELS[3:]]
+        assert max(body) < 5.0 < min(wheels)
+        pitch_energy.append(evaluator(model).indexes["D_pitch"])
+    assert np.all(np.diff(pitch_energy) < 0)  # a softer accumulator lowers the pitch energy smoothly

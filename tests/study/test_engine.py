@@ -18,9 +18,10 @@ from study.design import DesignContext
 from study.store import ResultStore
 
 
-def run_cli(*args, check=True):
+def run_cli(*args, check=True, report=False):
+    extra = ["--no-progress"] + ([] if report else ["--no-report"])
     proc = subprocess.run(
-        [sys.executable, "-m", "study", *map(str, args), "--no-progress"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "study", *map(str, args), *extra], capture_output=True, text=True, check=False
     )
     if check:
         assert proc.returncode == 0, proc.stderr
@@ -122,7 +123,7 @@ def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path):
     run_cli("run", nocache, "--out", tmp_path / "whole")
     killed = tmp_path / "killed"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), "--no-progress"],
+        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), "--no-progress", "--no-report"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -255,7 +256,7 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
 
     class FakeRun:
         generation, total_steps, cached, computed, t0 = 2, 4, 3, 5, time.perf_counter()
-        history = [{"evaluations": 8, "feasible_share": 0.5, "hypervolume": 1.25}]
+        history = ({"evaluations": 8, "feasible_share": 0.5, "hypervolume": 1.25},)
         campaign = type("C", (), {"name": "demo"})
         directory = "runs/demo"
 

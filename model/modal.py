@@ -11,8 +11,8 @@ bounce ``z_s``, body pitch ``theta``, body roll ``phi``, and per axle the in-pha
 "wheel roll" = rear anti-phase. Each mode scores, for each label, the magnitude of that body coordinate or
 the mean in/anti-phase motion of that axle's wheels, relative to the mode's largest coordinate; labels are
 assigned one to one by maximum total score (``scipy.optimize.linear_sum_assignment``), which reduces to "the
-largest modal coordinate" whenever that is unambiguous. Mode shapes are the displacement part of the eigenvector, scaled so that its largest component
-is exactly 1 (mixed units, m and rad, as in the paper).
+largest modal coordinate" whenever that is unambiguous. Mode shapes are the displacement part of the
+eigenvector, scaled so that its largest component is exactly 1 (mixed units, m and rad, as in the paper).
 """
 
 from __future__ import annotations

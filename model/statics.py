@@ -8,9 +8,9 @@ default gamma = 1 the paper's formula is that). The anti-roll bars' moment is li
 
 Steady cornering (positive lateral acceleration = left turn, the body rolls left side up, ``phi > 0``): the
 body meets the moment ``m_s a_y h_r`` about the roll axis (``h_r`` = :attr:`Vehicle.roll_arm`) and the
-gravity moment ``m_s g h_r phi``; the rest of the overturning moment, ``m_s a_y (h_cg - h_r)``, goes to the
-tyres through the links (shared by axle in proportion to the static load) and deflects only the tyres. The
-7-DOF static equilibrium is solved with the nonlinear accumulators (``scipy.optimize.root``).
+gravity moments ``m_s g h_r phi`` and ``m_s g h_cg theta`` (:func:`body_loads`); the rest of the overturning
+moment, ``m_s a_y (h_cg - h_r)``, goes to the tyres through the links (shared by axle in proportion to the
+static load) and deflects only the tyres. The 7-DOF static equilibrium is solved with the nonlinear accumulators (``scipy.optimize.root``).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from .vehicle import Vehicle
 __all__ = [
     "SteadyRoll",
     "arb_roll_moment",
+    "body_loads",
     "capacity_for_roll_moment",
     "prihps_roll_moment",
     "steady_roll",
@@ -86,21 +87,39 @@ def capacity_for_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: float
     return float(np.exp(brentq(excess, low, high, xtol=1e-9)))
 
 
-def _external_load(vehicle: Vehicle, lateral_acceleration: float) -> tuple[np.ndarray, np.ndarray]:
-    """Constant load vector (N, N m) and the gravity roll stiffness matrix (negative) of steady cornering."""
+def body_loads(vehicle: Vehicle, deceleration: np.ndarray, lateral: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised loads of braking and cornering, and the gravity stiffness they come with.
+
+    Braking at ``a_x`` (m/s^2, positive decelerating) pitches the body with ``m_s a_x h_cg`` (no anti-dive
+    geometry); cornering at ``a_y`` (m/s^2, positive left turn) rolls it with ``m_s a_y h_r`` about the roll
+    axis and sends ``m_s a_y (h_cg - h_r)`` to the tyres through the links, shared by axle in proportion to the
+    static load. Gravity adds ``m_s g h_cg theta`` and ``m_s g h_r phi``.
+
+    Parameters
+    ----------
+    deceleration, lateral : array_like, shape (n,) or scalars, m/s^2
+
+    Returns
+    -------
+    load : numpy.ndarray, shape (n, 7) (or (7,) for scalars); N and N m
+    gravity : numpy.ndarray, shape (7, 7); to be added to the stiffness (negative entries)
+    """
+    a_x, a_y = np.broadcast_arrays(np.asarray(deceleration, dtype=float), np.asarray(lateral, dtype=float))
     m_s, h_r, h_cg = vehicle.sprung_mass, vehicle.roll_arm, vehicle.cg_height
-    load = np.zeros(N_DOF)
-    load[2] = m_s * lateral_acceleration * h_r
-    transfer = m_s * lateral_acceleration * (h_cg - h_r)
+    load = np.zeros((*a_x.shape, N_DOF))
+    load[..., 1] = m_s * a_x * h_cg
+    load[..., 2] = m_s * a_y * h_r
+    transfer = m_s * a_y * (h_cg - h_r)
     l = vehicle.wheelbase
     for (left, right), share, half_track in (
         ((3, 4), vehicle.cg_to_rear_axle / l, vehicle.half_track_front),
         ((5, 6), vehicle.cg_to_front_axle / l, vehicle.half_track_rear),
     ):
         force = transfer * share / (2.0 * half_track)
-        load[left] += force  # the links lift the inner (left) wheel and press the outer one down
-        load[right] -= force
+        load[..., left] += force  # the links lift the inner (left) wheel and press the outer one down
+        load[..., right] -= force
     gravity = np.zeros((N_DOF, N_DOF))
+    gravity[1, 1] = -m_s * STANDARD_GRAVITY * h_cg
     gravity[2, 2] = -m_s * STANDARD_GRAVITY * h_r
     return load, gravity
 
@@ -146,7 +165,7 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
         If no equilibrium is found (e.g. an accumulator bottoms out first).
     """
     vehicle = model.vehicle
-    load, gravity = _external_load(vehicle, lateral_acceleration)
+    load, gravity = body_loads(vehicle, 0.0, lateral_acceleration)
     x_lin = np.linalg.solve(model.stiffness + gravity, load)
     if model.prihps is None or not nonlinear:
         return _steady(vehicle, x_lin)

@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from model import ParameterError
+from model.manoeuvres import MANOEUVRES, manoeuvre_from_dict
 from model.paper import CONFIGURATIONS, ORIGINAL_READINGS
 from model.road import COHERENCE_MODELS, ISO8608_CLASSES
 from model.suspension import ARB_CONVENTIONS
@@ -249,6 +251,36 @@ def _fixed(r: _Reader, base: BaseConfig, variables: tuple[DesignVariable, ...]) 
     return out
 
 
+def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
+    out = []
+    names = set()
+    for i, item in enumerate(items):
+        where = f"manoeuvres.{i + 1}"
+        if not isinstance(item, dict):
+            raise CampaignError(
+                f"{path}: [{where}] must be a table with keys name, kind and the manoeuvre's parameters"
+            )
+        r = _Reader(path, item, where)
+        name = r.get("name", str)
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
+            raise r.fail(
+                "name", f"= {name!r} is not allowed; expected lower-case letters, digits and _, starting with a letter"
+            )
+        if name in names:
+            raise r.fail("name", f"= {name!r} is used twice")
+        names.add(name)
+        kind = r.get("kind", str, allowed=tuple(MANOEUVRES))
+        r.get("solver", str, "linear", allowed=("linear", "nonlinear"))
+        spec = dict(item)
+        params = {k: v for k, v in spec.items() if k not in ("name", "solver")}
+        try:
+            manoeuvre_from_dict(params)
+        except (ParameterError, TypeError) as error:
+            raise CampaignError(f"{path}: [{where}] ({kind}) {error}") from None
+        out.append(spec)
+    return tuple(out)
+
+
 def _bound(r: _Reader, key: str) -> Bound | None:
     if key not in r.table:
         r.used.add(key)
@@ -290,8 +322,12 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     meta.done()
     base = _base(top.table_at("base"))
     variables = _variables(top.table_at("variables"), base, kind)
-    base = replace(base, fixed=_fixed(top.table_at("fixed"), base, variables))
-    outputs = output_units(base.comfort_point())
+    base = replace(
+        base,
+        fixed=_fixed(top.table_at("fixed"), base, variables),
+        manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, [])),
+    )
+    outputs = output_units(base.comfort_point(), base.manoeuvre_objects())
     objectives_raw = top.get("objectives", list, [])
     objectives = []
     for i, item in enumerate(objectives_raw):

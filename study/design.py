@@ -16,9 +16,11 @@ import numpy as np
 from model import MODEL_VERSION, ComfortPoint, Evaluator, FrequencyGrid, RoadInput
 from model.hydraulics import cylinder_from_areas
 from model.indexes import INDEX_UNITS
+from model.manoeuvres import Manoeuvre, manoeuvre_from_dict
 from model.paper import configuration
 from model.statics import steady_roll, suspension_roll_moment
 from model.system import LinearModel, conventional_model, interconnected_model
+from model.transient import TRANSIENT_UNITS, metric_names, simulate, transient_metrics
 
 __all__ = ["VARIABLES", "BaseConfig", "DesignContext", "Variable", "output_units"]
 
@@ -58,12 +60,16 @@ VARIABLES: dict[str, Variable] = {
 STATIC_UNITS = {"M_roll_limit": "N m", "phi_static": "rad", "phi_static_suspension": "rad", "C_a": "m^3/Pa"}
 
 
-def output_units(comfort: ComfortPoint) -> dict[str, str]:
-    """Every quantity a design evaluation reports, with its unit, in a fixed order."""
+def output_units(comfort: ComfortPoint, manoeuvres: list[tuple[str, str, Manoeuvre]] = ()) -> dict[str, str]:
+    """Every quantity a design evaluation reports, with its unit, in a fixed order: the comfort channels, the
+    random-road indexes, the static handling, and ``<manoeuvre name>.<metric>`` for each manoeuvre."""
     from model.comfort import comfort_channels
 
     units = {f"a_w_{name}": "m/s^2" for name, _, _ in comfort_channels(comfort)}
-    return units | INDEX_UNITS | STATIC_UNITS
+    units |= INDEX_UNITS | STATIC_UNITS
+    for name, _, manoeuvre in manoeuvres:
+        units |= {f"{name}.{metric}": TRANSIENT_UNITS[metric] for metric in metric_names(manoeuvre)}
+    return units
 
 
 @dataclass(frozen=True)
@@ -84,6 +90,21 @@ class BaseConfig:
     lateral_acceleration: float = 5.0
     limit_roll_angle: float = 0.0436
     fixed: dict[str, float] = field(default_factory=dict)
+    manoeuvres: tuple[dict[str, Any], ...] = ()
+
+    def manoeuvre_objects(self) -> list[tuple[str, str, Manoeuvre]]:
+        """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry."""
+        out = []
+        for spec in self.manoeuvres:
+            params = {k: v for k, v in spec.items() if k not in ("name", "solver")}
+            out.append((spec["name"], spec.get("solver", "linear"), manoeuvre_from_dict(params)))
+        return out
+
+    def transient_comfort(self) -> ComfortPoint:
+        """Stretcher points of the transient patient channels: the comfort point if it is a stretcher, else the
+        default stretcher."""
+        point = self.comfort_point()
+        return point if point.kind == "stretcher" else ComfortPoint(kind="stretcher")
 
     def road(self) -> RoadInput:
         speed = self.speed_kmh / 3.6
@@ -118,7 +139,9 @@ class DesignContext:
         self.base = base
         self.variables = tuple(variables)
         self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point())
-        self.outputs = output_units(self.evaluator.comfort)
+        self.manoeuvres = base.manoeuvre_objects()
+        self.transient_comfort = base.transient_comfort()
+        self.outputs = output_units(self.evaluator.comfort, self.manoeuvres)
         self.columns = tuple(self.outputs)
         start = base.start_model()
         self._vehicle = start.vehicle
@@ -193,6 +216,9 @@ class DesignContext:
         roll = steady_roll(model, self.base.lateral_acceleration)
         values["phi_static"], values["phi_static_suspension"] = roll.body, roll.suspension
         values["C_a"] = model.prihps.accumulator.capacity if model.prihps is not None else float("nan")
+        for name, solver, manoeuvre in self.manoeuvres:
+            response = simulate(model, manoeuvre, self.transient_comfort, solver=solver)
+            values |= {f"{name}.{k}": v for k, v in transient_metrics(response).items()}
         return values
 
     def reference(self, name: str) -> dict[str, float]:

@@ -10,7 +10,8 @@ Steady cornering (positive lateral acceleration = left turn, the body rolls left
 body meets the moment ``m_s a_y h_r`` about the roll axis (``h_r`` = :attr:`Vehicle.roll_arm`) and the
 gravity moments ``m_s g h_r phi`` and ``m_s g h_cg theta`` (:func:`body_loads`); the rest of the overturning
 moment, ``m_s a_y (h_cg - h_r)``, goes to the tyres through the links (shared by axle in proportion to the
-static load) and deflects only the tyres. The 7-DOF static equilibrium is solved with the nonlinear accumulators (``scipy.optimize.root``).
+static load) and deflects only the tyres. The 7-DOF static equilibrium is solved with the nonlinear
+accumulators (``scipy.optimize.root``).
 """
 
 from __future__ import annotations

@@ -9,8 +9,10 @@ each wheel ``z_g(t)`` (m, (fl, fr, rl, rr)). How they load the body is :func:`mo
 ``SteadySteer``   a ramp to a constant lateral acceleration (slow enough to be quasi-static).
 ``StepSteer``     a fast rise to a constant lateral acceleration (ISO 7401-style step input).
 ``DoubleLaneChange``  the lateral acceleration of a path shaped after ISO 3888-1 (lane offset 3.5 m; a 30 m
-                  cosine transition, 25 m in the side lane, a 25 m transition back) driven at ``speed``;
-                  ``a_y = V^2 y''(x)``, optionally scaled to a given peak.
+                  transition, 25 m in the side lane, a 25 m transition back) driven at ``speed``; each transition
+                  is a cycloid ``y = Y (s - sin(2 pi s) / 2 pi)``, whose curvature (hence ``a_y = V^2 y''``) is
+                  continuous and zero at both ends; the history is scaled to ``peak_lateral_acceleration``
+                  (default 6 m/s^2: the path at 80 km/h would ask for more grip than a van has).
 ``Bump``          a discrete obstacle (half-sine or plateau with half-sine flanks) under both wheels of an axle
                   (or one side), the rear wheels after the wheelbase delay ``(a + b) / V``.
 """
@@ -202,8 +204,8 @@ class DoubleLaneChange(Manoeuvre):
         ):
             s = (x - start) / length
             inside = (s >= 0) & (s <= 1)
-            # y = sign Y/2 (1 - cos(pi s)) -> y'' = sign Y/2 (pi/L)^2 cos(pi s); a_y = V^2 y''
-            a_y[inside] += sign * v**2 * self.lane_offset / 2 * (np.pi / length) ** 2 * np.cos(np.pi * s[inside])
+            # cycloid y = sign Y (s - sin(2 pi s) / (2 pi)): continuous curvature, y'' = sign Y 2 pi sin(2 pi s) / L^2
+            a_y[inside] += sign * v**2 * self.lane_offset * 2 * np.pi / length**2 * np.sin(2 * np.pi * s[inside])
         if self.peak_lateral_acceleration > 0:
             a_y *= self.peak_lateral_acceleration / np.abs(a_y).max()
         end = (self.entry_length + self.transition_out + self.side_lane_length + self.transition_back) / v

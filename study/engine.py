@@ -313,11 +313,10 @@ class Run:
         outputs = outputs.drop(columns=[v for v in c.variable_names if v in outputs.columns])  # e.g. C_a
         frame = pd.concat([frame, outputs], axis=1)
         g = self.constraint_values(values) if self.bounds else np.zeros((len(values), 0))
-        for j, (index, _, side, _) in enumerate(self.bounds):
-            frame[f"g_{index}_{side}"] = g[:, j]
-        frame["feasible"] = self._feasible(values)
-        frame["error"] = [r[3] for r in self.rows]
-        return frame
+        extra = pd.DataFrame({f"g_{index}_{side}": g[:, j] for j, (index, _, side, _) in enumerate(self.bounds)})
+        extra["feasible"] = self._feasible(values)
+        extra["error"] = [r[3] for r in self.rows]
+        return pd.concat([frame, extra], axis=1)
 
     def pareto_frame(self, evaluations: pd.DataFrame) -> pd.DataFrame:
         """Feasible non-dominated designs of all evaluations, readable column names with units."""

@@ -379,3 +379,44 @@ def contour_figure(
         fig, f"{figure}: contour maps over {x} × {y}; red dotted line: the ACS level (below it is the workable region)."
     )
     return fig
+
+
+def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
+    """Time histories of one manoeuvre: body angles, the smallest tyre load and the patient's accelerations."""
+    data = histories[histories.manoeuvre == manoeuvre]
+    kind = data.kind.iloc[0]
+    fig = Figure(figsize=(8, 8))
+    panels = [
+        ("pitch_rad", "pitch [deg]", np.degrees),
+        ("roll_rad", "roll [deg]", np.degrees),
+        ("tyre_load_min_n", "smallest tyre load [N]", None),
+        ("pelvis_vertical_m_s2", "pelvis vertical acc. [m/s²]", None),
+        ("head_vertical_m_s2", "head vertical acc. [m/s²]", None),
+        (
+            "longitudinal_m_s2" if kind == "braking" else "lateral_m_s2",
+            "patient longitudinal acc. [m/s²]" if kind == "braking" else "patient lateral acc. [m/s²]",
+            None,
+        ),
+    ]
+    for k, (column, label, transform) in enumerate(panels):
+        ax = fig.add_subplot(3, 2, k + 1)
+        for i, (config, g) in enumerate(data.groupby("configuration", sort=False)):
+            y = g[column].to_numpy(float)
+            ax.plot(
+                g.time_s, transform(y) if transform else y, color=_colour(config, i), label=NAMES.get(config, config)
+            )
+        if column == "tyre_load_min_n":
+            ax.axhline(0.0, color="k", lw=0.8, ls=":")
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+        if k >= 4:
+            ax.set_xlabel("time [s]", fontsize=8)
+        if k == 0:
+            ax.legend(fontsize=7)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _caption(
+        fig,
+        f"Manoeuvre {manoeuvre!r} ({kind.replace('_', ' ')}): the best compromise against the ACS; "
+        "tyre load below zero (dotted) means a wheel lifts.",
+    )
+    return fig

@@ -75,6 +75,10 @@ def report_figures(data) -> list[tuple[str, Figure]]:
             figures.roll_moment_figure(t["roll_moment"], campaign.base.limit_roll_angle, float(acs["M_roll_limit"])),
         )
     )
+    histories = t["manoeuvres"]
+    if len(histories):
+        for k, name in enumerate(dict.fromkeys(histories.manoeuvre)):
+            out.append((f"{n + 5 + k:02d}-manoeuvre-{name}", figures.manoeuvre_figure(histories, name)))
     return out
 
 

@@ -131,6 +131,38 @@ def _roll_moments(models: dict[str, LinearModel], limit: float) -> pd.DataFrame:
     return pd.concat(rows, ignore_index=True)
 
 
+def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> pd.DataFrame:
+    """Time histories of every campaign manoeuvre for the ACS and the compromise (every 5th sample)."""
+    from model.transient import simulate
+
+    frames = []
+    for name, solver, manoeuvre in ctx.manoeuvres:
+        for config in ("acs", "compromise"):
+            if config not in models:
+                continue
+            r = simulate(models[config], manoeuvre, ctx.transient_comfort, solver=solver)
+            keep = slice(None, None, 5)
+            frame = pd.DataFrame(
+                {
+                    "manoeuvre": name,
+                    "kind": manoeuvre.kind,
+                    "configuration": config,
+                    "time_s": r.time[keep],
+                    "deceleration": r.inputs.deceleration[keep],
+                    "lateral_acceleration": r.inputs.lateral[keep],
+                    "pitch_rad": r.displacement[keep, 1],
+                    "roll_rad": r.displacement[keep, 2],
+                    "tyre_load_min_n": r.tyre_load[keep].min(axis=1),
+                }
+            )
+            for corner, column in zip(("fl", "fr", "rl", "rr"), r.travel.T, strict=True):
+                frame[f"travel_{corner}_m"] = column[keep]
+            for channel, values in r.patient.items():
+                frame[f"{channel}_m_s2"] = values[keep]
+            frames.append(frame)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
 def compute_report_data(directory: str | Path) -> ReportData:
     """Load a run and compute every table its report shows."""
     run = load_run(directory)
@@ -186,5 +218,6 @@ def compute_report_data(directory: str | Path) -> ReportData:
     tables["spectra"], tables["mode_energy"] = _spectra(ctx, models)
     tables["hydraulic_forces"] = _forces(ctx, models)
     tables["roll_moment"] = _roll_moments(models, campaign.base.limit_roll_angle)
+    tables["manoeuvres"] = _histories(ctx, models)
     tables["references"] = refs.reset_index()
     return ReportData(run, campaign, tables)

@@ -72,6 +72,24 @@ BAD = [
     (GOOD.replace('[[objectives]]\nindex = "R_I"\n', ""), ["[objectives]", "at least one objective"]),
     (GOOD.replace("[output]", "[fixed]\nZ_A = 1e8\n[output]"), ["[fixed.Z_A]", "also a design variable"]),
     ("this is = not toml [", ["not valid TOML"]),
+    (
+        GOOD.replace("[output]", '[[manoeuvres]]\nname = "stop"\nkind = "skid"\n[output]'),
+        ["[manoeuvres.1.kind]", "'skid'", "'braking'"],
+    ),
+    (
+        GOOD.replace("[output]", '[[manoeuvres]]\nname = "stop"\nkind = "braking"\npeak_deceleration = -2.0\n[output]'),
+        ["[manoeuvres.1] (braking)", "Braking.peak_deceleration = -2 m/s^2"],
+    ),
+    (
+        GOOD.replace("[output]", '[[manoeuvres]]\nname = "stop"\nkind = "braking"\ngrip = 1.0\n[output]'),
+        ["[manoeuvres.1] (braking)", "no parameter 'grip'"],
+    ),
+    (GOOD.replace("[output]", '[[manoeuvres]]\nname = "Stop!"\nkind = "braking"\n[output]'), ["[manoeuvres.1.name]"]),
+    (
+        GOOD.replace("[output]", '[[manoeuvres]]\nname = "s"\nkind = "bump"\nsolver = "euler"\n[output]'),
+        ["[manoeuvres.1.solver]", "'nonlinear'"],
+    ),
+    (GOOD.replace('index = "R_I"', 'index = "stop.pitch_peak"'), ["[objectives.1.index]", "'stop.pitch_peak'"]),
 ]
 
 
@@ -106,3 +124,18 @@ def test_cli_rejects_an_unreadable_file(tmp_path):
         check=False,
     )
     assert run.returncode == 2 and "missing.toml: cannot be read" in run.stderr
+
+
+def test_manoeuvre_metrics_become_outputs():
+    text = GOOD.replace(
+        "[output]",
+        '[[manoeuvres]]\nname = "stop"\nkind = "braking"\n[[manoeuvres]]\nname = "dlc"\n'
+        'kind = "double_lane_change"\n[output]',
+    ).replace('index = "R_I"', 'index = "stop.pitch_peak"')
+    c = parse_campaign(text, "m.toml")
+    assert c.objectives == ("stop.pitch_peak",)
+    from study.design import output_units
+
+    units = output_units(c.base.comfort_point(), c.base.manoeuvre_objects())
+    assert units["stop.pitch_peak"] == "rad" and units["stop.pelvis_vertical_vdv"] == "m/s^1.75"
+    assert "dlc.roll_peak" in units and "dlc.roll_steady" not in units

@@ -106,6 +106,31 @@ def test_report_command_rebuilds_from_the_saved_run(nsga2_run):
     check_report(nsga2_run, 9)
 
 
+def test_manoeuvre_campaign_reports_its_time_histories(tmp_path):
+    from .conftest import TINY
+
+    text = TINY.format(
+        population=8, generations=1, out=(tmp_path / "run").as_posix(), cache=(tmp_path / "c").as_posix()
+    )
+    text = text.replace(
+        "[algorithm]",
+        '[[manoeuvres]]\nname = "stop"\nkind = "braking"\nduration = 4.0\n\n'
+        '[[manoeuvres]]\nname = "bump"\nkind = "bump"\nsolver = "nonlinear"\nheight = 0.02\n'
+        "duration = 2.0\n\n[algorithm]",
+    )
+    text = text.replace('index = "D_pitch"', 'index = "stop.pitch_peak"')
+    path = tmp_path / "m.toml"
+    path.write_text(text)
+    run_cli("run", path, report=True)
+    run = load_run(tmp_path / "run")
+    assert run.evaluations["stop.pitch_peak"].between(0.005, 0.2).all()
+    assert run.evaluations["bump.pelvis_vertical_vdv"].gt(0).all()
+    pngs = check_report(tmp_path / "run", 11)
+    assert any("manoeuvre-stop" in p.stem for p in pngs) and any("manoeuvre-bump" in p.stem for p in pngs)
+    histories = pd.read_csv(tmp_path / "run" / "report" / "data" / "manoeuvres.csv")
+    assert set(histories.configuration) == {"acs", "compromise"} and set(histories.manoeuvre) == {"stop", "bump"}
+
+
 def test_report_command_rejects_a_non_run(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "study", "report", str(tmp_path)], capture_output=True, text=True, check=False

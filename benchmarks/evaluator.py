@@ -9,10 +9,11 @@ checked to agree before timing. Run: ``python benchmarks/evaluator.py`` (needs t
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 from scipy.integrate import simpson
+
+from _timing import best_time
 
 from model import Evaluator, FrequencyGrid, RoadInput, modal_decomposition
 from model.constants import N_DOF
@@ -58,15 +59,6 @@ def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[st
         out[f"D_{mode.label}"] = simpson(np.einsum("fs,fs->f", e, src.psd), x=f)
         out[f"f_{mode.label}"] = mode.frequency_hz
     return {k: float(val) for k, val in out.items()}
-
-
-def best_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main() -> None:

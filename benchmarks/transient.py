@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import study  # noqa: F401  (first: one BLAS thread per process)
 
-import time
+
+from _timing import best_time
 
 from model import Evaluator
 from model.manoeuvres import Braking, Bump, DoubleLaneChange, SteadySteer, StepSteer
@@ -19,27 +20,18 @@ from model.paper import configuration
 from model.transient import simulate_linear, simulate_nonlinear, transient_metrics
 
 
-def best(fn, repeat: int = 30) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
-
-
 def main() -> None:
     model = configuration("apr_ihps_optimized")
     evaluator = Evaluator()
-    t_road = best(lambda: evaluator(model))
+    t_road = best_time(lambda: evaluator(model), 30)
     print(f"random-road evaluation: {t_road * 1e3:.2f} ms")
     worst = 0.0
     for manoeuvre in (Braking(), SteadySteer(), StepSteer(), DoubleLaneChange(), Bump()):
-        t = best(lambda m=manoeuvre: transient_metrics(simulate_linear(model, m)))
+        t = best_time(lambda m=manoeuvre: transient_metrics(simulate_linear(model, m)), 30)
         steps = manoeuvre.inputs(model.vehicle.wheelbase).time.size
         worst = max(worst, t / t_road)
         print(f"{manoeuvre.kind:20s} linear: {t * 1e3:6.2f} ms for {steps} steps ({t / t_road:.2f} x random road)")
-    t_nl = best(lambda: transient_metrics(simulate_nonlinear(model, Braking())), repeat=2)
+    t_nl = best_time(lambda: transient_metrics(simulate_nonlinear(model, Braking())), 2)
     print(f"braking, nonlinear gas law (solve_ivp): {t_nl * 1e3:.0f} ms ({t_nl / t_road:.0f} x random road)")
     print(f"worst linear manoeuvre evaluation / random-road evaluation: {worst:.2f}x")
 

@@ -208,44 +208,45 @@ def convergence_figure(history: pd.DataFrame) -> Figure:
     return fig
 
 
-def acceleration_psd_figure(spectra: pd.DataFrame) -> Figure:
-    """Fig. 4: bounce, pitch and roll acceleration PSDs."""
+def _stacked_spectra(spectra: pd.DataFrame, panels: list[tuple[str, str]], caption: str) -> Figure:
+    """One semilog panel per ``(column, y label)``, a line per configuration."""
     fig = Figure(figsize=(7.5, 8))
-    for k, (col, label) in enumerate(
-        (
-            ("bounce_acc_psd", "bounce [(m/s²)²/Hz]"),
-            ("pitch_acc_psd", "pitch [(rad/s²)²/Hz]"),
-            ("roll_acc_psd", "roll [(rad/s²)²/Hz]"),
-        )
-    ):
-        ax = fig.add_subplot(3, 1, k + 1)
+    for k, (column, label) in enumerate(panels):
+        ax = fig.add_subplot(len(panels), 1, k + 1)
         for i, (name, g) in enumerate(spectra.groupby("configuration", sort=False)):
-            ax.semilogx(g.frequency_hz, g[col], label=NAMES.get(name, name), color=_colour(name, i))
+            ax.semilogx(g.frequency_hz, g[column], label=NAMES.get(name, name), color=_colour(name, i))
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if k == 0:
             ax.legend(fontsize=7)
     ax.set_xlabel("frequency [Hz]", fontsize=8)
     fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _caption(fig, "Fig. 4 (paper): acceleration PSDs of the body (bounce, pitch, roll) on the campaign's road.")
+    _caption(fig, caption)
     return fig
+
+
+def acceleration_psd_figure(spectra: pd.DataFrame) -> Figure:
+    """Fig. 4: bounce, pitch and roll acceleration PSDs."""
+    panels = [
+        ("bounce_acc_psd", "bounce [(m/s²)²/Hz]"),
+        ("pitch_acc_psd", "pitch [(rad/s²)²/Hz]"),
+        ("roll_acc_psd", "roll [(rad/s²)²/Hz]"),
+    ]
+    return _stacked_spectra(
+        spectra, panels, "Fig. 4 (paper): acceleration PSDs of the body (bounce, pitch, roll) on the campaign's road."
+    )
 
 
 def mesd_spectra_figure(spectra: pd.DataFrame) -> Figure:
     """Fig. 5: MESD spectra of the body modes."""
-    fig = Figure(figsize=(7.5, 8))
-    for k, mode in enumerate(("body_bounce", "body_pitch", "body_roll")):
-        ax = fig.add_subplot(3, 1, k + 1)
-        for i, (name, g) in enumerate(spectra.groupby("configuration", sort=False)):
-            ax.semilogx(g.frequency_hz, g[f"mesd_{mode}"], label=NAMES.get(name, name), color=_colour(name, i))
-        ax.set_ylabel(f"{mode.replace('_', ' ')} MESD [J/Hz]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        if k == 0:
-            ax.legend(fontsize=7)
-    ax.set_xlabel("frequency [Hz]", fontsize=8)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _caption(fig, "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes.")
-    return fig
+    panels = [
+        (f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in ("body_bounce", "body_pitch", "body_roll")
+    ]
+    return _stacked_spectra(
+        spectra,
+        panels,
+        "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes.",
+    )
 
 
 def mode_energy_figure(energy: pd.DataFrame) -> Figure:

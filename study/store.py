@@ -80,21 +80,13 @@ class ResultStore:
         pos = 0
         while pos + HEADER.size <= len(data):
             magic, length, crc = HEADER.unpack_from(data, pos)
-            if magic != MAGIC:
-                self.damaged += 1
-                nxt = data.find(MAGIC, pos + 1)
-                if nxt < 0:
-                    return
-                pos = nxt
-                continue
             start, end = pos + HEADER.size, pos + HEADER.size + length
             payload = data[start:end]
-            if len(payload) < length or zlib.crc32(payload) != crc or length < fixed + 2:
-                self.damaged += 1
-                nxt = data.find(MAGIC, pos + 1)
-                if nxt < 0:
+            if magic != MAGIC or len(payload) < length or zlib.crc32(payload) != crc or length < fixed + 2:
+                self.damaged += 1  # skip to the next record marker
+                pos = data.find(MAGIC, pos + 1)
+                if pos < 0:
                     return
-                pos = nxt
                 continue
             x = payload[: 8 * self.n_var]
             values = np.frombuffer(payload, dtype="<f8", count=n_out, offset=8 * self.n_var).copy()

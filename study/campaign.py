@@ -10,11 +10,11 @@ import math
 import os
 import re
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from model import ParameterError
+from model import ParameterError, Vehicle
 from model.manoeuvres import MANOEUVRES, manoeuvre_from_dict
 from model.paper import CONFIGURATIONS, ORIGINAL_READINGS
 from model.road import COHERENCE_MODELS, ISO8608_CLASSES
@@ -163,6 +163,7 @@ def _base(r: _Reader) -> BaseConfig:
         grid=r.get("grid", dict, {}),
         lateral_acceleration=r.get("lateral_acceleration", float, defaults.lateral_acceleration),
         limit_roll_angle=r.get("limit_roll_angle", float, defaults.limit_roll_angle),
+        vehicle=r.get("vehicle", dict, {}),
     )
     r.done()
     if base.suspension == "apr_ihps" and base.start == "acs":
@@ -172,7 +173,16 @@ def _base(r: _Reader) -> BaseConfig:
         )
     if base.suspension == "acs" and base.start != "acs":
         raise r.fail("start", f"= {base.start!r} is not an ACS; an 'acs' study starts from 'acs'")
-    for key, build in (("speed_kmh", base.road), ("comfort", base.comfort_point), ("grid", base.frequency_grid)):
+    known = {f.name for f in fields(Vehicle)}
+    unknown = sorted(set(base.vehicle) - known)
+    if unknown:
+        raise r.fail("vehicle", f"has no parameter {unknown[0]!r}; allowed: {', '.join(sorted(known))}")
+    for key, build in (
+        ("speed_kmh", base.road),
+        ("comfort", base.comfort_point),
+        ("grid", base.frequency_grid),
+        ("vehicle", base.vehicle_parameters),
+    ):
         try:
             build()
         except (ParameterError, TypeError) as error:

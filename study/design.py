@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from model import MODEL_VERSION, ComfortPoint, Evaluator, FrequencyGrid, RoadInput
+from model import MODEL_VERSION, ComfortPoint, Evaluator, FrequencyGrid, RoadInput, Vehicle
 from model.hydraulics import cylinder_from_areas
 from model.indexes import INDEX_UNITS
 from model.manoeuvres import Manoeuvre, manoeuvre_from_dict
@@ -91,6 +91,20 @@ class BaseConfig:
     limit_roll_angle: float = 0.0436
     fixed: dict[str, float] = field(default_factory=dict)
     manoeuvres: tuple[dict[str, Any], ...] = ()
+    vehicle: dict[str, float] = field(default_factory=dict)
+
+    def vehicle_parameters(self) -> Vehicle:
+        """Appendix 2's vehicle with the ``[base] vehicle`` overrides (field names of :class:`model.Vehicle`)."""
+        return Vehicle(**self.vehicle)
+
+    def paper_model(self, name: str) -> LinearModel:
+        """One of the paper's configurations on this base's vehicle and conventions."""
+        return configuration(
+            name,
+            vehicle=self.vehicle_parameters(),
+            arb_convention=self.arb_convention,
+            original_reading=self.original_reading,
+        )
 
     def manoeuvre_objects(self) -> list[tuple[str, str, Manoeuvre]]:
         """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry."""
@@ -120,7 +134,7 @@ class BaseConfig:
         return FrequencyGrid(**self.grid)
 
     def start_model(self) -> LinearModel:
-        return configuration(self.start, arb_convention=self.arb_convention, original_reading=self.original_reading)
+        return self.paper_model(self.start)
 
 
 class DesignContext:
@@ -138,7 +152,7 @@ class DesignContext:
             raise ValueError(f"variables {sorted(overlap)} are both fixed and designed")
         self.base = base
         self.variables = tuple(variables)
-        self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point())
+        self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point(), base.vehicle_parameters())
         self.manoeuvres = base.manoeuvre_objects()
         self.transient_comfort = base.transient_comfort()
         self.outputs = output_units(self.evaluator.comfort, self.manoeuvres)
@@ -223,6 +237,4 @@ class DesignContext:
 
     def reference(self, name: str) -> dict[str, float]:
         """Outputs of one of the paper's configurations under this base (road, grid, comfort, statics)."""
-        return self._outputs(
-            configuration(name, arb_convention=self.base.arb_convention, original_reading=self.base.original_reading)
-        )
+        return self._outputs(self.base.paper_model(name))

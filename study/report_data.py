@@ -18,7 +18,6 @@ import pandas as pd
 from model.hydraulics import corner_forces
 from model.indexes import Evaluator
 from model.modal import MODE_LABELS
-from model.paper import configuration
 from model.response import direct_response
 from model.statics import arb_roll_moment, prihps_roll_moment
 from model.system import LinearModel
@@ -206,12 +205,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
     for _, row in selected.iterrows():
         radar.append({"design": row["label"]} | {i: row[i] for i in RADAR_INDEXES})
     tables["radar"] = pd.DataFrame(radar)
-    models = {
-        name: configuration(
-            name, arb_convention=campaign.base.arb_convention, original_reading=campaign.base.original_reading
-        )
-        for name in PAPER_DESIGNS
-    }
+    models = {name: campaign.base.paper_model(name) for name in PAPER_DESIGNS}
     if len(selected):
         compromise = selected.iloc[0]
         models["compromise"] = ctx.model(np.array([compromise[v] for v in campaign.variable_names], dtype=float))

@@ -90,6 +90,14 @@ BAD = [
         ["[manoeuvres.1.solver]", "'nonlinear'"],
     ),
     (GOOD.replace('index = "R_I"', 'index = "stop.pitch_peak"'), ["[objectives.1.index]", "'stop.pitch_peak'"]),
+    (
+        GOOD.replace("[base]", "[base]\nvehicle = { mass = 3.0 }"),
+        ["[base.vehicle]", "no parameter 'mass'", "sprung_mass"],
+    ),
+    (
+        GOOD.replace("[base]", "[base]\nvehicle = { sprung_mass = -3.0 }"),
+        ["[base.vehicle]", "Vehicle.sprung_mass = -3 kg"],
+    ),
 ]
 
 
@@ -139,3 +147,12 @@ def test_manoeuvre_metrics_become_outputs():
     units = output_units(c.base.comfort_point(), c.base.manoeuvre_objects())
     assert units["stop.pitch_peak"] == "rad" and units["stop.pelvis_vertical_vdv"] == "m/s^1.75"
     assert "dlc.roll_peak" in units and "dlc.roll_steady" not in units
+
+
+def test_vehicle_overrides_reach_the_model():
+    from study.design import DesignContext
+
+    c = parse_campaign(GOOD.replace("[base]", "[base]\nvehicle = { sprung_mass = 3800.0, cg_height = 1.2 }"), "v.toml")
+    ctx = DesignContext(c.base, c.variable_names)
+    assert ctx.model([3e8]).vehicle.sprung_mass == 3800.0
+    assert ctx.base.paper_model("acs").vehicle.cg_height == 1.2

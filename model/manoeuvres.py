@@ -86,6 +86,7 @@ class Manoeuvre(ParameterSet):
             )
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:  # pragma: no cover - overridden
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         raise NotImplementedError
 
 
@@ -110,6 +111,7 @@ class Braking(Manoeuvre):
             )
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         t = _grid(self.duration, self.time_step)
         on = _ramp(t, self.start, self.ramp_time)
         off = _ramp(t, self.start + self.ramp_time + self.hold_time, self.ramp_time)
@@ -137,6 +139,7 @@ class SteadySteer(Manoeuvre):
             raise ParameterError(f"SteadySteer: duration = {self.duration:g} s leaves less than 1 s after the ramp")
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         t = _grid(self.duration, self.time_step)
         a_y = self.lateral_acceleration * _ramp(t, self.start, self.ramp_time)
         end = self.start + self.ramp_time
@@ -162,6 +165,7 @@ class StepSteer(Manoeuvre):
             raise ParameterError(f"StepSteer: duration = {self.duration:g} s leaves less than 1 s after the rise")
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         t = _grid(self.duration, self.time_step)
         a_y = self.lateral_acceleration * _ramp(t, self.start, self.rise_time)
         end = self.start + self.rise_time
@@ -194,6 +198,7 @@ class DoubleLaneChange(Manoeuvre):
         self._check_grid()
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         v = self.speed_kmh / 3.6
         t = _grid(self.duration, self.time_step)
         x = v * t
@@ -247,6 +252,7 @@ class Bump(Manoeuvre):
         return self.height * z
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
+        """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
         v = self.speed_kmh / 3.6
         t = _grid(self.duration, self.time_step)
         front = self.profile(v * (t - self.start))

@@ -57,6 +57,7 @@ class Bound:
     factor: float = 1.0
 
     def resolve(self, index: str, references: dict[str, dict[str, float]]) -> float:
+        """The bound's value for ``index`` given the reference configurations' outputs."""
         if self.relative_to is None:
             return float(self.value)  # type: ignore[arg-type]
         return self.factor * references[self.relative_to][index]
@@ -98,6 +99,7 @@ class Campaign:
         return tuple(v.name for v in self.variables)
 
     def references_needed(self) -> set[str]:
+        """Paper configurations to evaluate under the base: the ACS, and any a bound refers to."""
         names = {"acs"}
         for c in self.constraints:
             for b in (c.upper, c.lower):

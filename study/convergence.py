@@ -57,6 +57,7 @@ def band_table(name: str = "acs") -> pd.DataFrame:
 
 
 def main(name: str) -> int:
+    """Print both tables for configuration ``name``; returns the exit status."""
     with pd.option_context("display.width", 200, "display.float_format", lambda v: f"{v:.4g}"):
         print(f"{name}: indexes against grid points (band 0.5-80 Hz, log spacing)")
         print(grid_table(name).to_string(index=False))

@@ -121,6 +121,7 @@ class BaseConfig:
         return point if point.kind == "stretcher" else ComfortPoint(kind="stretcher")
 
     def road(self) -> RoadInput:
+        """The campaign's road input."""
         speed = self.speed_kmh / 3.6
         kw = {"speed": speed, "waviness": self.waviness, "coherence": self.coherence}
         if self.roughness is not None:
@@ -128,12 +129,15 @@ class BaseConfig:
         return RoadInput.iso_class(self.road_class or "B", **kw)
 
     def comfort_point(self) -> ComfortPoint:
+        """The comfort point that defines R_I."""
         return ComfortPoint(**self.comfort)
 
     def frequency_grid(self) -> FrequencyGrid:
+        """The analysis band and grid."""
         return FrequencyGrid(**self.grid)
 
     def start_model(self) -> LinearModel:
+        """The paper configuration the designs start from."""
         return self.paper_model(self.start)
 
 

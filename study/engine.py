@@ -303,6 +303,7 @@ class Run:
 
     # ----- results ------------------------------------------------------------------------------------
     def evaluations_frame(self) -> pd.DataFrame:
+        """Every evaluation so far: generation, design, outputs, constraint values, feasible, error."""
         c = self.campaign
         gen = np.array([r[0] for r in self.rows], dtype=int)
         xs = np.array([r[1] for r in self.rows]).reshape(len(self.rows), len(c.variables))
@@ -337,6 +338,7 @@ class Run:
         return out.reset_index(drop=True)
 
     def finish(self, *, report: bool = True) -> None:
+        """Write the results (evaluations, Pareto front, references, manifest) and, unless told not to, the report."""
         evaluations = self.evaluations_frame()
         write_csv(self.directory / "evaluations.csv", evaluations)
         write_csv(self.directory / "pareto.csv", self.pareto_frame(evaluations))
@@ -381,6 +383,7 @@ class Run:
         write_text(self.directory / "manifest.json", json.dumps(manifest, indent=2))
 
     def log(self, line: str) -> None:
+        """Append a time-stamped line to ``run.log``."""
         stamp = _now()
         with open(self.log_path, "a", encoding="utf-8") as handle:
             handle.write(f"{stamp} {line}\n")

@@ -29,6 +29,7 @@ class Progress:
         )
 
     def update(self, run) -> None:
+        """Show the state after the run's latest generation."""
         if self.tty:
             width = 40
             filled = int(width * run.generation / max(run.total_steps, 1))
@@ -38,6 +39,7 @@ class Progress:
         self.stream.flush()
 
     def finish(self, run) -> None:
+        """Report the run's totals."""
         if self.tty:
             self.stream.write("\n")
         self.stream.write(

@@ -65,6 +65,7 @@ class ReportData:
         self.run, self.campaign, self.tables = run, campaign, tables
 
     def save(self, directory: Path) -> None:
+        """Write every table to ``directory/<name>.csv`` atomically."""
         from .atomic import write_csv
 
         for name, frame in self.tables.items():

@@ -51,6 +51,7 @@ def _convention(name: str, arb: str, reading: str) -> str:
 
 
 def mode_rows(models: dict[str, object]) -> pd.DataFrame:
+    """``modes.csv``: configuration, mode, undamped frequency and damping ratio of every mode."""
     rows = []
     for name, model in models.items():
         modal = modal_decomposition(model.state_space()[0])  # type: ignore[attr-defined]

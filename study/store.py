@@ -126,6 +126,7 @@ class ResultStore:
         os.fsync(self._handle.fileno())
 
     def close(self) -> None:
+        """Close this process's segment file."""
         if self._handle is not None:
             self._handle.close()
             self._handle = None

@@ -65,7 +65,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_campaign_out: bool) -> int:
-    from .campaign import load_campaign
+    from .campaign import CampaignError, load_campaign
     from .engine import Run, execute
     from .parallel import Executor
     from .progress import Progress
@@ -73,11 +73,11 @@ def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_camp
     campaigns = [load_campaign(p) for p in paths]
     names = [c.name for c in campaigns]
     if len(set(names)) != len(names):
-        raise ValueError(f"{paths}: campaign names must differ within a batch; got {names}")
+        raise CampaignError(f"{', '.join(map(str, paths))}: [campaign.name] must differ within a batch; got {names}")
     first = campaigns[0]
     n_jobs = args.n_jobs or max(c.n_jobs for c in campaigns)
     if n_jobs < 1:
-        raise ValueError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
+        raise CampaignError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
     backend = args.backend or first.backend
     scheduler = args.scheduler or first.scheduler
     dirs = []
@@ -86,13 +86,20 @@ def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_camp
             dirs.append(c.output)
         else:
             dirs.append(out / c.name if per_campaign_out else out)
-    caches: dict = {}
-    runs = [Run(c, d, resume=args.resume, caches=caches) for c, d in zip(campaigns, dirs, strict=True)]
-    progress = Progress(tty=False if args.no_progress else None)
-    with Executor(n_jobs, backend, scheduler, first.chunks_per_worker) as executor:
+    executor = Executor(n_jobs, backend, scheduler, first.chunks_per_worker)
+    try:
+        executor.__enter__()
+    except (OSError, TimeoutError) as error:
+        raise CampaignError(f"--scheduler {scheduler}: cannot reach the dask scheduler: {error}") from None
+    try:
+        caches: dict = {}
+        runs = [Run(c, d, resume=args.resume, caches=caches) for c, d in zip(campaigns, dirs, strict=True)]
+        progress = Progress(tty=False if args.no_progress else None)
         execute(runs, executor, progress, report=not args.no_report)
-    for cache in caches.values():
-        cache.close()
+        for cache in caches.values():
+            cache.close()
+    finally:
+        executor.__exit__(None, None, None)
     return 0
 
 

@@ -96,7 +96,7 @@ class Executor:
                 )
                 client = self._stack.enter_context(Client(cluster))
             else:
-                client = self._stack.enter_context(Client(self.scheduler))
+                client = self._stack.enter_context(Client(self.scheduler, timeout="10s"))
             self.workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_jobs)
             self._stack.enter_context(parallel_config(backend="dask"))
             self._parallel = self._stack.enter_context(Parallel(n_jobs=-1))

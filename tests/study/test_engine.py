@@ -267,3 +267,21 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
     line = plain.getvalue()
     assert line.endswith("\n") and "generation 2/4" in line and "cache hits 3" in line and "feasible 50%" in line
     assert "hypervolume 1.25" in line and "ETA" in line
+
+
+def test_batch_rejects_campaigns_with_the_same_name(tiny_campaign, tmp_path):
+    a = tiny_campaign(generations=1, name="a.toml")
+    b = tmp_path / "b.toml"
+    b.write_text(a.read_text())
+    proc = run_cli("batch", a, b, "--out", tmp_path / "batch", check=False)
+    assert proc.returncode == 2 and "[campaign.name] must differ" in proc.stderr
+    assert not (tmp_path / "batch").exists()
+
+
+def test_unreachable_dask_scheduler_is_reported(tiny_campaign, tmp_path):
+    path = tiny_campaign(generations=1)
+    proc = run_cli(
+        "run", path, "--out", tmp_path / "d", "--backend", "dask", "--scheduler", "tcp://127.0.0.1:9", check=False
+    )
+    assert proc.returncode == 2 and "cannot reach the dask scheduler" in proc.stderr
+    assert not (tmp_path / "d").exists()

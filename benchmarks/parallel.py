@@ -28,7 +28,7 @@ def timed_run(campaign, n_jobs: int, backend: str = "loky") -> tuple[float, floa
         start = time.perf_counter()
         run = Run(campaign, Path(tmp) / "run", resume=False, caches={})
         with Executor(n_jobs, backend, "local", campaign.chunks_per_worker) as executor:
-            execute([run], executor)
+            execute([run], executor, report=False)
         elapsed = time.perf_counter() - start
         assert run.computed == campaign.population * campaign.generations
         steps = [h["elapsed_s"] for h in run.history]

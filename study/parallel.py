@@ -17,6 +17,7 @@ from .design import BaseConfig, DesignContext
 __all__ = ["Executor", "Task", "evaluate_chunk"]
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
+LOCAL_SPLIT = 4
 
 
 def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
@@ -25,6 +26,10 @@ def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
     if ctx is None:
         ctx = _CONTEXTS[key] = DesignContext(base, variables)
     return ctx
+
+
+def _warm_up() -> None:
+    """Sent to each new pool process: importing this module loads numpy, scipy and the model."""
 
 
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -104,12 +109,35 @@ class Executor:
             from joblib.externals.loky import get_reusable_executor
 
             self._pool = get_reusable_executor(max_workers=self.n_jobs - 1, reuse=False)
+            for _ in range(self.n_jobs - 1):  # start the workers' imports while the runs are set up
+                self._pool.submit(_warm_up)
             self._stack.callback(self._pool.shutdown, wait=True)
             self._parallel = self._pool
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._stack.close()
+
+    def _shared_run(self, chunks: list[tuple]) -> list[tuple[np.ndarray, list[str]]]:
+        """Work sharing: the pool takes chunks from the front (two in flight per worker), this process from
+        the back, until they meet; results keep the chunks' order."""
+        results: list = [None] * len(chunks)
+        pending: dict = {}
+        front, back = 0, len(chunks) - 1
+        in_flight = 2 * (self.n_jobs - 1)
+        while front <= back:
+            while len(pending) < in_flight and front <= back:
+                pending[self._pool.submit(evaluate_chunk, *chunks[front])] = front
+                front += 1
+            if front > back:
+                break
+            results[back] = evaluate_chunk(*chunks[back])
+            back -= 1
+            for future in [f for f in pending if f.done()]:
+                results[pending.pop(future)] = future.result()
+        for future, index in pending.items():
+            results[index] = future.result()
+        return results
 
     def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
         """Evaluate every task; results in task order. Tasks are split into chunks across the workers."""
@@ -118,7 +146,8 @@ class Executor:
         if self._parallel is None or not any(len(t.xs) for t in tasks):
             return [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
         total = sum(len(t.xs) for t in tasks)
-        n_chunks = max(1, self.workers * self.chunks_per_worker)
+        # with loky the parent shares the work dynamically, so smaller chunks balance better
+        n_chunks = max(1, self.workers * self.chunks_per_worker * (LOCAL_SPLIT if self.local_share else 1))
         chunks, owners = [], []
         for i, t in enumerate(tasks):
             if not len(t.xs):
@@ -128,10 +157,7 @@ class Executor:
                 chunks.append((t.base, t.variables, part))
                 owners.append(i)
         if self.local_share:
-            n_local = max(1, len(chunks) // self.workers) if len(chunks) > 1 else 0
-            futures = [self._pool.submit(evaluate_chunk, *c) for c in chunks[: len(chunks) - n_local]]
-            local = [evaluate_chunk(*c) for c in chunks[len(chunks) - n_local :]]
-            results = [f.result() for f in futures] + local
+            results = self._shared_run(chunks)
         else:
             results = list(self._parallel(delayed(evaluate_chunk)(*c) for c in chunks))
         out: list[tuple[list[np.ndarray], list[str]]] = [([], []) for _ in tasks]

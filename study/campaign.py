@@ -119,7 +119,17 @@ class _Reader:
         location = f"{self.where}.{key}" if self.where else key
         return CampaignError(f"{self.path}: [{location}] {message}")
 
-    def get(self, key: str, kinds: type | tuple[type, ...], default: Any = ..., *, allowed: tuple | None = None) -> Any:
+    def get(
+        self,
+        key: str,
+        kinds: type | tuple[type, ...],
+        default: Any = ...,
+        *,
+        allowed: tuple | None = None,
+        within: tuple[int, int] | None = None,
+    ) -> Any:
+        """The value at ``key``, checked for type, finiteness, ``allowed`` values and the closed interval
+        ``within`` (integers); ``default`` when absent (required when omitted)."""
         self.used.add(key)
         if key not in self.table:
             if default is ...:
@@ -136,6 +146,8 @@ class _Reader:
             raise self.fail(key, f"must be finite; got {value!r}")
         if allowed is not None and value not in allowed:
             raise self.fail(key, f"= {value!r} is not allowed; expected one of {', '.join(map(repr, allowed))}")
+        if within is not None and not within[0] <= value <= within[1]:
+            raise self.fail(key, f"= {value} is not allowed; expected an integer in [{within[0]}, {within[1]}]")
         return value
 
     def table_at(self, key: str, default: Any = ...) -> _Reader:
@@ -214,7 +226,7 @@ def _variables(r: _Reader, base: BaseConfig, kind: str) -> tuple[DesignVariable,
         low = v.get("low", float)
         high = v.get("high", float)
         scale = v.get("scale", str, "linear", allowed=("linear", "log"))
-        points = v.get("points", int, None)
+        points = v.get("points", int, None, within=(2, 1000))
         v.done()
         if not low < high:
             raise v.fail("low", f"= {low:g} must be below high = {high:g} {spec.unit}")
@@ -228,8 +240,6 @@ def _variables(r: _Reader, base: BaseConfig, kind: str) -> tuple[DesignVariable,
             raise v.fail("scale", "= 'log' needs a positive low bound")
         if kind == "grid" and (points is None or points < 2):
             raise v.fail("points", "is required for a grid study: an integer of at least 2")
-        if points is not None and not 2 <= points <= 1000:
-            raise v.fail("points", f"= {points} is not allowed; expected an integer in [2, 1000]")
         out.append(DesignVariable(name, low, high, scale, points))
     r.used.update(r.table)
     if kind == "grid" and len(out) > 2:
@@ -369,26 +379,16 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             raise c.fail("lower", f"= {lower.value:g} exceeds upper = {upper.value:g}")
         constraints.append(Constraint(index, upper, lower))
     alg = top.table_at("algorithm")
-    population = alg.get("population", int, 40)
-    generations = alg.get("generations", int, 20)
-    seed = alg.get("seed", int, 1)
+    population = alg.get("population", int, 40, within=(4, 100000))
+    generations = alg.get("generations", int, 20, within=(1, 100000))
+    seed = alg.get("seed", int, 1, within=(0, 2**32 - 1))
     alg.done()
-    if not 4 <= population <= 100000:
-        raise alg.fail("population", f"= {population} is not allowed; expected an integer in [4, 100000]")
-    if not 1 <= generations <= 100000:
-        raise alg.fail("generations", f"= {generations} is not allowed; expected an integer in [1, 100000]")
-    if not 0 <= seed < 2**32:
-        raise alg.fail("seed", f"= {seed} is not allowed; expected an integer in [0, 2^32)")
     ex = top.table_at("execution")
-    n_jobs = ex.get("n_jobs", int, 1)
+    n_jobs = ex.get("n_jobs", int, 1, within=(1, 1024))
     backend = ex.get("backend", str, "loky", allowed=BACKENDS)
     scheduler = ex.get("scheduler", str, "local")
-    chunks = ex.get("chunks_per_worker", int, 1)
+    chunks = ex.get("chunks_per_worker", int, 1, within=(1, 64))
     ex.done()
-    if not 1 <= n_jobs <= 1024:
-        raise ex.fail("n_jobs", f"= {n_jobs} is not allowed; expected an integer in [1, 1024]")
-    if not 1 <= chunks <= 64:
-        raise ex.fail("chunks_per_worker", f"= {chunks} is not allowed; expected an integer in [1, 64]")
     out = top.table_at("output")
     directory = out.get("directory", str, f"reports/runs/{name}")
     cache = out.get("cache", (str, bool), "reports/cache")

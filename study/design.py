@@ -57,6 +57,24 @@ VARIABLES: dict[str, Variable] = {
     "k_arb_rear": Variable("N m/rad", 0.0, 1e7, ("acs",), "rear anti-roll bar rate"),
 }
 
+# design variables that set one field of the vehicle, the accumulator or the PR-IHPS directly
+VEHICLE_FIELDS = {
+    "k_s_front": "spring_rate_front",
+    "k_s_rear": "spring_rate_rear",
+    "c_s_front": "damping_front",
+    "c_s_rear": "damping_rear",
+    "k_arb_front": "arb_rate_front",
+    "k_arb_rear": "arb_rate_rear",
+}
+ACCUMULATOR_FIELDS = {"P_p": "precharge_pressure", "V_p": "precharge_volume", "P_bar": "mean_pressure"}
+VALVE_FIELDS = {"Z_A": "accumulator_valve", "Z_H": "head_valve", "Z_R": "rod_valve"}
+
+
+def _fields_of(values: dict[str, float], mapping: dict[str, str]) -> dict[str, float]:
+    """The dataclass field changes ``{field: value}`` of the variables in ``values`` that ``mapping`` names."""
+    return {field_name: values[name] for name, field_name in mapping.items() if name in values}
+
+
 STATIC_UNITS = {"M_roll_limit": "N m", "phi_static": "rad", "phi_static_suspension": "rad", "C_a": "m^3/Pa"}
 
 
@@ -178,36 +196,14 @@ class DesignContext:
     def model(self, x: np.ndarray) -> LinearModel:
         """The model of design vector ``x`` (values of :attr:`variables`, in their units)."""
         values = dict(self.base.fixed) | dict(zip(self.variables, (float(v) for v in x), strict=True))
-        vehicle = self._vehicle
-        vehicle_changes = {
-            "spring_rate_front": values.get("k_s_front"),
-            "spring_rate_rear": values.get("k_s_rear"),
-            "damping_front": values.get("c_s_front"),
-            "damping_rear": values.get("c_s_rear"),
-            "arb_rate_front": values.get("k_arb_front"),
-            "arb_rate_rear": values.get("k_arb_rear"),
-        }
-        vehicle_changes = {k: v for k, v in vehicle_changes.items() if v is not None}
-        if vehicle_changes:
-            vehicle = vehicle.replace(**vehicle_changes)
+        vehicle = self._vehicle.replace(**_fields_of(values, VEHICLE_FIELDS))
         if self.base.suspension == "acs":
             return conventional_model(vehicle, arb_convention=self.base.arb_convention)
         p = self._prihps
-        acc = p.accumulator
-        acc_changes = {
-            "precharge_pressure": values.get("P_p"),
-            "precharge_volume": values.get("V_p"),
-            "mean_pressure": values.get("P_bar"),
-        }
-        acc_changes = {k: v for k, v in acc_changes.items() if v is not None}
-        if acc_changes:
-            acc = acc.replace(**acc_changes)
+        acc = p.accumulator.replace(**_fields_of(values, ACCUMULATOR_FIELDS))
         if "C_a" in values:
             acc = acc.with_capacity(values["C_a"])
-        changes: dict[str, Any] = {"accumulator": acc}
-        for name, attr in (("Z_A", "accumulator_valve"), ("Z_H", "head_valve"), ("Z_R", "rod_valve")):
-            if name in values:
-                changes[attr] = values[name]
+        changes: dict[str, Any] = {"accumulator": acc} | _fields_of(values, VALVE_FIELDS)
         if {"eta_f", "eta_r", "mu"} & values.keys():
             ratios = p.area_ratios
             eta_f, eta_r, mu = (values.get(k, ratios[k]) for k in ("eta_f", "eta_r", "mu"))

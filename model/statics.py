@@ -22,8 +22,7 @@ import numpy as np
 from scipy.optimize import brentq, root
 
 from .constants import N_DOF, STANDARD_GRAVITY
-from .hydraulics import PRIHPS, circuit_volume_vectors
-from .suspension import conventional_matrices
+from .hydraulics import PRIHPS, circuit_volume_vectors, linearised_matrices
 from .system import LinearModel
 from .vehicle import Vehicle
 
@@ -32,6 +31,8 @@ __all__ = [
     "arb_roll_moment",
     "body_loads",
     "capacity_for_roll_moment",
+    "gas_spring_force",
+    "gas_spring_split",
     "prihps_roll_moment",
     "steady_roll",
     "suspension_roll_moment",
@@ -170,15 +171,12 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
     x_lin = np.linalg.solve(model.stiffness + gravity, load)
     if model.prihps is None or not nonlinear:
         return _steady(vehicle, x_lin)
-    prihps = model.prihps
-    _, _, k_base = conventional_matrices(vehicle, anti_roll_bars=False)
+    k_base, g = gas_spring_split(model)
     k_base = k_base + gravity
-    g = circuit_volume_vectors(vehicle, prihps)
-    acc = prihps.accumulator
+    acc = model.prihps.accumulator
 
     def residual(x: np.ndarray) -> np.ndarray:
-        p = acc.gas_pressure(g @ x)
-        return k_base @ x - g.T @ (p - acc.mean_pressure) - load
+        return k_base @ x - gas_spring_force(model, g, x) - load
 
     def jacobian(x: np.ndarray) -> np.ndarray:
         drawn = g @ x
@@ -189,6 +187,29 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
     if not sol.success or not np.all(np.isfinite(sol.fun)):
         raise ValueError(f"the static roll equilibrium did not converge: {sol.message}")
     return _steady(vehicle, sol.x)
+
+
+def gas_spring_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray]:
+    """The model's stiffness without the accumulators' linearised term, and the circuit volume vectors.
+
+    Returns
+    -------
+    k_base : numpy.ndarray, shape (7, 7); ``model.stiffness`` less ``K_PR`` (all of it for an ACS)
+    g : numpy.ndarray, shape (4, 7), m^3 per coordinate; shape (0, 7) for an ACS
+    """
+    if model.prihps is None:
+        return model.stiffness, np.zeros((0, N_DOF))
+    k_lin = linearised_matrices(model.vehicle, model.prihps)[2]
+    return model.stiffness - k_lin, circuit_volume_vectors(model.vehicle, model.prihps)
+
+
+def gas_spring_force(model: LinearModel, g: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Generalised force of the accumulators' gas law at displacement ``x`` (shape (7,)), N and N m:
+    ``sum_c (P_c(g_c x) - Pbar) g_c``; zero for an ACS. ``g`` from :func:`gas_spring_split`."""
+    if model.prihps is None:
+        return np.zeros(N_DOF)
+    acc = model.prihps.accumulator
+    return g.T @ (acc.gas_pressure(g @ x) - acc.mean_pressure)
 
 
 def suspension_roll_moment(model: LinearModel, roll_angle: float = 0.0436) -> float:

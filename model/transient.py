@@ -21,10 +21,9 @@ from scipy.signal import bilinear, lfilter, sosfilt
 
 from .comfort import ComfortPoint
 from .constants import N_DOF
-from .hydraulics import circuit_volume_vectors, linearised_matrices
 from .iso2631 import WEIGHTINGS
 from .manoeuvres import Manoeuvre, ManoeuvreInput
-from .statics import body_loads
+from .statics import body_loads, gas_spring_force, gas_spring_split
 from .system import LinearModel
 from .vehicle import Vehicle, corner_deflection_matrix, static_tyre_load
 
@@ -180,14 +179,8 @@ def simulate_nonlinear(
     h = t[1] - t[0]
     n = N_DOF
     m_inv = np.linalg.inv(model.mass)
-    if model.prihps is not None:
-        _, _, k_lin = linearised_matrices(vehicle, model.prihps)
-        k_base = model.stiffness - k_lin + gravity
-        g = circuit_volume_vectors(vehicle, model.prihps)
-        acc_model = model.prihps.accumulator
-        p_bar = acc_model.mean_pressure
-    else:
-        k_base, g = model.stiffness + gravity, np.zeros((0, n))
+    k_base, g = gas_spring_split(model)
+    k_base = k_base + gravity
     u_ext = load + inputs.road @ model.road_input.T
 
     def forcing(time: float) -> np.ndarray:
@@ -197,10 +190,7 @@ def simulate_nonlinear(
 
     def rhs(time: float, y: np.ndarray) -> np.ndarray:
         x, v = y[:n], y[n:]
-        f = forcing(time) - k_base @ x - model.damping @ v
-        if len(g):
-            pressure = acc_model.gas_pressure(g @ x)
-            f = f + g.T @ (pressure - p_bar)
+        f = forcing(time) - k_base @ x - model.damping @ v + gas_spring_force(model, g, x)
         return np.concatenate([v, m_inv @ f])
 
     sol = solve_ivp(

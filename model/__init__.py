@@ -7,6 +7,7 @@ Pure functions of parameters (numpy and scipy only). Start from :func:`model.pap
 """
 
 from .comfort import ComfortPoint
+from .errors import AccumulatorBottomedOut, IntegrationFailed, ModelError, NoEquilibrium, UnstableSystem
 from .hydraulics import PRIHPS, Accumulator, Cylinder, Fluid, Pipe, paper_cylinders
 from .indexes import INDEX_UNITS, Evaluation, Evaluator, evaluate
 from .modal import MODE_LABELS, modal_decomposition
@@ -27,16 +28,21 @@ __all__ = [
     "MODE_LABELS",
     "PRIHPS",
     "Accumulator",
+    "AccumulatorBottomedOut",
     "ComfortPoint",
     "Cylinder",
     "Evaluation",
     "Evaluator",
     "Fluid",
     "FrequencyGrid",
+    "IntegrationFailed",
     "LinearModel",
+    "ModelError",
+    "NoEquilibrium",
     "ParameterError",
     "Pipe",
     "RoadInput",
+    "UnstableSystem",
     "Vehicle",
     "conventional_model",
     "evaluate",

@@ -23,6 +23,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .constants import N_DOF
+from .errors import UnstableSystem
 
 __all__ = ["BODY_MODES", "MODE_LABELS", "ModalDecomposition", "Mode", "modal_decomposition", "mode_table"]
 
@@ -130,7 +131,7 @@ def modal_decomposition(a: np.ndarray) -> ModalDecomposition:
         raise ValueError(f"state matrix has shape {a.shape}; expected ({2 * N_DOF}, {2 * N_DOF})")
     lam, right = np.linalg.eig(a)
     if not np.all(lam.real < 0):
-        raise ValueError(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
+        raise UnstableSystem(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
     condition = float(np.linalg.cond(right))
     left = np.linalg.inv(right)
     tol = 1e-9 * np.abs(lam)

@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import brentq, root
 
 from .constants import N_DOF, STANDARD_GRAVITY
+from .errors import NoEquilibrium
 from .hydraulics import PRIHPS, circuit_volume_vectors, linearised_matrices
 from .system import LinearModel
 from .vehicle import Vehicle
@@ -77,13 +78,13 @@ def capacity_for_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: float
 
     high = np.log(1e-7)
     if not excess(high) < 0:
-        raise ValueError(f"even C_a = 1e-7 m^3/Pa gives more than {moment:g} N m at {roll_angle:g} rad")
+        raise NoEquilibrium(f"even C_a = 1e-7 m^3/Pa gives more than {moment:g} N m at {roll_angle:g} rad")
     # a small accumulator bottoms out (NaN) before it reaches the angle; walk up to the first that does not
     low = np.log(1e-13)
     while not excess(low) > 0:
         low += 0.25
         if low >= high:
-            raise ValueError(
+            raise NoEquilibrium(
                 f"no accumulator capacity gives {moment:g} N m at {roll_angle:g} rad without bottoming out"
             )
     return float(np.exp(brentq(excess, low, high, xtol=1e-9)))
@@ -185,7 +186,7 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
 
     sol = root(residual, x_lin, jac=jacobian, method="hybr", options={"xtol": 1e-12})
     if not sol.success or not np.all(np.isfinite(sol.fun)):
-        raise ValueError(f"the static roll equilibrium did not converge: {sol.message}")
+        raise NoEquilibrium(f"the static roll equilibrium did not converge: {sol.message}")
     return _steady(vehicle, sol.x)
 
 

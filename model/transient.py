@@ -21,6 +21,7 @@ from scipy.signal import bilinear, lfilter, sosfilt
 
 from .comfort import ComfortPoint
 from .constants import N_DOF
+from .errors import IntegrationFailed
 from .iso2631 import WEIGHTINGS
 from .manoeuvres import Manoeuvre, ManoeuvreInput
 from .statics import body_loads, gas_spring_force, gas_spring_split
@@ -197,7 +198,7 @@ def simulate_nonlinear(
         rhs, (t[0], t[-1]), np.zeros(2 * n), t_eval=t, method="DOP853", rtol=rtol, atol=atol, max_step=max(h, 1e-3) * 5
     )
     if not sol.success or not np.all(np.isfinite(sol.y)):
-        raise ValueError(f"the nonlinear integration failed: {sol.message or 'an accumulator bottomed out'}")
+        raise IntegrationFailed(f"the nonlinear integration failed: {sol.message or 'an accumulator bottomed out'}")
     y = sol.y.T
     acc = np.array([rhs(ti, yi)[n:] for ti, yi in zip(t, y, strict=True)])
     return _response(model, inputs, y[:, :n], y[:, n:], acc, comfort, "nonlinear")

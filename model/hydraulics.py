@@ -19,7 +19,7 @@ Two models of the same fluid system:
 
 * :func:`linearised_matrices` - added mass, damping and stiffness (eqs. 15-23) built from the chamber
   volume-change vectors ``d_k`` and the circuit vectors ``g_c = sum of d_k over the circuit``:
-  ``K = sum g g^T / (C_a + C_p)``, ``C = Z_A sum g g^T + sum (Z_k + R_p) d d^T``, ``M = I_p sum d d^T``.
+  ``K = sum g g^T / (C_a / n_ride + C_p)``, ``C = Z_A sum g g^T + sum (Z_k + R_p) d d^T``, ``M = I_p sum d d^T``.
 * :func:`added_dynamic_stiffness` - the frequency-dependent transfer-matrix model (eqs. 3-9): each circuit's
   impedance from the product of its valve, pipe and accumulator two-ports. With no pipes it equals the
   linearised model exactly; with pipes it tends to it as f -> 0.
@@ -143,22 +143,44 @@ def paper_cylinders(rod_diameter: float = 0.0306, bore: float = 0.05) -> tuple[C
 
 @dataclass(frozen=True)
 class Accumulator(ParameterSet):
-    """A gas-charged diaphragm accumulator, one per circuit.
+    """A gas-charged diaphragm accumulator, one per circuit, with two gas laws: ride and handling.
 
-    ``capacity_formula`` selects the linear capacity ``C_a``: ``"paper"`` is eq. 7's
-    ``P_p V_p / (gamma Pbar^2)``; ``"polytropic"`` is the exact linearisation ``Vbar / (gamma Pbar)`` of the
-    polytropic gas law with ``Vbar = V_p (P_p / Pbar)^(1/gamma)``. They agree for ``gamma = 1`` (the default,
-    isothermal; the paper does not state gamma, and only gamma = 1 puts Table 1's design inside the paper's
-    own C_a design range).
+    The gas is charged slowly, at ambient temperature, from the pre-charge ``(P_p, V_p)`` to the static
+    circuit pressure ``Pbar``: the mean gas volume is the isothermal ``Vbar = P_p V_p / Pbar``. About that
+    working point the gas follows a polytropic law ``P V^n = Pbar Vbar^n`` whose index depends on how fast it
+    is worked:
+
+    * ``ride_index`` (default 1.4, adiabatic nitrogen) for the random-road response and the transients, whose
+      body and wheel modes (1-18 Hz) compress the gas faster than it exchanges heat;
+    * ``handling_index`` (default 1.0, isothermal) for the quasi-static handling checks (steady turn, the
+      static roll moment), slow enough for the gas to stay at ambient temperature.
+
+    The design variable ``C_a`` (:attr:`capacity`) has one meaning: the isothermal capacity
+    ``Vbar / Pbar = P_p V_p / Pbar^2``, the paper's eq. 7 ``P_p V_p / (gamma Pbar^2)`` read at gamma = 1 (which
+    puts Table 1's design inside the paper's own C_a range). A model worked at index ``n`` sees the hydraulic
+    capacitance ``C_a / n`` (:meth:`capacitance`), the linearisation of its gas law at the working point; the
+    ride model's is eq. 7 with gamma = ``ride_index``.
     """
 
     precharge_pressure: float = quantity(0.5e6, "Pa", "gas pre-charge pressure P_p")
     precharge_volume: float = quantity(6.3e-4, "m^3", "gas volume at pre-charge V_p")
     mean_pressure: float = quantity(1.8e6, "Pa", "static (mean) circuit pressure Pbar")
-    polytropic_index: float = quantity(
-        1.0, "1", "polytropic index gamma of the gas", low=1.0, low_inclusive=True, high=1.67
+    ride_index: float = quantity(
+        1.4,
+        "1",
+        "polytropic index of the gas in the ride model (random road, transients)",
+        low=1.0,
+        low_inclusive=True,
+        high=1.67,
     )
-    capacity_formula: str = "paper"
+    handling_index: float = quantity(
+        1.0,
+        "1",
+        "polytropic index of the gas in the quasi-static handling model (steady roll, roll moment)",
+        low=1.0,
+        low_inclusive=True,
+        high=1.67,
+    )
 
     def _check(self) -> None:
         if self.mean_pressure < self.precharge_pressure:
@@ -166,42 +188,63 @@ class Accumulator(ParameterSet):
                 f"Accumulator.mean_pressure = {self.mean_pressure:g} Pa is not allowed; it must be at least "
                 f"precharge_pressure = {self.precharge_pressure:g} Pa (below it the diaphragm bottoms out)"
             )
-        if self.capacity_formula not in ("paper", "polytropic"):
-            raise ParameterError(
-                f"Accumulator.capacity_formula = {self.capacity_formula!r} is not allowed; "
-                "expected 'paper' or 'polytropic'"
-            )
 
     @property
     def mean_gas_volume(self) -> float:
-        """Gas volume at the mean pressure, ``V_p (P_p/Pbar)^(1/gamma)``, m^3."""
-        return self.precharge_volume * (self.precharge_pressure / self.mean_pressure) ** (1.0 / self.polytropic_index)
+        """Gas volume at the static pressure after the isothermal charge, ``Vbar = P_p V_p / Pbar``, m^3."""
+        return self.precharge_pressure * self.precharge_volume / self.mean_pressure
 
     @property
     def capacity(self) -> float:
-        """Linear hydraulic capacity ``C_a``, m^3/Pa."""
-        gamma, p_bar = self.polytropic_index, self.mean_pressure
-        if self.capacity_formula == "paper":
-            return self.precharge_pressure * self.precharge_volume / (gamma * p_bar**2)
-        return self.mean_gas_volume / (gamma * p_bar)
+        """The design variable ``C_a``: isothermal capacity ``P_p V_p / Pbar^2``, m^3/Pa."""
+        return self.mean_gas_volume / self.mean_pressure
+
+    def capacitance(self, index: float) -> float:
+        """Hydraulic capacitance ``C_a / index`` of the gas law with polytropic ``index`` at the working
+        point, m^3/Pa."""
+        return self.capacity / index
+
+    @property
+    def ride_capacitance(self) -> float:
+        """Capacitance of the ride model, ``C_a / ride_index`` (the paper's eq. 7), m^3/Pa."""
+        return self.capacitance(self.ride_index)
+
+    @property
+    def handling_capacitance(self) -> float:
+        """Capacitance of the quasi-static handling model, ``C_a / handling_index``, m^3/Pa."""
+        return self.capacitance(self.handling_index)
 
     def with_capacity(self, capacity: float) -> Accumulator:
-        """Same pressures and gas, with ``V_p`` chosen so that :attr:`capacity` equals ``capacity`` (m^3/Pa)."""
+        """Same pressures and indexes, with ``V_p`` chosen so that :attr:`capacity` equals ``capacity``
+        (m^3/Pa)."""
         if not (np.isfinite(capacity) and capacity > 0):
             raise ParameterError(f"accumulator capacity = {capacity!r} m^3/Pa is not allowed; expected > 0")
-        return self.replace(precharge_volume=self.precharge_volume * capacity / self.capacity)  # type: ignore[return-value]
+        return self.replace(precharge_volume=capacity * self.mean_pressure**2 / self.precharge_pressure)  # type: ignore[return-value]
 
-    def gas_pressure(self, volume_drawn: np.ndarray) -> np.ndarray:
-        """Gas pressure after ``volume_drawn`` m^3 of fluid left the accumulator (polytropic law), Pa.
+    def gas_pressure(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
+        """Gas pressure after ``volume_drawn`` m^3 of fluid left the accumulator, Pa:
+        ``Pbar (Vbar / (Vbar + dV))^index`` about the working point.
 
-        Where the draw exceeds the fluid the accumulator holds at the mean pressure, the diaphragm has bottomed
-        out and the circuit cavitates: the result is NaN there.
+        Parameters
+        ----------
+        volume_drawn : array_like, m^3 (negative: fluid pushed in)
+        index : float; the polytropic index, :attr:`ride_index` or :attr:`handling_index`
+
+        Returns
+        -------
+        numpy.ndarray, shape of ``volume_drawn``, Pa. Where the draw exceeds the fluid the accumulator holds at
+        the mean pressure, ``V_p - Vbar``, the diaphragm has bottomed out and the circuit cavitates: NaN there.
         """
         volume_drawn = np.asarray(volume_drawn, dtype=float)
         v_bar = self.mean_gas_volume
         fluid_held = self.precharge_volume - v_bar
-        pressure = self.mean_pressure * (v_bar / np.maximum(v_bar + volume_drawn, 1e-300)) ** self.polytropic_index
+        pressure = self.mean_pressure * (v_bar / np.maximum(v_bar + volume_drawn, 1e-300)) ** index
         return np.where(volume_drawn <= fluid_held, pressure, np.nan)
+
+    def gas_stiffness(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
+        """``-dP/dV`` of :meth:`gas_pressure`, Pa/m^3 (shape of ``volume_drawn``)."""
+        volume_drawn = np.asarray(volume_drawn, dtype=float)
+        return index * self.gas_pressure(volume_drawn, index) / (self.mean_gas_volume + volume_drawn)
 
 
 @dataclass(frozen=True)
@@ -325,7 +368,7 @@ def linearised_matrices(vehicle: Vehicle, prihps: PRIHPS) -> tuple[np.ndarray, n
     d = chamber_volume_vectors(vehicle, prihps)
     g = circuit_volume_vectors(vehicle, prihps)
     resistance, inertance, _ = prihps.pipe.lumped(prihps.fluid)
-    compliance = prihps.accumulator.capacity + prihps.pipe_capacitance()
+    compliance = prihps.accumulator.ride_capacitance + prihps.pipe_capacitance()
     branch = prihps.branch_valves() + resistance
     gg = g.T @ g
     K_add = gg / compliance
@@ -373,7 +416,7 @@ def circuit_impedance(s: np.ndarray, prihps: PRIHPS, z_first: float, z_second: f
     s = np.asarray(s, dtype=complex).ravel()
     n = s.size
     acc = prihps.accumulator
-    admittance = 1.0 / (prihps.accumulator_valve + 1.0 / (s * acc.capacity))
+    admittance = 1.0 / (prihps.accumulator_valve + 1.0 / (s * acc.ride_capacitance))
     junction = np.zeros((n, 2, 2), dtype=complex)
     junction[:, 0, 0] = junction[:, 1, 1] = 1.0
     junction[:, 1, 0] = -admittance

@@ -70,15 +70,27 @@ def configuration(
     vehicle: Vehicle | None = None,
     arb_convention: str = "paper_lever",
     original_reading: str = "adopted_ratios",
+    ride_index: float | None = None,
 ) -> LinearModel:
-    """The linear model of one of :data:`CONFIGURATIONS`."""
+    """The linear model of one of :data:`CONFIGURATIONS`.
+
+    Parameters
+    ----------
+    name : str, one of :data:`CONFIGURATIONS`
+    vehicle : Vehicle, optional; Appendix 2's by default
+    arb_convention : str; the ACS bars' convention (``model.suspension.ARB_CONVENTIONS``)
+    original_reading : str; the reading of Appendix 2's ``D_B`` (:data:`ORIGINAL_READINGS`)
+    ride_index : float, optional; the accumulators' ride polytropic index (``Accumulator.ride_index``, 1),
+        which the paper does not state; the accumulator's default when omitted
+    """
     vehicle = vehicle or Vehicle()
     if name == "acs":
         return conventional_model(vehicle, arb_convention=arb_convention)
-    if name == "apr_ihps_original":
-        return interconnected_model(vehicle, original_prihps(original_reading))
-    if name == "apr_ihps_optimized":
-        return interconnected_model(vehicle, optimized_prihps())
+    if name in ("apr_ihps_original", "apr_ihps_optimized"):
+        prihps = original_prihps(original_reading) if name == "apr_ihps_original" else optimized_prihps()
+        if ride_index is not None:
+            prihps = prihps.replace(accumulator=prihps.accumulator.replace(ride_index=ride_index))
+        return interconnected_model(vehicle, prihps)
     raise ValueError(f"unknown configuration {name!r}; expected one of {CONFIGURATIONS}")
 
 

@@ -1,10 +1,12 @@
 """Static handling: roll moments and the steady roll angle under lateral acceleration.
 
-The PR-IHPS moment is nonlinear through the gas law: a body roll ``phi`` with the wheels held draws
+Everything here is quasi-static, so the accumulators follow their *handling* gas law
+(:attr:`~model.hydraulics.Accumulator.handling_index`, default 1.0, isothermal), not the ride law of the
+linear model. The PR-IHPS moment is nonlinear through that law: a body roll ``phi`` with the wheels held draws
 ``dV_c = g_c[phi] * phi`` from circuit ``c``'s accumulator, whose pressure becomes
-``Pbar (Vbar / (Vbar + dV_c))^gamma``; the moment is ``-sum_c (P_c - Pbar) g_c[phi]``. Its slope at zero is
-the linearised roll stiffness ``sum_c g_c[phi]^2 / C_a`` when ``C_a`` is the polytropic linearisation (with the
-default gamma = 1 the paper's formula is that). The anti-roll bars' moment is linear, ``(k_ARBf + k_ARBr) phi``.
+``Pbar (Vbar / (Vbar + dV_c))^n``; the moment is ``-sum_c (P_c - Pbar) g_c[phi]``. Its slope at zero is
+the linearised handling roll stiffness ``sum_c g_c[phi]^2 n / C_a``. The anti-roll bars' moment is linear,
+``(k_ARBf + k_ARBr) phi``. Pipe capacitance is left out of the gas-law models (pipes default to none).
 
 Steady cornering (positive lateral acceleration = left turn, the body rolls left side up, ``phi > 0``): the
 body meets the moment ``m_s a_y h_r`` about the roll axis (``h_r`` = :attr:`Vehicle.roll_arm`) and the
@@ -34,6 +36,7 @@ __all__ = [
     "capacity_for_roll_moment",
     "gas_spring_force",
     "gas_spring_split",
+    "handling_stiffness",
     "prihps_roll_moment",
     "steady_roll",
     "suspension_roll_moment",
@@ -63,14 +66,14 @@ def prihps_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: np.ndarray,
     g_phi = circuit_volume_vectors(vehicle, prihps)[:, 2]  # m^3/rad, per circuit
     acc = prihps.accumulator
     if linear:
-        return np.sum(g_phi**2) / acc.capacity * phi
+        return np.sum(g_phi**2) / acc.handling_capacitance * phi
     drawn = phi[..., None] * g_phi  # (..., 4)
-    return -np.sum((acc.gas_pressure(drawn) - acc.mean_pressure) * g_phi, axis=-1)
+    return -np.sum((acc.gas_pressure(drawn, acc.handling_index) - acc.mean_pressure) * g_phi, axis=-1)
 
 
 def capacity_for_roll_moment(vehicle: Vehicle, prihps: PRIHPS, roll_angle: float, moment: float) -> float:
     """Accumulator capacity ``C_a`` at which the nonlinear PR-IHPS moment at ``roll_angle`` (rad) equals
-    ``moment`` (N m), keeping the pressures and gamma; m^3/Pa."""
+    ``moment`` (N m), keeping the pressures and the gas-law indexes; m^3/Pa."""
 
     def excess(log_c: float) -> float:
         p = prihps.replace(accumulator=prihps.accumulator.with_capacity(float(np.exp(log_c))))
@@ -154,7 +157,8 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
 
     Parameters
     ----------
-    model : LinearModel; an APR-IHPS model uses its accumulators' gas law when ``nonlinear``
+    model : LinearModel; an APR-IHPS model uses its accumulators' handling gas law, nonlinear or (when
+        ``nonlinear`` is false) linearised at the working point
     lateral_acceleration : float, m/s^2
     nonlinear : bool
 
@@ -169,20 +173,19 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
     """
     vehicle = model.vehicle
     load, gravity = body_loads(vehicle, 0.0, lateral_acceleration)
-    x_lin = np.linalg.solve(model.stiffness + gravity, load)
+    x_lin = np.linalg.solve(handling_stiffness(model) + gravity, load)
     if model.prihps is None or not nonlinear:
         return _steady(vehicle, x_lin)
     k_base, g = gas_spring_split(model)
     k_base = k_base + gravity
     acc = model.prihps.accumulator
+    index = acc.handling_index
 
     def residual(x: np.ndarray) -> np.ndarray:
-        return k_base @ x - gas_spring_force(model, g, x) - load
+        return k_base @ x - gas_spring_force(model, g, x, index) - load
 
     def jacobian(x: np.ndarray) -> np.ndarray:
-        drawn = g @ x
-        dp = -acc.polytropic_index * acc.gas_pressure(drawn) / (acc.mean_gas_volume + drawn)
-        return k_base - g.T @ (dp[:, None] * g)
+        return k_base + g.T @ (acc.gas_stiffness(g @ x, index)[:, None] * g)
 
     sol = root(residual, x_lin, jac=jacobian, method="hybr", options={"xtol": 1e-12})
     if not sol.success or not np.all(np.isfinite(sol.fun)):
@@ -195,7 +198,7 @@ def gas_spring_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    k_base : numpy.ndarray, shape (7, 7); ``model.stiffness`` less ``K_PR`` (all of it for an ACS)
+    k_base : numpy.ndarray, shape (7, 7); ``model.stiffness`` less the ride ``K_PR`` (all of it for an ACS)
     g : numpy.ndarray, shape (4, 7), m^3 per coordinate; shape (0, 7) for an ACS
     """
     if model.prihps is None:
@@ -204,13 +207,33 @@ def gas_spring_split(model: LinearModel) -> tuple[np.ndarray, np.ndarray]:
     return model.stiffness - k_lin, circuit_volume_vectors(model.vehicle, model.prihps)
 
 
-def gas_spring_force(model: LinearModel, g: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Generalised force of the accumulators' gas law at displacement ``x`` (shape (7,)), N and N m:
-    ``sum_c (P_c(g_c x) - Pbar) g_c``; zero for an ACS. ``g`` from :func:`gas_spring_split`."""
+def gas_spring_force(model: LinearModel, g: np.ndarray, x: np.ndarray, index: float) -> np.ndarray:
+    """Generalised force of the accumulators' gas law at displacement ``x``, N and N m.
+
+    Parameters
+    ----------
+    model : LinearModel
+    g : numpy.ndarray, shape (4, 7); from :func:`gas_spring_split`
+    x : numpy.ndarray, shape (7,); displacement from the static position, m and rad
+    index : float; polytropic index of the gas law (the accumulator's ``ride_index`` or ``handling_index``)
+
+    Returns
+    -------
+    numpy.ndarray, shape (7,); ``sum_c (P_c(g_c x) - Pbar) g_c``, zero for an ACS
+    """
     if model.prihps is None:
         return np.zeros(N_DOF)
     acc = model.prihps.accumulator
-    return g.T @ (acc.gas_pressure(g @ x) - acc.mean_pressure)
+    return g.T @ (acc.gas_pressure(g @ x, index) - acc.mean_pressure)
+
+
+def handling_stiffness(model: LinearModel) -> np.ndarray:
+    """The model's stiffness with the accumulators linearised by their handling gas law instead of the
+    ride law, shape (7, 7), N/m and N m/rad; ``model.stiffness`` for an ACS."""
+    k_base, g = gas_spring_split(model)
+    if model.prihps is None:
+        return k_base
+    return k_base + g.T @ g / model.prihps.accumulator.handling_capacitance
 
 
 def suspension_roll_moment(model: LinearModel, roll_angle: float = 0.0436) -> float:

@@ -6,8 +6,10 @@ roll arm, the link load transfer, gravity); the road enters through the tyres.
 ``simulate_linear`` solves the linear model exactly for inputs linear between samples (first-order hold):
 each mode obeys ``q' = lambda q + w(t)``, so ``q_{k+1} = e^{lambda h} q_k + beta_0 w_k + beta_1 w_{k+1}``,
 a first-order recursion run by :func:`scipy.signal.lfilter`. ``simulate_nonlinear`` integrates the model
-with each circuit's polytropic gas pressure instead of the linearised accumulator stiffness
-(``scipy.integrate.solve_ivp``); valves and everything else stay linear, as in the linear model.
+with each circuit's gas pressure instead of the linearised accumulator stiffness
+(``scipy.integrate.solve_ivp``); valves and everything else stay linear, as in the linear model. Both use the
+accumulators' *ride* gas law (``Accumulator.ride_index`` about the isothermally charged working point), so
+they agree as the inputs vanish, at any index.
 """
 
 from __future__ import annotations
@@ -182,6 +184,7 @@ def simulate_nonlinear(
     m_inv = np.linalg.inv(model.mass)
     k_base, g = gas_spring_split(model)
     k_base = k_base + gravity
+    index = model.prihps.accumulator.ride_index if model.prihps is not None else 1.0  # the ride gas law
     u_ext = load + inputs.road @ model.road_input.T
 
     def forcing(time: float) -> np.ndarray:
@@ -191,7 +194,7 @@ def simulate_nonlinear(
 
     def rhs(time: float, y: np.ndarray) -> np.ndarray:
         x, v = y[:n], y[n:]
-        f = forcing(time) - k_base @ x - model.damping @ v + gas_spring_force(model, g, x)
+        f = forcing(time) - k_base @ x - model.damping @ v + gas_spring_force(model, g, x, index)
         return np.concatenate([v, m_inv @ f])
 
     sol = solve_ivp(

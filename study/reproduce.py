@@ -18,7 +18,7 @@ from scipy.optimize import brentq, minimize
 
 from model import Evaluator, ParameterError, modal_decomposition
 from model.constants import DOF_NAMES
-from model.hydraulics import cylinder_from_areas, linearised_matrices
+from model.hydraulics import Accumulator, cylinder_from_areas, linearised_matrices
 from model.paper import CONFIGURATIONS, PAPER_VALUES, configuration, original_prihps
 from model.statics import capacity_for_roll_moment, suspension_roll_moment
 from model.system import conventional_model, interconnected_model
@@ -44,17 +44,20 @@ REPORTED_INDEXES = {
 LIMIT_ROLL_ANGLE = 0.0436
 ACS_ROLL_MOMENT = 4578.0
 MID_DESIGN_CAPACITY = 4.6e-10
+RIDE_INDEXES = (Accumulator().ride_index, 1.0)
+"""The accumulators' ride gas-law indexes compared: the default (adiabatic nitrogen) first, then isothermal."""
 
 
-def _convention(name: str, arb: str, reading: str) -> str:
-    return {"acs": f"arb={arb}", "apr_ihps_original": f"D_B reading={reading}"}.get(name, "Table 1")
+def _convention(name: str, arb: str, reading: str, ride: float | None = None) -> str:
+    base = {"acs": f"arb={arb}", "apr_ihps_original": f"D_B reading={reading}"}.get(name, "Table 1")
+    return base if name == "acs" or ride is None else f"{base}, ride n={ride:g}"
 
 
 def mode_rows(models: dict[str, object]) -> pd.DataFrame:
     """``modes.csv``: configuration, mode, undamped frequency and damping ratio of every mode."""
     rows = []
     for name, model in models.items():
-        modal = modal_decomposition(model.state_space()[0])  # type: ignore[attr-defined]
+        modal = modal_decomposition(model.state_space()[0], model.mass)  # type: ignore[attr-defined]
         for mode in modal.modes:
             rows.append(
                 {
@@ -80,7 +83,7 @@ def _zero_bounce_ratios(vehicle: Vehicle, eta_r: float = 0.6) -> tuple[float, fl
         except ParameterError:
             return 1e9
         k = linearised_matrices(vehicle, base.replace(front=front, rear=rear))[2]
-        return float(k[0, 0] * base.accumulator.capacity / s_rt**2)
+        return float(k[0, 0] * base.accumulator.ride_capacitance / s_rt**2)
 
     result = minimize(
         bounce_stiffness, x0=np.array([1.2, 1.2]), method="Nelder-Mead", options={"xatol": 1e-8, "fatol": 1e-14}
@@ -88,9 +91,10 @@ def _zero_bounce_ratios(vehicle: Vehicle, eta_r: float = 0.6) -> tuple[float, fl
     return float(result.x[0]), float(result.x[1])
 
 
-def _with_capacity(vehicle: Vehicle, capacity: float):
+def _with_capacity(vehicle: Vehicle, capacity: float, ride: float):
     p = original_prihps()
-    return interconnected_model(vehicle, p.replace(accumulator=p.accumulator.with_capacity(capacity)))
+    acc = p.accumulator.replace(ride_index=ride).with_capacity(capacity)
+    return interconnected_model(vehicle, p.replace(accumulator=acc))
 
 
 def computed_values(
@@ -100,7 +104,7 @@ def computed_values(
     out: dict[tuple[str, str, str], float | complex] = {}
     for conv in ("paper_lever", "torsion_bar"):
         model = conventional_model(vehicle, arb_convention=conv)
-        modal = modal_decomposition(model.state_space()[0])
+        modal = modal_decomposition(model.state_space()[0], model.mass)
         for mode in modal.modes:
             out[(f"f_{mode.label}", "acs", f"arb={conv}")] = mode.frequency_hz
             out[(f"zeta_{mode.label}", "acs", f"arb={conv}")] = mode.damping_ratio
@@ -109,37 +113,38 @@ def computed_values(
         for key, value in evaluator(model).indexes.items():
             out[(key, "acs", f"arb={conv}")] = value
         out[("arb_moment_at_limit", "acs", f"arb={conv}")] = suspension_roll_moment(model, LIMIT_ROLL_ANGLE)
-    for rd in ("adopted_ratios", "appendix2_rod"):
-        model = configuration("apr_ihps_original", vehicle=vehicle, original_reading=rd)
-        for key, value in evaluator(model).indexes.items():
-            out[(key, "apr_ihps_original", f"D_B reading={rd}")] = value
-    opt = configuration("apr_ihps_optimized", vehicle=vehicle)
-    for key, value in opt.prihps.area_ratios.items():  # type: ignore[union-attr]
-        out[(key, "apr_ihps_optimized", "Table 1")] = value
-    for key, value in evaluator(opt).indexes.items():
-        out[(key, "apr_ihps_optimized", "Table 1")] = value
-    static = "gamma=1, nonlinear gas, wheels held, Appendix 2 pressures"
+    static = "handling n=1 (isothermal), nonlinear gas, wheels held, Appendix 2 pressures"
     out[("capacity_upper_bound", "apr_ihps_original", static)] = capacity_for_roll_moment(
         vehicle, original_prihps(reading), LIMIT_ROLL_ANGLE, ACS_ROLL_MOMENT
     )
     acs = evaluator(conventional_model(vehicle, arb_convention=arb)).indexes
-    mesd = f"Appendix 2 valves, arb={arb}, D_B reading={reading}"
+    for ride in RIDE_INDEXES:
+        for rd in ("adopted_ratios", "appendix2_rod"):
+            model = configuration("apr_ihps_original", vehicle=vehicle, original_reading=rd, ride_index=ride)
+            for key, value in evaluator(model).indexes.items():
+                out[(key, "apr_ihps_original", _convention("apr_ihps_original", arb, rd, ride))] = value
+        opt = configuration("apr_ihps_optimized", vehicle=vehicle, ride_index=ride)
+        for key, value in opt.prihps.area_ratios.items():  # type: ignore[union-attr]
+            out[(key, "apr_ihps_optimized", _convention("apr_ihps_optimized", arb, reading, ride))] = value
+        for key, value in evaluator(opt).indexes.items():
+            out[(key, "apr_ihps_optimized", _convention("apr_ihps_optimized", arb, reading, ride))] = value
+        mesd = f"Appendix 2 valves, arb={arb}, D_B reading={reading}, ride n={ride:g}"
 
-    def pitch_excess(log_c: float) -> float:
-        return evaluator(_with_capacity(vehicle, float(np.exp(log_c)))).indexes["D_pitch"] - acs["D_pitch"]
+        def pitch_excess(log_c: float, ride: float = ride) -> float:
+            return evaluator(_with_capacity(vehicle, float(np.exp(log_c)), ride)).indexes["D_pitch"] - acs["D_pitch"]
 
-    lo, hi = np.log(3e-11), np.log(3e-9)
-    crossing = (
-        float(np.exp(brentq(pitch_excess, lo, hi, xtol=1e-6)))
-        if pitch_excess(lo) * pitch_excess(hi) < 0
-        else float("nan")
-    )
-    out[("capacity_lower_bound", "apr_ihps_original", mesd + ", C_a where D_pitch = ACS")] = crossing
-    mid = evaluator(_with_capacity(vehicle, MID_DESIGN_CAPACITY)).indexes
-    for short in ("bounce", "roll"):
-        out[(f"kappa_D_{short}", "apr_ihps_original", mesd + f", C_a = {MID_DESIGN_CAPACITY:g}")] = (
-            acs[f"D_{short}"] - mid[f"D_{short}"]
-        ) / acs[f"D_{short}"]
+        lo, hi = np.log(3e-11), np.log(3e-9)
+        crossing = (
+            float(np.exp(brentq(pitch_excess, lo, hi, xtol=1e-6)))
+            if pitch_excess(lo) * pitch_excess(hi) < 0
+            else float("nan")
+        )
+        out[("capacity_lower_bound", "apr_ihps_original", mesd + ", C_a where D_pitch = ACS")] = crossing
+        mid = evaluator(_with_capacity(vehicle, MID_DESIGN_CAPACITY, ride)).indexes
+        for short in ("bounce", "roll"):
+            out[(f"kappa_D_{short}", "apr_ihps_original", mesd + f", C_a = {MID_DESIGN_CAPACITY:g}")] = (
+                acs[f"D_{short}"] - mid[f"D_{short}"]
+            ) / acs[f"D_{short}"]
     mu, eta_f = _zero_bounce_ratios(vehicle)
     out[("zero_bounce_mu", "design", "min K_PR[z_s,z_s] at eta_r=0.6")] = mu
     out[("zero_bounce_eta_f", "design", "min K_PR[z_s,z_s] at eta_r=0.6")] = eta_f
@@ -183,23 +188,25 @@ def comparison_table(
             )
     # relative changes between configurations (Table 2), which a scale error in the road would not touch
     paper = {(p.quantity, p.configuration): p.value for p in PAPER_VALUES if p.source == "Table 2"}
-    for name in REPORTED_INDEXES:
-        if (name, "acs") not in paper:
-            continue
-        p_change = paper[(name, "apr_ihps_original")] / paper[(name, "acs")] - 1.0
-        o_change = ours[(name, "apr_ihps_original", f"D_B reading={reading}")] / ours[(name, "acs", f"arb={arb}")] - 1.0
-        rows.append(
-            {
-                "quantity": f"change_{name}",
-                "configuration": "apr_ihps_original vs acs",
-                "convention": f"arb={arb}, D_B reading={reading}",
-                "paper_value": p_change,
-                "our_value": o_change,
-                "ratio": o_change / p_change if p_change else float("nan"),
-                "unit": "1",
-                "source": "Table 2",
-            }
-        )
+    for ride in RIDE_INDEXES:
+        for name in REPORTED_INDEXES:
+            if (name, "acs") not in paper:
+                continue
+            p_change = paper[(name, "apr_ihps_original")] / paper[(name, "acs")] - 1.0
+            original = ours[(name, "apr_ihps_original", _convention("apr_ihps_original", arb, reading, ride))]
+            o_change = original / ours[(name, "acs", f"arb={arb}")] - 1.0
+            rows.append(
+                {
+                    "quantity": f"change_{name}",
+                    "configuration": "apr_ihps_original vs acs",
+                    "convention": f"arb={arb}, D_B reading={reading}, ride n={ride:g}",
+                    "paper_value": p_change,
+                    "our_value": o_change,
+                    "ratio": o_change / p_change if p_change else float("nan"),
+                    "unit": "1",
+                    "source": "Table 2",
+                }
+            )
     return pd.DataFrame(rows)
 
 

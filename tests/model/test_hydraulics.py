@@ -137,7 +137,10 @@ def test_stiffness_and_damping_equal_the_closed_forms_of_eqs_16_to_23(rod):
     kco = closed_form_kco(VEHICLE, r["eta_f"], r["eta_r"], r["mu"]) * s_rt**2
     _, c_add, k_add = linearised_matrices(VEHICLE, p)
     np.testing.assert_allclose(
-        k_add, kco / p.accumulator.capacity, rtol=1e-10, atol=1e-9 * np.abs(kco).max() / p.accumulator.capacity
+        k_add,
+            kco / p.accumulator.ride_capacitance,
+            rtol=1e-10,
+            atol=1e-9 * np.abs(kco).max() / p.accumulator.ride_capacitance,
     )
     c_expected = (
         p.accumulator_valve * kco
@@ -278,17 +281,38 @@ def test_left_turn_pressurises_circuits_ii_and_iii():
     assert pressure_change[1] > 0 and pressure_change[2] > 0
 
 
-def test_accumulator_capacity_formulas():
+def test_accumulator_capacity_and_its_two_gas_laws():
     acc = Accumulator()
+    # C_a is the isothermal capacity P_p V_p / Pbar^2 (the paper's eq. 7 at gamma = 1)
     assert acc.capacity == pytest.approx(0.5e6 * 6.3e-4 / 1.8e6**2, rel=1e-12)
-    poly = Accumulator(polytropic_index=1.4, capacity_formula="polytropic")
-    v_bar = 6.3e-4 * (0.5 / 1.8) ** (1 / 1.4)
-    assert poly.capacity == pytest.approx(v_bar / (1.4 * 1.8e6), rel=1e-12)
+    assert acc.mean_gas_volume == pytest.approx(0.5e6 * 6.3e-4 / 1.8e6, rel=1e-12)
+    # the ride model sees eq. 7 with gamma = the ride index (1.4 by default), the handling model gamma = 1
+    assert (acc.ride_index, acc.handling_index) == (1.4, 1.0)
+    assert acc.ride_capacitance == pytest.approx(0.5e6 * 6.3e-4 / (1.4 * 1.8e6**2), rel=1e-12)
+    assert acc.handling_capacitance == pytest.approx(acc.capacity, rel=1e-12)
     assert Accumulator().with_capacity(4e-10).capacity == pytest.approx(4e-10, rel=1e-12)
-    # Table 1's design lies inside the paper's design range [3e-10, 6.19e-10] with gamma = 1
+    # Table 1's design lies inside the paper's design range [3e-10, 6.19e-10]
     assert (
         3e-10 < Accumulator(precharge_pressure=1.12e6, precharge_volume=7.8e-4, mean_pressure=1.5e6).capacity < 6.19e-10
     )
+
+
+@pytest.mark.parametrize("index", [1.0, 1.4, 1.67])
+def test_gas_law_linearises_to_its_capacitance(index):
+    acc = Accumulator()
+    dv = 1e-9
+    slope = -(acc.gas_pressure(dv, index) - acc.gas_pressure(-dv, index)) / (2 * dv)
+    assert slope == pytest.approx(1.0 / acc.capacitance(index), rel=1e-7)
+    assert acc.gas_stiffness(0.0, index) == pytest.approx(1.0 / acc.capacitance(index), rel=1e-12)
+
+
+def test_isothermal_gas_law_is_boyles_law_from_the_precharge():
+    acc = Accumulator()
+    drawn = np.linspace(-1e-4, 0.9 * (acc.precharge_volume - acc.mean_gas_volume), 7)
+    np.testing.assert_allclose(
+        acc.gas_pressure(drawn, 1.0) * (acc.mean_gas_volume + drawn), acc.precharge_pressure * acc.precharge_volume
+    )
+    assert np.isnan(acc.gas_pressure(1.01 * (acc.precharge_volume - acc.mean_gas_volume), 1.4))  # bottomed out
 
 
 def test_corner_forces_add_up_to_the_added_generalised_force():

@@ -7,8 +7,9 @@ import pytest
 from model import ParameterError, Vehicle
 from model.iso2631 import weighting
 from model.manoeuvres import Braking, Bump, DoubleLaneChange, SteadySteer, StepSteer, manoeuvre_from_dict
-from model.paper import configuration
+from model.paper import configuration, optimized_prihps
 from model.statics import steady_roll
+from model.system import interconnected_model
 from model.transient import (
     iso_metrics,
     manoeuvre_loads,
@@ -54,7 +55,8 @@ def test_linear_solver_is_linear_and_time_invariant():
 def test_steady_step_equals_the_static_solution(name):
     model = configuration(name)
     steer = simulate_linear(model, SteadySteer(lateral_acceleration=3.0, duration=30.0))
-    assert steer.displacement[-1, 2] == pytest.approx(steady_roll(model, 3.0, nonlinear=False).body, rel=1e-6)
+    static = steady_roll(ride_gas_law_statics(model), 3.0, nonlinear=False).body
+    assert steer.displacement[-1, 2] == pytest.approx(static, rel=1e-6)
     brake_manoeuvre = Braking(peak_deceleration=3.0, hold_time=25.0, duration=27.0)
     brake = simulate_linear(model, brake_manoeuvre)
     inputs = brake_manoeuvre.inputs(model.vehicle.wheelbase)
@@ -64,10 +66,24 @@ def test_steady_step_equals_the_static_solution(name):
     np.testing.assert_allclose(brake.displacement[i], static, rtol=1e-5, atol=1e-9)
 
 
-def test_nonlinear_agrees_with_linear_for_small_inputs():
-    model = configuration("apr_ihps_optimized")
+def ride_gas_law_statics(model):
+    """The same model whose quasi-static handling law is its ride law (transients run the ride law)."""
+    if model.prihps is None:
+        return model
+    acc = model.prihps.accumulator
+    return interconnected_model(
+        model.vehicle, model.prihps.replace(accumulator=acc.replace(handling_index=acc.ride_index))
+    )
+
+
+@pytest.mark.parametrize("ride_index", [1.0, 1.4, 1.67])
+def test_nonlinear_agrees_with_linear_for_small_inputs(ride_index):
+    """The nonlinear gas law and the linearisation are one law: they agree as the inputs vanish, at any index
+    (a 0.02 g stop once differed by 16 % in pitch at index 1.4)."""
+    p = optimized_prihps()
+    model = interconnected_model(Vehicle(), p.replace(accumulator=p.accumulator.replace(ride_index=ride_index)))
     for manoeuvre in (
-        Braking(peak_deceleration=0.05, duration=4.0),
+        Braking(peak_deceleration=0.02 * 9.80665, duration=4.0),
         StepSteer(lateral_acceleration=0.05, duration=3.0),
         Bump(height=0.002, duration=2.5),
     ):
@@ -80,7 +96,7 @@ def test_nonlinear_agrees_with_linear_for_small_inputs():
 def test_nonlinear_steady_roll_equals_the_static_roll_curve():
     model = configuration("apr_ihps_optimized")
     response = simulate_nonlinear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=5e-3))
-    assert response.displacement[-1, 2] == pytest.approx(steady_roll(model, 5.0).body, rel=1e-6)
+    assert response.displacement[-1, 2] == pytest.approx(steady_roll(ride_gas_law_statics(model), 5.0).body, rel=1e-6)
     linear = simulate_linear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=5e-3))
     assert abs(linear.displacement[-1, 2] - response.displacement[-1, 2]) > 1e-4  # the gas law matters here
 

@@ -45,7 +45,7 @@ def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[st
     for axle, sl in (("front", slice(0, 2)), ("rear", slice(2, 4))):
         out[f"gamma_SWS_{axle}"] = np.sqrt(var[2:6][sl].mean()) / d0[sl].mean()
         out[f"gamma_TDF_{axle}"] = v.tyre_rate * np.sqrt(var[6:10][sl].mean()) / f0[sl].mean()
-    modal = modal_decomposition(a)
+    modal = modal_decomposition(a, model.mass)
     for mode, group in zip(modal.modes, modal.groups, strict=True):
         t = modal.right[:, group] @ modal.left[group, :]  # Pi_j Pi_j^-1 + c.c., real for a mode pair
         assert np.abs(t.imag).max() <= 1e-9 * np.abs(t).max()

@@ -182,7 +182,7 @@ class Evaluator:
         if model.vehicle.wheelbase != self.vehicle.wheelbase:
             raise ValueError("the model's wheelbase differs from the one this Evaluator was built for")
         a, b = model.state_space()
-        modal = modal_decomposition(a)
+        modal = modal_decomposition(a, model.mass)
         if modal.reliable:
             q = modal_state_response(modal.eigenvalues, modal.left, b, self._directions, self._jw)
             x = (self._x_rows @ modal.right[:N_DOF]) @ q

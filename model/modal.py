@@ -1,23 +1,45 @@
-"""Modal analysis of the state-space model and the paper's mode labels.
+"""Modal analysis of the state-space model and the paper's mode labels, decided by energy.
 
-Natural frequency is the undamped one, ``f = |lambda| / 2 pi``, and the damping ratio
-``zeta = -Re(lambda) / |lambda|``. A mode is a complex-conjugate pair of eigenvalues; an overdamped mode is a
-pair of real eigenvalues, with ``f = sqrt(lambda_1 lambda_2) / 2 pi`` and ``zeta = -(lambda_1 + lambda_2) /
-(2 sqrt(lambda_1 lambda_2)) >= 1``.
+**Modes.** The 14 eigenvalues of the state matrix form seven modes of two roots each. A complex-conjugate pair
+is one mode. Real roots (overdamped motion) are paired by the similarity of their displacement shapes: the
+pairing that maximises the sum of the mass-weighted modal assurance criteria
+``MAC(a, b) = |a^H M b|^2 / ((a^H M a)(b^H M b))`` over all perfect matchings of the real roots - never by
+what is left over.
 
-Labels (the paper's, Appendix 3): each mode is projected on an orthonormal basis of motion patterns, body
-bounce ``z_s``, body pitch ``theta``, body roll ``phi``, and per axle the in-phase and anti-phase wheel motion:
-"wheel bounce" = front in phase, "articulation" = front anti-phase, "wheel pitch" = rear in phase,
-"wheel roll" = rear anti-phase. Each mode scores, for each label, the magnitude of that body coordinate or
-the mean in/anti-phase motion of that axle's wheels, relative to the mode's largest coordinate; labels are
-assigned one to one by maximum total score (``scipy.optimize.linear_sum_assignment``), which reduces to "the
-largest modal coordinate" whenever that is unambiguous. Mode shapes are the displacement part of the
-eigenvector, scaled so that its largest component is exactly 1 (mixed units, m and rad, as in the paper).
+**Frequency and damping.** Natural frequency is the undamped one, ``f = |lambda| / 2 pi``, and the damping
+ratio ``zeta = -Re(lambda) / |lambda|``. An overdamped mode (real roots ``lambda_1, lambda_2 < 0``) reports
+those of the second-order system with the same characteristic polynomial ``(s - lambda_1)(s - lambda_2)``:
+``f = sqrt(lambda_1 lambda_2) / 2 pi`` and ``zeta = -(lambda_1 + lambda_2) / (2 sqrt(lambda_1 lambda_2)) >= 1``,
+continuous with the underdamped pair where the two roots meet (``zeta = 1``).
+
+**Energy shares.** A mode's kinetic energy is split over seven orthonormal motion patterns of the mass-weighted
+coordinates ``u = M^(1/2) x``: the three body coordinates ``z_s``, ``theta``, ``phi`` (weighted by the sprung
+mass and the two inertias, so metres and radians compare physically), and four four-wheel patterns of the
+wheels' mass-weighted motion, bounce ``++++``, pitch ``++--`` (front against rear), roll ``+-+-`` (left against
+right) and warp ``+--+`` (in the order fl, fr, rl, rr). A real pair's shares are the mean of its two roots'.
+
+**Labels.** Body labels first: ``body_bounce``, ``body_pitch`` and ``body_roll`` go one to one to the modes with
+the largest shares of ``z_s``, ``theta`` and ``phi`` (``scipy.optimize.linear_sum_assignment`` on the shares,
+which is each body coordinate's largest-share mode whenever those differ). An overdamped body motion thus gets
+its overdamped mode. The four remaining modes get the wheel labels by the same assignment on the four-wheel
+shares: ``wheel_bounce`` = bounce ``++++``, ``wheel_pitch`` = pitch ``++--``, ``wheel_roll`` = roll ``+-+-``,
+``articulation`` = warp ``+--+``. In the APR-IHPS the diagonal circuits couple the axles and the wheel modes are
+these four-wheel patterns; the rear-right wheel is then the largest coordinate of ``wheel_bounce`` and
+``articulation``, as the paper's one printed APR-IHPS row (Appendix 3, ``Z_urr``) says. In the ACS each wheel
+mode is nearly confined to one axle, an almost even mix of two four-wheel patterns; the small body-borne
+coupling decides which, and for Appendix 3's ACS it reproduces the paper's per-axle names: ``wheel_bounce`` =
+front wheels in phase, ``wheel_pitch`` = rear in phase, ``articulation`` = front anti-phase, ``wheel_roll`` =
+rear anti-phase. Where front and rear wheel frequencies cross (veering) the labels follow the in-phase and
+anti-phase combinations continuously rather than the axle.
+
+Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
+(mixed units, m and rad, as in the paper's Appendix 3).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -25,7 +47,16 @@ from scipy.optimize import linear_sum_assignment
 from .constants import N_DOF
 from .errors import UnstableSystem
 
-__all__ = ["BODY_MODES", "MODE_LABELS", "ModalDecomposition", "Mode", "modal_decomposition", "mode_table"]
+__all__ = [
+    "BODY_MODES",
+    "MODE_LABELS",
+    "ModalDecomposition",
+    "Mode",
+    "decompose",
+    "energy_shares",
+    "modal_decomposition",
+    "mode_table",
+]
 
 MODE_LABELS = (
     "body_bounce",
@@ -38,19 +69,15 @@ MODE_LABELS = (
 )
 BODY_MODES = {"bounce": "body_bounce", "pitch": "body_pitch", "roll": "body_roll"}
 
-# Rows: motion pattern of each label over (z_s, theta, phi, z_fl, z_fr, z_rl, z_rr); a wheel pattern averages
-# its axle's two wheels (in or anti-phase), so a pure pattern scores 1 like a body coordinate does.
-PATTERNS = np.array(
-    [
-        [1, 0, 0, 0, 0, 0, 0],
-        [0, 0, 1, 0, 0, 0, 0],
-        [0, 1, 0, 0, 0, 0, 0],
-        [0, 0, 0, 0, 0, 0.5, 0.5],
-        [0, 0, 0, 0.5, 0.5, 0, 0],
-        [0, 0, 0, 0, 0, 0.5, -0.5],
-        [0, 0, 0, 0.5, -0.5, 0, 0],
-    ]
-)
+PATTERNS = ("z_s", "theta", "phi", "bounce ++++", "pitch ++--", "roll +-+-", "warp +--+")
+"""The motion patterns of :func:`energy_shares`, in column order."""
+
+# label -> pattern column it is scored by
+_BODY = {"body_bounce": 0, "body_roll": 2, "body_pitch": 1}
+_WHEEL = {"wheel_pitch": 4, "wheel_bounce": 3, "wheel_roll": 5, "articulation": 6}
+
+# orthonormal map of the mass-weighted wheel motion (fl, fr, rl, rr) onto the four-wheel patterns
+_FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, -1, -1, 1]], dtype=float)
 
 ILL_CONDITIONED = 1e10
 """Eigenvector-matrix condition number above which modal superposition is not trusted."""
@@ -67,6 +94,7 @@ class Mode:
     damping_ratio : float, 1
     shape : numpy.ndarray, shape (7,), complex; largest component 1
     eigenvalues : numpy.ndarray, shape (2,), complex, rad/s
+    shares : numpy.ndarray, shape (7,); kinetic-energy share of each of :data:`PATTERNS`, sums to 1
     """
 
     label: str
@@ -74,6 +102,12 @@ class Mode:
     damping_ratio: float
     shape: np.ndarray
     eigenvalues: np.ndarray
+    shares: np.ndarray
+
+    @property
+    def overdamped(self) -> bool:
+        """Whether the mode is a pair of real roots."""
+        return bool(np.all(np.abs(self.eigenvalues.imag) <= 1e-9 * np.abs(self.eigenvalues)))
 
 
 @dataclass(frozen=True)
@@ -84,7 +118,7 @@ class ModalDecomposition:
     ----------
     eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
     right : numpy.ndarray, shape (14, 14), complex; columns are eigenvectors
-    left : numpy.ndarray, shape (14, 14), complex; ``inv(right)``
+    left : numpy.ndarray, shape (14, 14), complex; ``inv(right)`` (NaN if ``right`` is singular)
     groups : numpy.ndarray, shape (7, 2), int; eigenvalue indices of each mode, in :data:`MODE_LABELS` order
     condition : float; 2-norm condition number of ``right``
     modes : tuple of Mode, in :data:`MODE_LABELS` order
@@ -112,59 +146,149 @@ def _normalised_shape(vector: np.ndarray) -> np.ndarray:
     return vector / vector[k]
 
 
-def _pattern_scores(shapes: np.ndarray) -> np.ndarray:
-    """Score of each (n, 7) displacement shape in each label's pattern, relative to its largest coordinate:
-    a body coordinate's magnitude, or the mean (in or anti-phase) of an axle's wheels; shape (n, 7)."""
-    return np.abs(shapes @ PATTERNS.T) / np.maximum(np.abs(shapes).max(axis=1, keepdims=True), np.finfo(float).tiny)
+def _mass_sqrt(mass: np.ndarray) -> np.ndarray:
+    """Symmetric square root of the (symmetric positive definite) mass matrix."""
+    w, v = np.linalg.eigh(0.5 * (mass + mass.T))
+    return (v * np.sqrt(w)) @ v.T
 
 
-def modal_decomposition(a: np.ndarray) -> ModalDecomposition:
-    """Eigen-decompose a 14x14 state matrix of the 7-DOF model and label its modes.
+def energy_shares(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """Kinetic-energy share of each motion pattern (:data:`PATTERNS`) in each displacement shape.
+
+    Parameters
+    ----------
+    shapes : numpy.ndarray, shape (n, 7), complex; displacement parts of eigenvectors (any scaling)
+    mass : numpy.ndarray, shape (7, 7), kg and kg m^2
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7); non-negative, each row sums to 1. Columns: the body coordinates' shares of
+    ``|M^(1/2) x|^2`` and the four-wheel patterns' shares of the wheels' part (module docstring).
+    """
+    u = np.asarray(shapes) @ _mass_sqrt(np.asarray(mass, dtype=float)).T
+    patterns = np.concatenate([u[:, :3], u[:, 3:] @ _FOUR_WHEEL.T], axis=1)
+    power = patterns.real**2 + patterns.imag**2
+    return power / np.maximum(power.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+
+
+def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """Mass-weighted modal assurance criterion between every pair of displacement shapes, shape (n, n)."""
+    cross = shapes.conj() @ mass @ shapes.T
+    norms = np.real(np.diag(cross))
+    return np.abs(cross) ** 2 / np.maximum(np.outer(norms, norms), np.finfo(float).tiny)
+
+
+def _best_matching(similarity: np.ndarray) -> list[tuple[int, int]]:
+    """The perfect matching of an even number of items that maximises the summed ``similarity``."""
+    n = similarity.shape[0]
+
+    @cache
+    def best(free: int) -> tuple[float, tuple[tuple[int, int], ...]]:
+        if free == 0:
+            return 0.0, ()
+        i = (free & -free).bit_length() - 1
+        rest = free & ~(1 << i)
+        options = []
+        for j in range(i + 1, n):
+            if rest >> j & 1:
+                value, pairs = best(rest & ~(1 << j))
+                options.append((value + similarity[i, j], ((i, j), *pairs)))
+        return max(options, key=lambda o: o[0])
+
+    return list(best((1 << n) - 1)[1])
+
+
+def _group_roots(lam: np.ndarray, shapes: np.ndarray, mass: np.ndarray) -> list[tuple[int, int]]:
+    """Seven pairs of eigenvalue indices: conjugate pairs, and real roots matched by shape (MAC)."""
+    tol = 1e-9 * np.abs(lam)
+    upper = np.flatnonzero(lam.imag > tol)
+    lower = list(np.flatnonzero(lam.imag < -tol))
+    real = np.flatnonzero(np.abs(lam.imag) <= tol)
+    pairs = []
+    for k in upper:
+        j = min(lower, key=lambda i: abs(lam[i] - np.conj(lam[k])))
+        lower.remove(j)
+        pairs.append((int(k), int(j)))
+    if real.size:
+        matched = _best_matching(_mac(shapes[real], mass))
+        for i, j in matched:
+            a, b = int(real[i]), int(real[j])
+            pairs.append((a, b) if abs(lam[a]) <= abs(lam[b]) else (b, a))
+    return pairs
+
+
+def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+    """Eigen-decompose a 14x14 state matrix of the 7-DOF model and label its modes (module docstring).
+
+    Parameters
+    ----------
+    a : numpy.ndarray, shape (14, 14); state matrix, states ``[x, x']``
+    mass : numpy.ndarray, shape (7, 7); the model's mass matrix, kg and kg m^2 (weights the labels)
+
+    Returns
+    -------
+    ModalDecomposition
 
     Raises
     ------
     ValueError
-        If ``a`` is not 14x14 or the system is not asymptotically stable.
+        If ``a`` is not 14x14 or ``mass`` not 7x7.
+    UnstableSystem
+        If the system is not asymptotically stable.
     """
     a = np.asarray(a, dtype=float)
     if a.shape != (2 * N_DOF, 2 * N_DOF):
         raise ValueError(f"state matrix has shape {a.shape}; expected ({2 * N_DOF}, {2 * N_DOF})")
     lam, right = np.linalg.eig(a)
+    return decompose(lam, right, mass)
+
+
+def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+    """Group and label an eigendecomposition computed elsewhere (e.g. a batched ``numpy.linalg.eig``).
+
+    Parameters
+    ----------
+    eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
+    right : numpy.ndarray, shape (14, 14), complex; eigenvectors as columns
+    mass : numpy.ndarray, shape (7, 7), kg and kg m^2
+
+    Returns
+    -------
+    ModalDecomposition
+
+    Raises
+    ------
+    ValueError
+        If the shapes are wrong.
+    UnstableSystem
+        If an eigenvalue has a non-negative real part.
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    right = np.asarray(right, dtype=complex)
+    mass = np.asarray(mass, dtype=float)
+    if lam.shape != (2 * N_DOF,) or right.shape != (2 * N_DOF, 2 * N_DOF):
+        raise ValueError(
+            f"eigendecomposition has shapes {lam.shape} and {right.shape}; expected ({2 * N_DOF},) and "
+            f"({2 * N_DOF}, {2 * N_DOF})"
+        )
+    if mass.shape != (N_DOF, N_DOF):
+        raise ValueError(f"mass matrix has shape {mass.shape}; expected ({N_DOF}, {N_DOF})")
     if not np.all(lam.real < 0):
         raise UnstableSystem(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
     condition = float(np.linalg.cond(right))
-    left = np.linalg.inv(right)
-    tol = 1e-9 * np.abs(lam)
-    upper = np.flatnonzero(lam.imag > tol)
-    lower = np.flatnonzero(lam.imag < -tol)
-    real = np.flatnonzero(np.abs(lam.imag) <= tol)
-    partner = {}
-    free = list(lower)
-    for k in upper:
-        j = min(free, key=lambda i: abs(lam[i] - np.conj(lam[k])))
-        free.remove(j)
-        partner[k] = j
-    groups = np.zeros((len(MODE_LABELS), 2), dtype=int)
-    taken: list[int] = []
-    if upper.size:
-        scores = _pattern_scores(right[:N_DOF, upper].T)
-        rows, cols = linear_sum_assignment(-scores)
-        for r, c in zip(rows, cols, strict=True):
-            groups[c] = (upper[r], partner[upper[r]])
-            taken.append(int(c))
-    remaining = [c for c in range(len(MODE_LABELS)) if c not in taken]
-    if real.size:
-        scores = _pattern_scores(right[:N_DOF, real].T)[:, np.repeat(remaining, 2)]
-        rows, cols = linear_sum_assignment(-scores)
-        slots: dict[int, list[int]] = {}
-        for r, c in zip(rows, cols, strict=True):
-            slots.setdefault(remaining[c // 2], []).append(int(real[r]))
-        for label_index, members in slots.items():
-            members.sort(key=lambda i: abs(lam[i]))
-            groups[label_index] = members
+    try:
+        left = np.linalg.inv(right)
+    except np.linalg.LinAlgError:
+        left, condition = np.full_like(right, np.nan), float("inf")
+    shapes = right[:N_DOF].T  # (14, 7)
+    pairs = _group_roots(lam, shapes, mass)
+    root_shares = energy_shares(shapes, mass)
+    shares = np.array([0.5 * (root_shares[i] + root_shares[j]) for i, j in pairs])  # (7 modes, 7 patterns)
+    order = _assign(shares)
+    groups = np.array([pairs[k] for k in order], dtype=int)
     modes = []
-    for label, (i, j) in zip(MODE_LABELS, groups, strict=True):
-        if i in partner:
+    for label, (i, j), k in zip(MODE_LABELS, groups, order, strict=True):
+        if abs(lam[i].imag) > 1e-9 * abs(lam[i]):
             wn = abs(lam[i])
             zeta = -lam[i].real / wn
         else:
@@ -177,9 +301,24 @@ def modal_decomposition(a: np.ndarray) -> ModalDecomposition:
                 damping_ratio=float(zeta),
                 shape=_normalised_shape(right[:N_DOF, i]),
                 eigenvalues=lam[[i, j]],
+                shares=shares[k],
             )
         )
     return ModalDecomposition(lam, right, left, groups, condition, tuple(modes))
+
+
+def _assign(shares: np.ndarray) -> list[int]:
+    """Index of the mode that gets each label, in :data:`MODE_LABELS` order: body labels first by their
+    coordinates' shares, then the wheel labels among the other modes by the four-wheel shares."""
+    chosen: dict[str, int] = {}
+    body = list(_BODY)
+    rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
+    chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
+    rest = [k for k in range(len(shares)) if k not in chosen.values()]
+    wheel = list(_WHEEL)
+    rows, cols = linear_sum_assignment(-shares[np.ix_(rest, [_WHEEL[w] for w in wheel])])
+    chosen |= {wheel[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
+    return [chosen[label] for label in MODE_LABELS]
 
 
 def mode_table(decomposition: ModalDecomposition) -> list[dict[str, float | str]]:

@@ -180,7 +180,7 @@ def frequency_response(
     """
     a, b = model.state_space()
     if modal is None:
-        modal = modal_decomposition(a)
+        modal = modal_decomposition(a, model.mass)
     w = 2.0 * np.pi * np.asarray(frequency, dtype=float)
     if not modal.reliable:
         x = direct_response(model, frequency, sources.directions)

@@ -16,6 +16,11 @@ from model.statics import (
 )
 from model.system import conventional_model, interconnected_model
 
+
+def modes_of(model):
+    return modal_decomposition(model.state_space()[0], model.mass)
+
+
 APPENDIX3 = {
     p.quantity: p.value for p in PAPER_VALUES if p.source == "Appendix 3" and p.quantity.startswith(("f_", "zeta_"))
 }
@@ -23,19 +28,19 @@ APPENDIX3 = {
 
 @pytest.mark.parametrize(("convention", "tolerance"), [("paper_lever", 0.02), ("torsion_bar", 0.065)])
 def test_acs_frequencies_match_appendix3(convention, tolerance):
-    modal = modal_decomposition(conventional_model(arb_convention=convention).state_space()[0])
+    modal = modes_of(conventional_model(arb_convention=convention))
     for mode in modal.modes:
         assert mode.frequency_hz == pytest.approx(APPENDIX3[f"f_{mode.label}"], rel=tolerance), mode.label
 
 
 def test_acs_wheel_bounce_mode_matches_exactly():
-    mode = modal_decomposition(conventional_model().state_space()[0]).mode("wheel_bounce")
+    mode = modes_of(conventional_model()).mode("wheel_bounce")
     assert mode.frequency_hz == pytest.approx(16.514, abs=6e-4)
     assert mode.damping_ratio == pytest.approx(0.243, abs=6e-4)
 
 
 def test_acs_roll_mode_shape_matches_appendix3():
-    shape = modal_decomposition(conventional_model().state_space()[0]).mode("body_roll").shape
+    shape = modes_of(conventional_model()).mode("body_roll").shape
     assert shape[2] == 1.0
     assert shape[3] == pytest.approx(0.224 + 0.014j, abs=2e-3)
     assert shape[4] == pytest.approx(-0.224 - 0.014j, abs=2e-3)
@@ -44,7 +49,7 @@ def test_acs_roll_mode_shape_matches_appendix3():
 
 @pytest.mark.parametrize("name", ["acs", "apr_ihps_original", "apr_ihps_optimized"])
 def test_labels_are_one_to_one_and_dominated_by_their_pattern(name):
-    modal = modal_decomposition(configuration(name).state_space()[0])
+    modal = modes_of(configuration(name))
     assert [m.label for m in modal.modes] == list(MODE_LABELS)
     dominant = {"body_bounce": 0, "body_roll": 2, "body_pitch": 1}
     for label, dof in dominant.items():
@@ -57,8 +62,8 @@ def test_labels_are_one_to_one_and_dominated_by_their_pattern(name):
 
 
 def test_prihps_raises_pitch_and_roll_frequencies():
-    acs = modal_decomposition(configuration("acs").state_space()[0])
-    apr = modal_decomposition(configuration("apr_ihps_original").state_space()[0])
+    acs = modes_of(configuration("acs"))
+    apr = modes_of(configuration("apr_ihps_original"))
     assert apr.mode("body_pitch").frequency_hz > 1.2 * acs.mode("body_pitch").frequency_hz
     assert apr.mode("body_roll").frequency_hz > acs.mode("body_roll").frequency_hz
     for label in MODE_LABELS[:3]:
@@ -67,7 +72,7 @@ def test_prihps_raises_pitch_and_roll_frequencies():
 
 def test_overdamped_modes_are_labelled_and_paired():
     p = PRIHPS(head_valve=5e10, rod_valve=5e10, accumulator_valve=5e10)
-    modal = modal_decomposition(interconnected_model(Vehicle(), p).state_space()[0])
+    modal = modes_of(interconnected_model(Vehicle(), p))
     assert sorted(m.label for m in modal.modes) == sorted(MODE_LABELS)
     assert np.unique(modal.groups).size == 14
     assert any(m.damping_ratio >= 1.0 for m in modal.modes)
@@ -88,8 +93,10 @@ def test_prihps_moment_slope_at_zero_is_the_linear_roll_stiffness():
     )
     slope = prihps_roll_moment(v, p, phi) / phi
     g = circuit_volume_vectors(v, p)[:, 2]
-    np.testing.assert_allclose(slope, np.sum(g**2) / p.accumulator.capacity, rtol=1e-5)
-    np.testing.assert_allclose(slope, k_lin, rtol=1e-5)
+    np.testing.assert_allclose(slope, np.sum(g**2) / p.accumulator.handling_capacitance, rtol=1e-5)
+    # the linear (ride) model is stiffer by the ratio of the gas-law indexes
+    acc = p.accumulator
+    np.testing.assert_allclose(slope * acc.ride_index / acc.handling_index, k_lin, rtol=1e-5)
 
 
 def test_prihps_moment_is_odd_and_stiffening():
@@ -164,7 +171,7 @@ def test_body_labels_stay_on_the_body_modes_along_a_capacity_sweep():
     for capacity in np.geomspace(1e-10, 1e-9, 25):
         p = original_prihps()
         model = interconnected_model(Vehicle(), p.replace(accumulator=p.accumulator.with_capacity(capacity)))
-        modal = modal_decomposition(model.state_space()[0])
+        modal = modes_of(model)
         body = [modal.mode(m).frequency_hz for m in MODE_LABELS[:3]]
         wheels = [modal.mode(m).frequency_hz for m in MODE_LABELS[3:]]
         assert max(body) < 5.0 < min(wheels)

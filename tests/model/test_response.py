@@ -210,4 +210,4 @@ def test_random_valid_designs_are_stable_with_finite_non_negative_indexes(prihps
 def test_modal_decomposition_rejects_unstable_systems():
     a = np.eye(14)
     with pytest.raises(ValueError, match="not asymptotically stable"):
-        modal_decomposition(a)
+        modal_decomposition(a, np.eye(7))

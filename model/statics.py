@@ -22,7 +22,7 @@ import numpy as np
 from scipy.optimize import brentq, root
 
 from .constants import N_DOF, STANDARD_GRAVITY
-from .errors import NoEquilibrium
+from .errors import AccumulatorBottomedOut, NoEquilibrium
 from .hydraulics import PRIHPS, circuit_volume_vectors, linearised_matrices
 from .system import LinearModel
 from .vehicle import Vehicle
@@ -218,5 +218,8 @@ def suspension_roll_moment(model: LinearModel, roll_angle: float = 0.0436) -> fl
     law) for an APR-IHPS model, both anti-roll bars for an ACS model. The coil springs, common to both, are
     left out, as in the paper's comparison (4578 N m at 0.0436 rad)."""
     if model.prihps is not None:
-        return float(prihps_roll_moment(model.vehicle, model.prihps, roll_angle))
+        moment = float(prihps_roll_moment(model.vehicle, model.prihps, roll_angle))
+        if not np.isfinite(moment):  # the gas law's NaN: an accumulator's diaphragm bottomed out
+            raise AccumulatorBottomedOut(f"an accumulator bottoms out before the body rolls {roll_angle:g} rad")
+        return moment
     return float(arb_roll_moment(model.vehicle, roll_angle))

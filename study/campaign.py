@@ -6,6 +6,7 @@ command line turns it into one message and exit status 2 before anything is writ
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import re
@@ -24,8 +25,12 @@ from .design import VARIABLES, BaseConfig, output_units
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
-KINDS = ("nsga2", "grid")
+KINDS = ("nsga2", "grid")  # "nsga2": an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
+ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
+TERMINATIONS = ("generations", "ftol")
+SENSES = ("min", "max")
 BACKENDS = ("loky", "dask")
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9._-]*"  # a campaign name is one path component: no separators, no ".."
 REFERENCES = CONFIGURATIONS
 
 
@@ -87,6 +92,11 @@ class Campaign:
     population: int = 40
     generations: int = 20
     seed: int = 1
+    senses: tuple[str, ...] = ()
+    algorithm: str = "nsga2"
+    termination: str = "generations"
+    ftol: float = 0.0025
+    period: int = 30
     n_jobs: int = 1
     backend: str = "loky"
     scheduler: str = "local"
@@ -97,6 +107,17 @@ class Campaign:
     @property
     def variable_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variables)
+
+    @property
+    def source_sha256(self) -> str:
+        """SHA-256 of the campaign file's text."""
+        return hashlib.sha256(self.source.encode()).hexdigest()
+
+    @property
+    def signs(self) -> tuple[float, ...]:
+        """+1 for each minimised objective, -1 for each maximised one (pymoo minimises ``sign * value``)."""
+        senses = self.senses or ("min",) * len(self.objectives)
+        return tuple(-1.0 if s == "max" else 1.0 for s in senses)
 
     def references_needed(self) -> set[str]:
         """Paper configurations to evaluate under the base: the ACS, and any a bound refers to."""
@@ -320,6 +341,8 @@ def _bound(r: _Reader, key: str) -> Bound | None:
     ref = b.get("relative_to", str, allowed=REFERENCES)
     factor = b.get("factor", float, 1.0)
     b.done()
+    if not factor > 0:
+        raise b.fail("factor", f"= {factor!r} is not allowed; expected a positive number")
     return Bound(relative_to=ref, factor=factor)
 
 
@@ -339,6 +362,11 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     top = _Reader(path, data, "")
     meta = top.table_at("campaign")
     name = meta.get("name", str)
+    if not re.fullmatch(NAME_PATTERN, name) or ".." in name:
+        raise meta.fail(
+            "name",
+            f"= {name!r} is not allowed; expected letters, digits, '.', '_' and '-' (one path component, no '..')",
+        )
     kind = meta.get("kind", str, allowed=KINDS)
     meta.get("description", str, "")
     meta.done()
@@ -351,12 +379,13 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     )
     outputs = output_units(base.comfort_point(), base.manoeuvre_objects())
     objectives_raw = top.get("objectives", list, [])
-    objectives = []
+    objectives, senses = [], []
     for i, item in enumerate(objectives_raw):
         if not isinstance(item, dict):
             raise CampaignError(f"{path}: [objectives] entry {i + 1} must be a table with key 'index'")
         o = _Reader(path, item, f"objectives.{i + 1}")
         index = o.get("index", str, allowed=tuple(outputs))
+        senses.append(o.get("sense", str, "min", allowed=SENSES))
         o.done()
         objectives.append(index)
     if kind == "nsga2" and not objectives:
@@ -379,10 +408,24 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             raise c.fail("lower", f"= {lower.value:g} exceeds upper = {upper.value:g}")
         constraints.append(Constraint(index, upper, lower))
     alg = top.table_at("algorithm")
+    algorithm = alg.get("name", str, "nsga2", allowed=ALGORITHMS)
     population = alg.get("population", int, 40, within=(4, 100000))
     generations = alg.get("generations", int, 20, within=(1, 100000))
     seed = alg.get("seed", int, 1, within=(0, 2**32 - 1))
+    termination = alg.get("termination", str, "generations", allowed=TERMINATIONS)
+    ftol = alg.get("ftol", float, 0.0025)
+    period = alg.get("period", int, 30, within=(1, 100000))
     alg.done()
+    if not 0.0 < ftol < 1.0:
+        raise alg.fail("ftol", f"= {ftol!r} is not allowed; expected a number in (0, 1)")
+    if algorithm == "moead" and constraints:
+        raise alg.fail(
+            "name",
+            "= 'moead' is not allowed with [[constraints]]: pymoo's MOEA/D has no constraint handling; "
+            "use 'nsga2', 'nsga3', 'smsemoa' or 'agemoea'",
+        )
+    if algorithm in ("nsga3", "moead") and len(objectives) < 2:
+        raise alg.fail("name", f"= {algorithm!r} needs at least two objectives (reference directions)")
     ex = top.table_at("execution")
     n_jobs = ex.get("n_jobs", int, 1, within=(1, 1024))
     backend = ex.get("backend", str, "loky", allowed=BACKENDS)
@@ -408,6 +451,11 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         population=population,
         generations=generations,
         seed=seed,
+        senses=tuple(senses),
+        algorithm=algorithm,
+        termination=termination,
+        ftol=ftol,
+        period=period,
         n_jobs=n_jobs,
         backend=backend,
         scheduler=scheduler,

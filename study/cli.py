@@ -1,18 +1,24 @@
 """Command line: ``python -m study <command>``; ``python -m study --help`` lists the commands.
 
-Bad input (an unreadable or invalid campaign, a run directory that holds another run) prints one message
-naming the file and the key and exits with status 2 before anything is written.
+Bad input (an unreadable or invalid campaign, a run directory that holds another run, an unusable scheduler)
+prints one message naming the file and the key and exits with status 2 before anything is written. A run that
+stops early prints one line saying what happened and the command that continues it: Ctrl-C exits with 130, a
+lost cluster or a programming error in an evaluation with 1 (the traceback is in ``run.log``), a run in which
+every design failed with 3.
 """
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 from pathlib import Path
 
 __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
+EXIT_ALL_FAILED = 3
+EXIT_INTERRUPTED = 130
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -25,7 +31,15 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--n-jobs", type=int, help="worker processes (overrides the campaign's [execution] n_jobs)")
         p.add_argument("--backend", choices=("loky", "dask"), help="worker pool (overrides [execution] backend)")
         p.add_argument("--scheduler", help="dask scheduler address, or 'local' to start a LocalCluster")
-        p.add_argument("--resume", action="store_true", help="continue an interrupted run (or replay a finished one)")
+        p.add_argument(
+            "--resume",
+            action="store_true",
+            help="continue an interrupted run (or replay a finished one); the default when the directory holds a "
+            "run of the same campaign and key",
+        )
+        p.add_argument("--restart", action="store_true", help="start over in place a run whose campaign or key changed")
+        p.add_argument("--cache", type=Path, help="shared evaluation cache directory (overrides [output] cache)")
+        p.add_argument("--no-cache", action="store_true", help="use no shared evaluation cache")
         p.add_argument("--no-progress", action="store_true", help="plain log lines even on a terminal")
         p.add_argument(
             "--no-report", action="store_true", help="skip writing report/ (python -m study report DIR later)"
@@ -64,48 +78,93 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_campaign_out: bool) -> int:
-    from .campaign import CampaignError, load_campaign
-    from .engine import Run, execute
-    from .parallel import Executor
+def _resume_hint(argv: list[str]) -> str:
+    args = [a for a in argv if a not in ("--resume", "--restart")]
+    return shlex.join(["python", "-m", "study", *args, "--resume"])
+
+
+def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path | None, per_campaign: bool) -> int:
+    from .campaign import CampaignError
+    from .engine import AllDesignsFailed, Run, execute
+    from .observers import ReplayMismatch
+    from .parallel import ClusterLost, Executor
+    from .plan import RunLock, check_directory, plan_batch
     from .progress import Progress
 
-    campaigns = [load_campaign(p) for p in paths]
-    names = [c.name for c in campaigns]
-    if len(set(names)) != len(names):
-        raise CampaignError(f"{', '.join(map(str, paths))}: [campaign.name] must differ within a batch; got {names}")
-    first = campaigns[0]
-    n_jobs = args.n_jobs or max(c.n_jobs for c in campaigns)
-    if n_jobs < 1:
-        raise CampaignError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
-    backend = args.backend or first.backend
-    scheduler = args.scheduler or first.scheduler
-    dirs = []
-    for c in campaigns:
-        if out is None:
-            dirs.append(c.output)
-        else:
-            dirs.append(out / c.name if per_campaign_out else out)
-    executor = Executor(n_jobs, backend, scheduler, first.chunks_per_worker)
+    cache = False if args.no_cache else args.cache
+    plan = plan_batch(
+        paths,
+        out=out,
+        per_campaign_out=per_campaign,
+        n_jobs=args.n_jobs,
+        backend=args.backend,
+        scheduler=args.scheduler,
+        cache=cache,
+        restart=args.restart,
+    )
+    locks: list[RunLock] = []
     try:
-        executor.__enter__()
-    except (OSError, TimeoutError) as error:
-        raise CampaignError(f"--scheduler {scheduler}: cannot reach the dask scheduler: {error}") from None
-    try:
-        caches: dict = {}
-        runs = [Run(c, d, resume=args.resume, caches=caches) for c, d in zip(campaigns, dirs, strict=True)]
+        try:  # nothing is written before every run is planned; then each directory is locked and checked again
+            for rp in plan.runs:
+                locks.append(RunLock(rp.directory))
+                rp.state = check_directory(rp.directory, rp.campaign, rp.key, "--out", restart=args.restart)
+        except CampaignError:
+            for lock in locks:
+                lock.release(remove_created=True)
+            locks = []
+            raise
         progress = Progress(tty=False if args.no_progress else None)
-        execute(runs, executor, progress, report=not args.no_report)
-        for cache in caches.values():
-            cache.close()
+        from .observers import default_observers
+
+        caches: dict = {}
+        runs = [Run(rp, caches, default_observers(progress)) for rp in plan.runs]
+        try:
+            with Executor(plan.n_jobs, plan.backend, plan.scheduler, plan.chunks_per_worker) as executor:
+                execute(runs, executor, report=not args.no_report)
+        except KeyboardInterrupt:
+            print(f"\ninterrupted; continue with: {_resume_hint(argv)}", file=sys.stderr)
+            return EXIT_INTERRUPTED
+        except ClusterLost as error:
+            print(
+                f"error: the dask cluster at {plan.scheduler} was lost ({error}); continue with: {_resume_hint(argv)}",
+                file=sys.stderr,
+            )
+            return 1
+        except ReplayMismatch as error:
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        except AllDesignsFailed as error:
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_ALL_FAILED
+        except Exception as error:
+            where = ", ".join(str(r.directory / "run.log") for r in runs)
+            print(
+                f"error: the run stopped: {type(error).__name__}: {error} (not a failed design: nothing of this "
+                f"generation was stored; traceback in {where})",
+                file=sys.stderr,
+            )
+            return 1
+        finally:
+            for store in caches.values():
+                store.close()
     finally:
-        executor.__exit__(None, None, None)
+        for lock in locks:
+            lock.release()
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
+    try:
+        return _main(args, argv)
+    except KeyboardInterrupt:
+        print("\ninterrupted before the run started; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.command in ("run", "batch", "validate"):
         from .campaign import CampaignError, load_campaign
         from .engine import RunError
@@ -121,8 +180,8 @@ def main(argv: list[str] | None = None) -> int:
                     )
                 return 0
             if args.command == "run":
-                return _run(args, [args.campaign], args.out, per_campaign_out=False)
-            return _run(args, list(args.campaigns), args.out, per_campaign_out=True)
+                return _run(args, argv, [args.campaign], args.out, per_campaign=False)
+            return _run(args, argv, list(args.campaigns), args.out, per_campaign=True)
         except (CampaignError, RunError, StoreError) as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT

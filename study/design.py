@@ -6,14 +6,13 @@ a physical range (checked when a campaign is validated); the campaign's bounds m
 
 from __future__ import annotations
 
-import hashlib
-import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from model import MODEL_VERSION, ComfortPoint, Evaluator, FrequencyGrid, RoadInput, Vehicle
+from model import ComfortPoint, Evaluator, FrequencyGrid, ParameterError, RoadInput, Vehicle
+from model.errors import ModelError
 from model.hydraulics import cylinder_from_areas
 from model.indexes import INDEX_UNITS
 from model.manoeuvres import Manoeuvre, manoeuvre_from_dict
@@ -22,7 +21,12 @@ from model.statics import steady_roll, suspension_roll_moment
 from model.system import LinearModel, conventional_model, interconnected_model
 from model.transient import TRANSIENT_UNITS, metric_names, simulate, transient_metrics
 
-__all__ = ["VARIABLES", "BaseConfig", "DesignContext", "Variable", "output_units"]
+from .provenance import design_key, namespace
+
+__all__ = ["FAILURES", "VARIABLES", "BaseConfig", "DesignContext", "Variable", "output_units"]
+
+# the exceptions that make a design *failed* (NaN outputs, the message kept); any other one is a programming error
+FAILURES = (ModelError, ParameterError, np.linalg.LinAlgError)
 
 
 @dataclass(frozen=True)
@@ -182,16 +186,37 @@ class DesignContext:
         start = base.start_model()
         self._vehicle = start.vehicle
         self._prihps = start.prihps
+        self._key: dict[str, str] | None = None
+
+    def resolved(self) -> dict[str, Any]:
+        """The base parameters after every default is filled in: what a design's outputs depend on besides
+        the design vector (dataclass instances, numbers and strings)."""
+        b = self.base
+        return {
+            "suspension": b.suspension,
+            "arb_convention": b.arb_convention,
+            "vehicle": self._vehicle,
+            "prihps": self._prihps,
+            "road": self.evaluator.road,
+            "grid": self.evaluator.grid,
+            "comfort": self.evaluator.comfort,
+            "lateral_acceleration": b.lateral_acceleration,
+            "limit_roll_angle": b.limit_roll_angle,
+            "fixed": dict(b.fixed),
+            "manoeuvres": [(name, solver, m) for name, solver, m in self.manoeuvres],
+            "transient_comfort": self.transient_comfort,
+        }
+
+    def key(self) -> dict[str, str]:
+        """What determines the evaluation of a design vector, entry by entry
+        (:func:`study.provenance.design_key`): the model's source, the library versions, the resolved base."""
+        if self._key is None:
+            self._key = design_key(self.resolved(), self.variables, self.columns)
+        return self._key
 
     def fingerprint(self) -> str:
-        """Hash of everything that determines the evaluation of a design vector (cache namespace)."""
-        spec = {
-            "base": asdict(self.base),
-            "variables": self.variables,
-            "model_version": MODEL_VERSION,
-            "columns": self.columns,
-        }
-        return hashlib.sha256(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()[:24]
+        """Hash of :meth:`key`: the shared cache's namespace (directory name)."""
+        return namespace(self.key())
 
     def model(self, x: np.ndarray) -> LinearModel:
         """The model of design vector ``x`` (values of :attr:`variables`, in their units)."""
@@ -215,13 +240,14 @@ class DesignContext:
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, str]:
         """All outputs of design ``x`` in :attr:`columns` order, and an error message ("" if none).
 
-        A failed evaluation (invalid physics, unstable system, no static equilibrium) returns NaN outputs and
-        the exception's message; it never raises.
+        A failed evaluation (one of :data:`FAILURES`: an invalid parameter, an unstable system, an accumulator
+        that bottoms out, no static equilibrium) returns NaN outputs and the exception's message. Any other
+        exception is a programming error and propagates.
         """
         try:
             values = self._outputs(self.model(x))
             return np.array([values[c] for c in self.columns], dtype=float), ""
-        except (ValueError, np.linalg.LinAlgError) as error:
+        except FAILURES as error:
             return np.full(len(self.columns), np.nan), f"{type(error).__name__}: {error}"
 
     def _outputs(self, model: LinearModel) -> dict[str, float]:

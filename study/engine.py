@@ -1,23 +1,27 @@
-"""Running campaigns: NSGA-II and grid studies over the cached, parallel evaluator, resumable.
+"""Running planned campaigns: campaign -> plan -> driver <-> cached evaluator -> observers -> results -> report.
 
-Determinism and resume: a run is a pure function of its campaign (pymoo's NSGA-II draws from its own
-generator seeded by the campaign). Every evaluation is appended, CRC-checked, to the run's own store
-(``RUN/store``) and to the shared cache the moment its chunk returns. ``--resume`` replays the run from the
-start: finished work comes back from the stores at dictionary-lookup cost, so a run killed at any moment
-(even ``kill -9``) and resumed reaches the same populations, bit for bit, and computes only what was never
-finished. ``checkpoint.json`` records the last finished generation and a hash of its population, which the
-replay verifies.
+A :class:`Run` joins one :class:`~study.plan.RunPlan` to a driver (:mod:`study.drivers`, ask/tell), a cached
+evaluator (:mod:`study.evaluation`: the run store and the shared cache) and observers (:mod:`study.observers`:
+checkpoint, history, results, manifest, log, progress). :func:`execute` steps every run side by side on one
+:class:`~study.parallel.Executor` and returns their :class:`~study.results.RunResults`.
+
+Determinism and resume: a run is a pure function of its campaign (the algorithm draws from its own generator
+seeded by the campaign). Every evaluation is appended, CRC-checked, to the run's store and to the shared cache
+when its step returns. Continuing a run replays it from the start: finished work comes back from the stores at
+dictionary-lookup cost, so a run killed at any moment and resumed reaches the same populations, bit for bit,
+and computes only what was never finished; the checkpoint verifies every replayed generation.
+
+Failures (:data:`study.design.FAILURES`) are recorded designs; any other exception stops the run (see
+:func:`execute`). A run in which every design failed raises :class:`AllDesignsFailed` after writing its results.
 """
 
 from __future__ import annotations
 
-import datetime as dt
-import hashlib
-import json
 import platform
 import socket
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -25,21 +29,25 @@ import pandas as pd
 
 from model import MODEL_VERSION
 
-from .atomic import write_csv, write_text
-from .campaign import Campaign
-from .design import DesignContext
+from .atomic import write_text
+from .drivers import make_driver
+from .evaluation import CachedEvaluator
+from .observers import Observer, default_observers, now
 from .parallel import Executor, Task
-from .progress import Progress
+from .plan import RunPlan, clear_run
+from .results import RunResults
+from .scoring import Scoring
 from .store import ResultStore
 
-__all__ = ["Run", "RunError", "execute"]
-
-BAD = 1e30  # objective and constraint value given to a failed evaluation
-GRID_BATCH = 2000
+__all__ = ["AllDesignsFailed", "Run", "RunError", "execute"]
 
 
 class RunError(ValueError):
-    """A run cannot start (its directory holds another run, its cache is unusable)."""
+    """A run cannot go on (its directory or store is unusable)."""
+
+
+class AllDesignsFailed(RuntimeError):
+    """Every design of a run failed."""
 
 
 def _versions() -> dict[str, str]:
@@ -60,242 +68,170 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _now() -> str:
-    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
-
-
-def _hash(x: np.ndarray) -> str:
-    return hashlib.sha256(np.ascontiguousarray(x, dtype="<f8").tobytes()).hexdigest()[:16]
-
-
 class Run:
-    """One campaign's run in its directory (see the module docstring).
+    """One planned campaign's run (module docstring).
 
     Parameters
     ----------
-    campaign : Campaign
-    directory : Path; the run directory
-    resume : bool
-    caches : dict; shared :class:`ResultStore` objects by path, so that a batch shares one per namespace
+    plan : RunPlan
+    caches : dict; shared :class:`ResultStore` objects by directory, so that a batch shares one per namespace
+    observers : list of Observer; default :func:`study.observers.default_observers`
     """
 
-    def __init__(self, campaign: Campaign, directory: Path, *, resume: bool, caches: dict[Path, ResultStore]) -> None:
-        self.campaign = campaign
-        self.directory = Path(directory)
-        manifest = self.directory / "manifest.json"
-        if manifest.exists() and not resume:
-            raise RunError(
-                f"{self.directory}: holds a run already; pass --resume to continue it or --out for a new one"
-            )
-        if resume and manifest.exists():
-            old = json.loads(manifest.read_text(encoding="utf-8"))
-            if old.get("campaign_source_sha256") != hashlib.sha256(campaign.source.encode()).hexdigest():
-                raise RunError(
-                    f"{self.directory}: was started from a different campaign file; cannot resume it with this one"
-                )
-        self.ctx = DesignContext(campaign.base, campaign.variable_names)
+    def __init__(self, plan: RunPlan, caches: dict[Path, ResultStore], observers: list[Observer] | None = None):
+        c = plan.campaign
+        self.plan, self.campaign, self.directory, self.ctx = plan, c, plan.directory, plan.ctx
         self.columns = self.ctx.columns
-        self.directory.mkdir(parents=True, exist_ok=True)
-        self.store = ResultStore(self.directory / "store", len(campaign.variables), self.columns)
-        self.cache: ResultStore | None = None
-        if campaign.cache is not None:
-            path = (campaign.cache / self.ctx.fingerprint()).resolve()
-            if path not in caches:
-                caches[path] = ResultStore(path, len(campaign.variables), self.columns)
-            self.cache = caches[path]
-        self.references = {name: self.ctx.reference(name) for name in sorted(campaign.references_needed())}
-        self.bounds = self._resolve_bounds()
-        self.checkpoint = self._read_checkpoint() if resume else None
-        self.computed = self.cached = 0
+        self.references, self.bounds = plan.references, plan.bounds
+        self.scoring = Scoring(self.columns, c.objectives, c.signs, plan.bounds)
+        self.driver = make_driver(c, self.scoring)
+        self.total_steps = self.driver.total_steps
+        self.observers = default_observers() if observers is None else observers
+        self._caches = caches
+        self.evaluator: CachedEvaluator | None = None
         self.rows: list[tuple[int, np.ndarray, np.ndarray, str]] = []
         self.history: list[dict[str, float]] = []
-        self.generation = 0
-        self.started = _now()
+        self.last_errors: list[str] = []
+        self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
-        write_text(self.directory / "campaign.toml", campaign.source)
-        self._write_manifest(status="running")
-        self._setup()
-
-    # ----- set-up -------------------------------------------------------------------------------------
-    def _resolve_bounds(self) -> list[tuple[str, int, str, float]]:
-        out = []
-        for c in self.campaign.constraints:
-            col = self.columns.index(c.index)
-            for side, bound in (("upper", c.upper), ("lower", c.lower)):
-                if bound is not None:
-                    out.append((c.index, col, side, bound.resolve(c.index, self.references)))
-        return out
-
-    def _read_checkpoint(self) -> dict | None:
-        path = self.directory / "checkpoint.json"
-        if not path.exists():
-            return None
-        try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except json.JSONDecodeError:
-            return None
-
-    def _setup(self) -> None:
-        c = self.campaign
-        self.log_scale = np.array([v.scale == "log" for v in c.variables])
-        low = np.array([v.low for v in c.variables])
-        high = np.array([v.high for v in c.variables])
-        self.xl = np.where(self.log_scale, np.log10(np.where(self.log_scale, low, 1.0)), low)
-        self.xu = np.where(self.log_scale, np.log10(np.where(self.log_scale, high, 1.0)), high)
-        self.objective_cols = [self.columns.index(o) for o in c.objectives]
+        self.evaluations: pd.DataFrame | None = None
+        self.pareto: pd.DataFrame | None = None
         acs = self.references["acs"]
         scale = np.array([abs(acs.get(o, np.nan)) for o in c.objectives])
         self.hv_scale = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
-        if c.kind == "nsga2":
-            from pymoo.algorithms.moo.nsga2 import NSGA2
-            from pymoo.core.problem import Problem
 
-            self.problem = Problem(
-                n_var=len(c.variables), n_obj=len(c.objectives), n_ieq_constr=len(self.bounds), xl=self.xl, xu=self.xu
-            )
-            self.algorithm = NSGA2(pop_size=c.population, eliminate_duplicates=True)
-            self.algorithm.setup(self.problem, termination=("n_gen", c.generations), seed=c.seed, verbose=False)
-            self.total_steps = c.generations
-        else:
-            axes = []
-            for v in c.variables:
-                axes.append(
-                    np.geomspace(v.low, v.high, v.points) if v.scale == "log" else np.linspace(v.low, v.high, v.points)
-                )
-            mesh = np.meshgrid(*axes, indexing="ij")
-            self.grid_points = np.column_stack([m.ravel() for m in mesh])
-            self.total_steps = int(np.ceil(len(self.grid_points) / GRID_BATCH))
-        self._pending_pop = None
+    # ----- lifecycle ---------------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the stores, write the campaign copy, tell the observers."""
+        if self.plan.state == "restart":
+            clear_run(self.directory)
+        key = self.ctx.fingerprint()
+        store = ResultStore(self.directory / "store", len(self.campaign.variables), self.columns, key)
+        cache = None
+        if self.plan.cache_dir is not None:
+            path = self.plan.cache_dir
+            if path not in self._caches:
+                self._caches[path] = ResultStore(path, len(self.campaign.variables), self.columns, key)
+            cache = self._caches[path]
+        self.evaluator = CachedEvaluator(store, cache)
+        write_text(self.directory / "campaign.toml", self.campaign.source)
+        self._notify("start")
 
-    # ----- stepping -----------------------------------------------------------------------------------
+    def _notify(self, hook: str, *args) -> None:
+        for observer in self.observers:
+            getattr(observer, hook)(self, *args)
+
     @property
     def done(self) -> bool:
-        if self.campaign.kind == "nsga2":
-            return not self.algorithm.has_next()
-        return self.generation >= self.total_steps
+        """Whether the driver is done."""
+        return self.driver.done
 
-    def decode(self, genes: np.ndarray) -> np.ndarray:
-        """Physical design vectors of genes (log-scaled variables are optimised in log10)."""
-        return np.where(self.log_scale, 10.0**genes, genes)
+    @property
+    def generation(self) -> int:
+        """Finished steps."""
+        return self.driver.step
+
+    @property
+    def computed(self) -> int:
+        """Designs evaluated by workers in this invocation."""
+        return self.evaluator.computed if self.evaluator else 0
+
+    @property
+    def cached(self) -> int:
+        """Designs taken from the stores in this invocation."""
+        return self.evaluator.cached if self.evaluator else 0
 
     def ask(self) -> np.ndarray:
         """The designs of the next step, shape (n, n_var)."""
-        if self.campaign.kind == "nsga2":
-            self._pending_pop = self.algorithm.ask()
-            return self.decode(self._pending_pop.get("X"))
-        start = self.generation * GRID_BATCH
-        return self.grid_points[start : start + GRID_BATCH]
+        return self.driver.ask()
 
     def lookup(self, xs: np.ndarray) -> tuple[np.ndarray, list[str], np.ndarray]:
-        """Outputs already stored (run store first, then the shared cache); the mask of misses."""
-        values = np.full((len(xs), len(self.columns)), np.nan)
-        errors = [""] * len(xs)
-        miss = np.ones(len(xs), dtype=bool)
-        recovered = []
-        for i, x in enumerate(xs):
-            hit = self.store.get(x)
-            if hit is None and self.cache is not None:
-                hit = self.cache.get(x)
-                if hit is not None:
-                    recovered.append(i)
-            if hit is not None:
-                values[i], errors[i] = hit
-                miss[i] = False
-        if recovered:
-            idx = np.array(recovered)
-            self.store.put_many(xs[idx], values[idx], [errors[i] for i in recovered])
-        return values, errors, miss
-
-    def constraint_values(self, values: np.ndarray) -> np.ndarray:
-        """Normalised constraint violations ``G <= 0`` (n, n_constraints); NaN outputs give :data:`BAD`."""
-        g = np.empty((len(values), len(self.bounds)))
-        for j, (_, col, side, bound) in enumerate(self.bounds):
-            scale = abs(bound) if bound != 0 else 1.0
-            raw = (values[:, col] - bound) if side == "upper" else (bound - values[:, col])
-            g[:, j] = raw / scale
-        return np.where(np.isfinite(g), g, BAD)
+        """Stored outputs and errors of ``xs`` and the mask of the designs still to evaluate."""
+        return self.evaluator.lookup(xs, len(self.columns))
 
     def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
-        """Record the outputs of the step's designs and advance."""
-        if computed.any():
-            idx = np.flatnonzero(computed)
-            self.store.put_many(xs[idx], values[idx], [errors[i] for i in idx])
-            if self.cache is not None:
-                self.cache.put_many(xs[idx], values[idx], [errors[i] for i in idx])
-        self.computed += int(computed.sum())
-        self.cached += int((~computed).sum())
-        self.generation += 1
+        """Record the step's outputs, advance the driver, add the history entry, tell the observers."""
+        self.evaluator.record(xs, values, errors, computed)
+        self.driver.tell(xs, values, errors)
         for x, v, e in zip(xs, values, errors, strict=True):
             self.rows.append((self.generation, x, v, e))
-        if self.campaign.kind == "nsga2":
-            from pymoo.core.evaluator import Evaluator
-            from pymoo.problems.static import StaticProblem
+        self.last_errors = list(errors)
+        self.history.append(self._history_entry(xs, errors))
+        self._notify("step")
 
-            f = values[:, self.objective_cols]
-            f = np.where(np.isfinite(f), f, BAD)
-            kwargs = {"F": f}
-            if self.bounds:
-                kwargs["G"] = self.constraint_values(values)
-            Evaluator().eval(StaticProblem(self.problem, **kwargs), self._pending_pop)
-            self.algorithm.tell(infills=self._pending_pop)
-            population = self.decode(self.algorithm.pop.get("X"))
-        else:
-            population = xs
-        self._record_history(population)
-
-    def _feasible(self, values: np.ndarray) -> np.ndarray:
-        ok = (
-            np.all(np.isfinite(values[:, self.objective_cols]), axis=1)
-            if self.objective_cols
-            else np.all(np.isfinite(values), axis=1)
+    def finish(self) -> RunResults:
+        """Build the results, tell the observers (which write them), close the run store."""
+        self.evaluations = self.evaluations_frame()
+        self.pareto = self.pareto_frame(self.evaluations)
+        self._notify("finish")
+        self.evaluator.close()
+        refs = pd.DataFrame([{"configuration": n} | v for n, v in self.references.items()])
+        return RunResults(
+            self.directory, self.manifest("finished"), self.evaluations, self.pareto, pd.DataFrame(self.history), refs
         )
-        if self.bounds:
-            ok &= np.all(self.constraint_values(values) <= 0, axis=1)
-        return ok
 
-    def _record_history(self, population: np.ndarray) -> None:
-        pop_values = np.array([self.store.get(x)[0] for x in population])
-        feasible = self._feasible(pop_values)
+    def stop(self, error: BaseException) -> None:
+        """The run ends early: tell the observers, close the run store."""
+        if self.evaluator is None:
+            return
+        for observer in self.observers:
+            try:
+                observer.stop(self, error)
+            except Exception as inner:  # an observer failing while stopping must not hide the first error
+                self.log(f"observer {type(observer).__name__} failed while stopping: {inner}")
+        self.evaluator.close()
+
+    # ----- bookkeeping ---------------------------------------------------------------------------------
+    @staticmethod
+    def commonest_error(errors: list[str]) -> str:
+        """The most frequent non-empty error message and its count, or "-"."""
+        counts = Counter(e for e in errors if e)
+        if not counts:
+            return "-"
+        message, n = counts.most_common(1)[0]
+        return f"{message} ({n} times)"
+
+    @property
+    def n_failed(self) -> int:
+        """Evaluations that failed."""
+        return sum(1 for r in self.rows if r[3])
+
+    @property
+    def n_feasible(self) -> int:
+        """Feasible evaluations (after :meth:`finish`)."""
+        return int(self.evaluations.feasible.sum()) if self.evaluations is not None else 0
+
+    def _history_entry(self, xs: np.ndarray, errors: list[str]) -> dict[str, float]:
+        population = self.driver.population()
+        hits = [self.evaluator.get(x) for x in population]
+        values = np.array([v for v, _ in hits]).reshape(len(population), len(self.columns))
+        feasible = self.scoring.feasible(values, [e for _, e in hits])
         entry = {
             "generation": self.generation,
             "evaluations": len(self.rows),
             "computed": self.computed,
             "cached": self.cached,
+            "failed_share": float(np.mean([bool(e) for e in errors])) if errors else 0.0,
             "feasible_share": float(feasible.mean()) if len(feasible) else 0.0,
-            "hypervolume": self._hypervolume(pop_values[feasible]),
+            "hypervolume": self._hypervolume(values[feasible]),
             "elapsed_s": time.perf_counter() - self.t0,
         }
-        for o, col in zip(self.campaign.objectives, self.objective_cols, strict=True):
-            entry[f"best_{o}"] = float(np.min(pop_values[feasible, col])) if feasible.any() else float("nan")
-        self.history.append(entry)
-        if self.checkpoint and self.checkpoint.get("generation") == self.generation:
-            if self.checkpoint.get("population") != _hash(population):
-                raise RunError(
-                    f"{self.directory}: replaying generation {self.generation} gave another population "
-                    "than the checkpoint (the model or the library versions changed?)"
-                )
-        write_text(
-            self.directory / "checkpoint.json",
-            json.dumps(
-                {
-                    "generation": self.generation,
-                    "population": _hash(population),
-                    "evaluations": len(self.rows),
-                    "finished": self.done,
-                    "time": _now(),
-                }
-            ),
-        )
-        write_csv(self.directory / "history.csv", pd.DataFrame(self.history))
+        for o, col, sign in zip(self.campaign.objectives, self.scoring.objective_cols, self.scoring.signs, strict=True):
+            best = float(np.min(sign * values[feasible, col]) * sign) if feasible.any() else float("nan")
+            entry[f"best_{o}"] = best
+        return entry
 
     def _hypervolume(self, values: np.ndarray) -> float:
-        """Hypervolume of the feasible designs, objectives divided by the ACS values, reference point 2."""
-        if not len(values) or not self.objective_cols:
+        """Hypervolume of feasible designs: a minimised objective as value / |ACS value|, a maximised one as
+        |ACS value| / value (infinite unless positive); reference point 2 in each (twice worse than the ACS)."""
+        if not len(values) or not self.scoring.objective_cols:
             return 0.0
         from pymoo.indicators.hv import HV
 
-        f = values[:, self.objective_cols] / self.hv_scale
+        raw = values[:, self.scoring.objective_cols]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f = np.where(self.scoring.signs > 0, raw / self.hv_scale, np.where(raw > 0, self.hv_scale / raw, np.inf))
         f = f[np.all(f < 2.0, axis=1)]
         if not len(f):
             return 0.0
@@ -308,15 +244,16 @@ class Run:
         gen = np.array([r[0] for r in self.rows], dtype=int)
         xs = np.array([r[1] for r in self.rows]).reshape(len(self.rows), len(c.variables))
         values = np.array([r[2] for r in self.rows]).reshape(len(self.rows), len(self.columns))
+        errors = [r[3] for r in self.rows]
         frame = pd.DataFrame(xs, columns=list(c.variable_names))
         frame.insert(0, "generation", gen)
         outputs = pd.DataFrame(values, columns=list(self.columns))
         outputs = outputs.drop(columns=[v for v in c.variable_names if v in outputs.columns])  # e.g. C_a
         frame = pd.concat([frame, outputs], axis=1)
-        g = self.constraint_values(values) if self.bounds else np.zeros((len(values), 0))
-        extra = pd.DataFrame({f"g_{index}_{side}": g[:, j] for j, (index, _, side, _) in enumerate(self.bounds)})
-        extra["feasible"] = self._feasible(values)
-        extra["error"] = [r[3] for r in self.rows]
+        g = self.scoring.constraint_values(values)
+        extra = pd.DataFrame({f"g_{b.index}_{b.side}": g[:, j] for j, b in enumerate(self.bounds)})
+        extra["feasible"] = self.scoring.feasible(values, errors)
+        extra["error"] = errors
         return pd.concat([frame, extra], axis=1)
 
     def pareto_frame(self, evaluations: pd.DataFrame) -> pd.DataFrame:
@@ -326,7 +263,7 @@ class Run:
         c = self.campaign
         feasible = evaluations[evaluations.feasible].drop_duplicates(subset=list(c.variable_names))
         if c.objectives and len(feasible):
-            f = feasible[list(c.objectives)].to_numpy()
+            f = feasible[list(c.objectives)].to_numpy() * np.array(c.signs)
             front = NonDominatedSorting().do(f, only_non_dominated_front=True)
             front = feasible.iloc[np.sort(front)]
         else:
@@ -337,91 +274,95 @@ class Run:
         out.columns = ["generation"] + [f"{k} [{units[k]}]" for k in keep]
         return out.reset_index(drop=True)
 
-    def finish(self, *, report: bool = True) -> None:
-        """Write the results (evaluations, Pareto front, references, manifest) and, unless told not to, the report."""
-        evaluations = self.evaluations_frame()
-        write_csv(self.directory / "evaluations.csv", evaluations)
-        write_csv(self.directory / "pareto.csv", self.pareto_frame(evaluations))
-        refs = pd.DataFrame([{"configuration": name} | values for name, values in self.references.items()])
-        write_csv(self.directory / "references.csv", refs)
-        self._write_manifest(status="finished")
-        self.log(
-            f"finished: {len(evaluations)} evaluations, {self.computed} computed, {self.cached} from cache; "
-            f"{int(evaluations.feasible.sum())} feasible"
-        )
-        self.store.close()
-        if report:
-            from .report import build_report
-
-            build_report(self.directory)
-            self.log(f"report written to {self.directory / 'report'}")
-
-    def _write_manifest(self, status: str) -> None:
+    def manifest(self, status: str, reason: str | None = None) -> dict:
+        """The run's ``manifest.json`` contents with ``status`` (and the ``reason`` it stopped)."""
         c = self.campaign
-        manifest = {
+        return {
             "campaign": c.name,
             "campaign_file": str(c.path),
             "kind": c.kind,
+            "algorithm": c.algorithm if c.kind != "grid" else None,
             "status": status,
-            "campaign_source_sha256": hashlib.sha256(c.source.encode()).hexdigest(),
+            "reason": reason,
+            "campaign_source_sha256": c.source_sha256,
             "seed": c.seed,
             "population": c.population,
             "generations": c.generations,
+            "generation": self.generation,
             "variables": list(c.variable_names),
             "objectives": list(c.objectives),
-            "constraints": [{"index": i, "side": s, "bound": b} for i, _, s, b in self.bounds],
+            "senses": list(c.senses),
+            "constraints": [{"index": b.index, "side": b.side, "bound": b.value} for b in self.bounds],
             "started": self.started,
-            "ended": _now() if status == "finished" else None,
+            "ended": now() if status != "running" else None,
             "host": socket.gethostname(),
             "model_version": MODEL_VERSION,
             "versions": _versions(),
+            "key": self.ctx.key(),
             "namespace": self.ctx.fingerprint(),
             "evaluations_computed": self.computed,
             "evaluations_cached": self.cached,
+            "evaluations_failed": self.n_failed,
+            "damaged_records": self.evaluator.damaged if self.evaluator else 0,
             "argv": sys.argv,
         }
-        write_text(self.directory / "manifest.json", json.dumps(manifest, indent=2))
 
     def log(self, line: str) -> None:
         """Append a time-stamped line to ``run.log``."""
-        stamp = _now()
         with open(self.log_path, "a", encoding="utf-8") as handle:
-            handle.write(f"{stamp} {line}\n")
+            handle.write(f"{now()} {line}\n")
 
 
-def execute(runs: list[Run], executor: Executor, progress: Progress | None = None, *, report: bool = True) -> None:
-    """Step every run to completion side by side, sharing ``executor``'s workers; then write each run's
-    results (and its report unless ``report`` is false)."""
-    for run in runs:
-        run.log(
-            f"start {run.campaign.name}: {run.campaign.kind}, seed {run.campaign.seed}, "
-            f"{executor.n_jobs} job(s), backend {executor.backend}"
+def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list[RunResults]:
+    """Step every run to completion side by side on ``executor``'s workers; return each run's results (and
+    write its report unless ``report`` is false).
+
+    Any exception (Ctrl-C, a lost cluster, a programming error in an evaluation) stops every run: each
+    observer's ``stop`` is called (the manifest says why, ``run.log`` keeps the traceback), nothing of the
+    unfinished step is stored, and the exception propagates.
+
+    Raises
+    ------
+    AllDesignsFailed
+        After the results are written, if every design of a run failed.
+    """
+    try:
+        for run in runs:
+            run.start()
+            run.log(f"{executor.n_jobs} job(s), backend {executor.backend}")
+        while True:
+            active = [r for r in runs if not r.done]
+            if not active:
+                break
+            asks = [(r, r.ask()) for r in active]
+            lookups = [r.lookup(xs) for r, xs in asks]
+            tasks = [
+                Task(r.campaign.base, r.campaign.variable_names, xs[miss])
+                for (r, xs), (_, _, miss) in zip(asks, lookups, strict=True)
+            ]
+            results = executor.run(tasks)
+            for (run, xs), (values, errors, miss), (new_values, new_errors) in zip(asks, lookups, results, strict=True):
+                idx = np.flatnonzero(miss)
+                values[idx] = new_values
+                for k, i in enumerate(idx):
+                    errors[i] = new_errors[k]
+                run.tell(xs, values, errors, miss)
+        out = [run.finish() for run in runs]
+    except BaseException as error:
+        for run in runs:
+            run.stop(error)
+        raise
+    if report:
+        from .report import build_report
+
+        for run in runs:
+            build_report(run.directory)
+            run.log(f"report written to {run.directory / 'report'}")
+    failed = [r for r in runs if r.rows and r.n_failed == len(r.rows)]
+    if failed:
+        r = failed[0]
+        raise AllDesignsFailed(
+            f"{r.campaign.name}: every one of its {len(r.rows)} designs failed; commonest error: "
+            f"{r.commonest_error([row[3] for row in r.rows])}"
         )
-    while True:
-        active = [r for r in runs if not r.done]
-        if not active:
-            break
-        asks = [(r, r.ask()) for r in active]
-        lookups = [r.lookup(xs) for r, xs in asks]
-        tasks = [
-            Task(r.campaign.base, r.campaign.variable_names, xs[miss])
-            for (r, xs), (_, _, miss) in zip(asks, lookups, strict=True)
-        ]
-        results = executor.run(tasks)
-        for (run, xs), (values, errors, miss), (new_values, new_errors) in zip(asks, lookups, results, strict=True):
-            idx = np.flatnonzero(miss)
-            values[idx] = new_values
-            for k, i in enumerate(idx):
-                errors[i] = new_errors[k]
-            run.tell(xs, values, errors, miss)
-            h = run.history[-1]
-            run.log(
-                f"generation {h['generation']}: {h['evaluations']} evaluations ({run.computed} computed, "
-                f"{run.cached} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
-            )
-            if progress is not None:
-                progress.update(run)
-    for run in runs:
-        run.finish(report=report)
-        if progress is not None:
-            progress.finish(run)
+    return out

@@ -3,6 +3,15 @@
 Evaluations cost about a millisecond, far below joblib's or dask's per-task overhead, so designs travel in
 chunks (``chunks_per_worker`` per worker per generation) to a pool that lives as long as the
 :class:`Executor`. Workers keep one :class:`~study.design.DesignContext` per namespace, built on first use.
+:func:`evaluate_chunk` is the one function that evaluates designs, wherever they go.
+
+BLAS: every process that evaluates (the parent, each loky and each dask worker) limits its BLAS pools to one
+thread with ``threadpoolctl`` before its first evaluation; environment variables alone do nothing once numpy
+is loaded.
+
+Dask: each chunk is a task submitted with ``Client.submit`` that carries its designs (nothing is scattered to
+one worker's memory), ``pure`` and with retries, so the scheduler recomputes the chunks of a worker that dies
+on another worker; the results, a pure function of the chunk, are the same bit for bit.
 """
 
 from __future__ import annotations
@@ -14,10 +23,26 @@ import numpy as np
 
 from .design import BaseConfig, DesignContext
 
-__all__ = ["Executor", "Task", "evaluate_chunk"]
+__all__ = ["ClusterLost", "Executor", "Task", "evaluate_chunk", "limit_blas_threads"]
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
 LOCAL_SPLIT = 4
+DASK_RETRIES = 3
+_LIMITED = False
+
+
+class ClusterLost(RuntimeError):
+    """The dask scheduler (or every worker) was lost while a run was going."""
+
+
+def limit_blas_threads() -> None:
+    """Limit this process's BLAS thread pools to one thread (once per process; :mod:`threadpoolctl`)."""
+    global _LIMITED
+    if not _LIMITED:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
+        _LIMITED = True
 
 
 def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
@@ -30,15 +55,31 @@ def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
 
 def _warm_up() -> None:
     """Sent to each new pool process: importing this module loads numpy, scipy and the model."""
+    limit_blas_threads()
 
 
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Evaluate the designs ``xs`` (n, n_var); returns outputs (n, n_out) and error messages."""
+    """Evaluate the designs ``xs`` (n, n_var) of one namespace.
+
+    Returns
+    -------
+    values : numpy.ndarray, shape (n, n_out); outputs in :attr:`DesignContext.columns` order, NaN for a failed
+        design
+    errors : list of str; "" or the failure's message, per design
+
+    A failure (:data:`study.design.FAILURES`) is a recorded design; any other exception propagates, with a
+    note naming the design.
+    """
+    limit_blas_threads()
     ctx = _context(base, variables)
     values = np.empty((len(xs), len(ctx.columns)))
     errors = []
     for i, x in enumerate(xs):
-        values[i], err = ctx.evaluate(x)
+        try:
+            values[i], err = ctx.evaluate(x)
+        except Exception as error:
+            error.add_note(f"while evaluating the design {dict(zip(variables, x.tolist(), strict=True))}")
+            raise
         errors.append(err)
     return values, errors
 
@@ -77,16 +118,16 @@ class Executor:
         )
         self._stack = contextlib.ExitStack()
         self._parallel = None
+        self._pool = None
+        self._client = None
         self.workers = n_jobs
         # with loky the calling process evaluates its own share while the n_jobs - 1 pool workers do theirs
         self.local_share = backend == "loky" and n_jobs > 1
 
     def __enter__(self) -> Executor:
-        from joblib import Parallel
-
+        limit_blas_threads()
         if self.backend == "dask":
             from dask.distributed import Client, LocalCluster
-            from joblib import parallel_config
 
             if self.scheduler == "local":
                 cluster = self._stack.enter_context(
@@ -99,24 +140,41 @@ class Executor:
                         silence_logs=40,
                     )
                 )
-                client = self._stack.enter_context(Client(cluster))
+                client = self._stack.enter_context(Client(cluster, set_as_default=False))
             else:
-                client = self._stack.enter_context(Client(self.scheduler, timeout="10s"))
+                client = self._stack.enter_context(Client(self.scheduler, timeout="10s", set_as_default=False))
+            self._client = client
             self.workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_jobs)
-            self._stack.enter_context(parallel_config(backend="dask"))
-            self._parallel = self._stack.enter_context(Parallel(n_jobs=-1))
         elif self.n_jobs > 1:
             from joblib.externals.loky import get_reusable_executor
 
-            self._pool = get_reusable_executor(max_workers=self.n_jobs - 1, reuse=False)
+            self._pool = get_reusable_executor(max_workers=self.n_jobs - 1, reuse=False, initializer=_warm_up)
             for _ in range(self.n_jobs - 1):  # start the workers' imports while the runs are set up
                 self._pool.submit(_warm_up)
-            self._stack.callback(self._pool.shutdown, wait=True)
             self._parallel = self._pool
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: object = None, *exc: object) -> None:
+        if self._pool is not None:
+            # after an error or Ctrl-C, kill the pool's workers rather than wait for their chunks
+            self._pool.shutdown(wait=exc_type is None, kill_workers=exc_type is not None)
+            self._pool = None
         self._stack.close()
+
+    def _dask_run(self, chunks: list[tuple]) -> list[tuple[np.ndarray, list[str]]]:
+        """Submit each chunk as a pure task carrying its designs, with retries; gather in order."""
+        from concurrent.futures import CancelledError
+
+        from dask.distributed import KilledWorker
+
+        futures = [self._client.submit(evaluate_chunk, *chunk, pure=True, retries=DASK_RETRIES) for chunk in chunks]
+        try:
+            return self._client.gather(futures)
+        except (CancelledError, KilledWorker, OSError, TimeoutError) as error:
+            raise ClusterLost(f"{type(error).__name__}: {error}") from error
+        finally:
+            for future in futures:
+                future.release()
 
     def _shared_run(self, chunks: list[tuple]) -> list[tuple[np.ndarray, list[str]]]:
         """Work sharing: the pool takes chunks from the front (two in flight per worker), this process from
@@ -141,9 +199,7 @@ class Executor:
 
     def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
         """Evaluate every task; results in task order. Tasks are split into chunks across the workers."""
-        from joblib import delayed
-
-        if self._parallel is None or not any(len(t.xs) for t in tasks):
+        if (self._parallel is None and self._client is None) or not any(len(t.xs) for t in tasks):
             return [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
         total = sum(len(t.xs) for t in tasks)
         # with loky the parent shares the work dynamically, so smaller chunks balance better
@@ -156,10 +212,12 @@ class Executor:
             for part in np.array_split(t.xs, min(k, len(t.xs))):
                 chunks.append((t.base, t.variables, part))
                 owners.append(i)
-        if self.local_share:
+        if self._client is not None:
+            results = self._dask_run(chunks)
+        elif self.local_share:
             results = self._shared_run(chunks)
         else:
-            results = list(self._parallel(delayed(evaluate_chunk)(*c) for c in chunks))
+            results = [f.result() for f in [self._pool.submit(evaluate_chunk, *c) for c in chunks]]
         out: list[tuple[list[np.ndarray], list[str]]] = [([], []) for _ in tasks]
         for owner, (values, errors) in zip(owners, results, strict=True):
             out[owner][0].append(values)

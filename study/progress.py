@@ -22,10 +22,12 @@ class Progress:
         done, total = run.generation, run.total_steps
         elapsed = time.perf_counter() - run.t0
         eta = elapsed / done * (total - done) if done else float("nan")
+        failed = h.get("failed_share", 0.0)
+        flag = f"  FAILED {failed:.0%}" + (" (most designs fail)" if failed > 0.5 else "") if failed else ""
         return (
             f"{run.campaign.name}: generation {done}/{total}  evaluations {h['evaluations']} "
-            f"(cache hits {run.cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}  "
-            f"ETA {eta:.0f} s"
+            f"(cache hits {run.cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}"
+            f"{flag}  ETA {eta:.0f} s"
         )
 
     def update(self, run) -> None:

@@ -45,20 +45,33 @@ class ResultStore:
     directory : path; created if missing
     n_var : int; length of a design vector
     columns : sequence of str; output names, in order
+    namespace : str, optional; the namespace the store must hold (:func:`study.provenance.namespace`)
     """
 
-    def __init__(self, directory: str | os.PathLike[str], n_var: int, columns: tuple[str, ...]) -> None:
+    def __init__(
+        self, directory: str | os.PathLike[str], n_var: int, columns: tuple[str, ...], namespace: str | None = None
+    ) -> None:
         self.directory = Path(directory)
         self.n_var = n_var
         self.columns = tuple(columns)
         self.directory.mkdir(parents=True, exist_ok=True)
         meta = {"format": 1, "n_var": n_var, "columns": list(self.columns)}
+        if namespace is not None:
+            meta["namespace"] = namespace
         meta_path = self.directory / "meta.json"
         if meta_path.exists():
             try:
                 existing = json.loads(meta_path.read_text(encoding="utf-8"))
             except (OSError, json.JSONDecodeError) as error:
                 raise StoreError(f"{meta_path}: unreadable store metadata: {error}") from None
+            if namespace is None:
+                meta.pop("namespace", None)
+                existing.pop("namespace", None)
+            elif existing.get("namespace") != namespace:
+                raise StoreError(
+                    f"{meta_path}: the store holds namespace {existing.get('namespace')}, not {meta.get('namespace')} "
+                    "(made by another model, library versions or base)"
+                )
             if existing != meta:
                 raise StoreError(f"{meta_path}: the store holds other columns or another design length")
         else:

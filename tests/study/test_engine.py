@@ -105,14 +105,24 @@ def test_dask_local_cluster_gives_the_same_front(tiny_campaign, tmp_path):
     assert (tmp_path / "loky" / "pareto.csv").read_bytes() == (tmp_path / "dask" / "pareto.csv").read_bytes()
 
 
-def test_existing_run_directory_needs_resume(tiny_campaign, tmp_path):
+def test_rerun_continues_the_run_and_another_campaign_is_refused(tiny_campaign, tmp_path):
     path = tiny_campaign(generations=1)
     run_cli("run", path, "--out", tmp_path / "a")
-    again = run_cli("run", path, "--out", tmp_path / "a", check=False)
-    assert again.returncode == 2 and "--resume" in again.stderr
-    # resuming a finished run replays it from the run's own store and computes nothing
+    front = (tmp_path / "a" / "pareto.csv").read_bytes()
+    # running the same campaign into its directory again replays it from the run's own store: nothing computed
+    run_cli("run", path, "--out", tmp_path / "a")
+    assert manifest(tmp_path / "a")["evaluations_computed"] == 0
     run_cli("run", path, "--out", tmp_path / "a", "--resume")
     assert manifest(tmp_path / "a")["evaluations_computed"] == 0
+    assert (tmp_path / "a" / "pareto.csv").read_bytes() == front
+    # another campaign into the same directory is refused, unless --restart starts it over in place
+    other = tmp_path / "other.toml"
+    other.write_text(path.read_text().replace("seed = 3", "seed = 4"))
+    again = run_cli("run", other, "--out", tmp_path / "a", check=False)
+    assert again.returncode == 2 and "another campaign" in again.stderr and "--restart" in again.stderr
+    assert manifest(tmp_path / "a")["seed"] == 3
+    run_cli("run", other, "--out", tmp_path / "a", "--restart")
+    assert manifest(tmp_path / "a")["seed"] == 4
 
 
 @pytest.mark.slow
@@ -210,6 +220,9 @@ def test_corrupted_entry_is_detected_and_recomputed(tiny_campaign, tmp_path):
     assert store.damaged == 1 and len(store) == 23
     run_cli("run", path, "--out", tmp_path / "b")
     assert manifest(tmp_path / "b")["evaluations_computed"] == 1
+    # and it is reported, not only recomputed
+    assert manifest(tmp_path / "b")["damaged_records"] == 1
+    assert "1 damaged store record(s)" in (tmp_path / "b" / "run.log").read_text()
     a, b = load_run(tmp_path / "a").evaluations, load_run(tmp_path / "b").evaluations
     pd.testing.assert_frame_equal(a, b)
 

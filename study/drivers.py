@@ -1,0 +1,195 @@
+"""Drivers: one per study kind, each with pymoo's ask/tell protocol.
+
+``ask()`` gives the designs of the next step (physical units, shape (n, n_var)); ``tell(xs, values, errors)``
+hands back their outputs; ``done`` says whether the study is over; ``population()`` is the set of designs that
+sums up the state after the last step (an optimiser's population, a grid's last batch). A driver knows nothing of
+files, caches or workers.
+
+Optimisation: ``[algorithm] name`` selects pymoo's NSGA-II, NSGA-III, MOEA/D (the generation-wise
+``ParallelMOEAD``), SMS-EMOA or AGE-MOEA. NSGA-III and MOEA/D take Riesz-energy reference directions, one per
+population member (``get_reference_directions("energy", n_obj, population, seed=1)``, deterministic). Every
+algorithm draws from its own generator seeded by the campaign, so a run is a pure function of its campaign;
+termination is after ``generations`` or, with ``termination = "ftol"``, when pymoo's objective-space tolerance
+(``MultiObjectiveSpaceTermination(ftol)`` made robust over ``period`` generations) says so, whichever is first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .campaign import Campaign
+from .scoring import Scoring
+
+__all__ = ["GRID_BATCH", "Driver", "GridDriver", "OptimisationDriver", "make_driver"]
+
+GRID_BATCH = 2000
+
+
+class Driver:
+    """Base class: ``ask``, ``tell``, ``done``, ``population``; ``step`` counts finished steps."""
+
+    total_steps: int = 0
+
+    def __init__(self) -> None:
+        self.step = 0
+
+    @property
+    def done(self) -> bool:
+        """Whether the study is over."""
+        raise NotImplementedError
+
+    def ask(self) -> np.ndarray:
+        """The designs of the next step, shape (n, n_var), physical units."""
+        raise NotImplementedError
+
+    def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str]) -> None:
+        """The outputs (n, n_out) and error messages of the designs of the last :meth:`ask`."""
+        raise NotImplementedError
+
+    def population(self) -> np.ndarray:
+        """The designs that sum up the state after the last step, shape (m, n_var)."""
+        raise NotImplementedError
+
+
+def _algorithm(c: Campaign):
+    n_obj = len(c.objectives)
+    if c.algorithm == "nsga2":
+        from pymoo.algorithms.moo.nsga2 import NSGA2
+
+        return NSGA2(pop_size=c.population, eliminate_duplicates=True)
+    if c.algorithm == "smsemoa":
+        from pymoo.algorithms.moo.sms import SMSEMOA
+
+        return SMSEMOA(pop_size=c.population, n_offsprings=c.population, eliminate_duplicates=True)
+    if c.algorithm == "agemoea":
+        from pymoo.algorithms.moo.age import AGEMOEA
+
+        return AGEMOEA(pop_size=c.population, eliminate_duplicates=True)
+    from pymoo.util.ref_dirs import get_reference_directions
+
+    ref_dirs = get_reference_directions("energy", n_obj, c.population, seed=1)
+    if c.algorithm == "nsga3":
+        from pymoo.algorithms.moo.nsga3 import NSGA3
+
+        return NSGA3(ref_dirs=ref_dirs, pop_size=c.population, eliminate_duplicates=True)
+    if c.algorithm == "moead":
+        from pymoo.algorithms.moo.moead import ParallelMOEAD
+
+        return ParallelMOEAD(ref_dirs=ref_dirs, n_neighbors=min(15, c.population))
+    raise AssertionError(c.algorithm)
+
+
+def _termination(c: Campaign):
+    from pymoo.termination.max_gen import MaximumGenerationTermination
+
+    limit = MaximumGenerationTermination(c.generations)
+    if c.termination == "generations":
+        return limit
+    from pymoo.termination.collection import TerminationCollection
+    from pymoo.termination.ftol import MultiObjectiveSpaceTermination
+    from pymoo.termination.robust import RobustTermination
+
+    return TerminationCollection(
+        limit, RobustTermination(MultiObjectiveSpaceTermination(tol=c.ftol, only_feas=True), period=c.period)
+    )
+
+
+class OptimisationDriver(Driver):
+    """A pymoo algorithm over the campaign's variables (log-scaled ones optimised in log10).
+
+    Parameters
+    ----------
+    campaign : Campaign
+    scoring : Scoring; turns outputs into ``F`` and ``G``
+    """
+
+    def __init__(self, campaign: Campaign, scoring: Scoring) -> None:
+        super().__init__()
+        from pymoo.core.problem import Problem
+
+        v = campaign.variables
+        self.scoring = scoring
+        self.log_scale = np.array([x.scale == "log" for x in v])
+        low, high = np.array([x.low for x in v]), np.array([x.high for x in v])
+        xl = np.where(self.log_scale, np.log10(np.where(self.log_scale, low, 1.0)), low)
+        xu = np.where(self.log_scale, np.log10(np.where(self.log_scale, high, 1.0)), high)
+        constrained = campaign.algorithm != "moead"
+        self.problem = Problem(
+            n_var=len(v),
+            n_obj=len(campaign.objectives),
+            n_ieq_constr=scoring.n_constr if constrained else 0,
+            xl=xl,
+            xu=xu,
+        )
+        self.constrained = constrained
+        self.algorithm = _algorithm(campaign)
+        self.algorithm.setup(self.problem, termination=_termination(campaign), seed=campaign.seed, verbose=False)
+        self.total_steps = campaign.generations
+        self._pending = None
+
+    def decode(self, genes: np.ndarray) -> np.ndarray:
+        """Physical design vectors of genes, shape (n, n_var)."""
+        return np.where(self.log_scale, 10.0**genes, genes)
+
+    @property
+    def done(self) -> bool:
+        return not self.algorithm.has_next()
+
+    def ask(self) -> np.ndarray:
+        """The designs of the next step, shape (n, n_var)."""
+        self._pending = self.algorithm.ask()
+        return self.decode(self._pending.get("X"))
+
+    def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str]) -> None:
+        """Take the outputs of the last asked designs."""
+        from pymoo.core.evaluator import Evaluator
+        from pymoo.problems.static import StaticProblem
+
+        f, g = self.scoring.optimiser_arrays(values, errors)
+        kwargs = {"F": f, "G": g} if self.constrained else {"F": f}
+        Evaluator().eval(StaticProblem(self.problem, **kwargs), self._pending)
+        self.algorithm.tell(infills=self._pending)
+        self.step += 1
+
+    def population(self) -> np.ndarray:
+        """The designs that sum up the state, shape (m, n_var)."""
+        return self.decode(self.algorithm.pop.get("X"))
+
+
+class GridDriver(Driver):
+    """The full-factorial grid of the campaign's variables, in batches of :data:`GRID_BATCH` points."""
+
+    def __init__(self, campaign: Campaign) -> None:
+        super().__init__()
+        axes = [
+            np.geomspace(v.low, v.high, v.points) if v.scale == "log" else np.linspace(v.low, v.high, v.points)
+            for v in campaign.variables
+        ]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        self.points = np.column_stack([m.ravel() for m in mesh])
+        self.total_steps = int(np.ceil(len(self.points) / GRID_BATCH))
+        self._last = self.points[:0]
+
+    @property
+    def done(self) -> bool:
+        return self.step >= self.total_steps
+
+    def ask(self) -> np.ndarray:
+        """The designs of the next step, shape (n, n_var)."""
+        return self.points[self.step * GRID_BATCH : (self.step + 1) * GRID_BATCH]
+
+    def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str]) -> None:
+        """Take the outputs of the last asked designs."""
+        self._last = xs
+        self.step += 1
+
+    def population(self) -> np.ndarray:
+        """The designs that sum up the state, shape (m, n_var)."""
+        return self._last
+
+
+def make_driver(campaign: Campaign, scoring: Scoring) -> Driver:
+    """The driver of the campaign's study kind."""
+    if campaign.kind == "grid":
+        return GridDriver(campaign)
+    return OptimisationDriver(campaign, scoring)

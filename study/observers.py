@@ -1,0 +1,228 @@
+"""Observers of a run, after pymoo's ``Callback`` and OpenMDAO's recorders: each gets the same fixed lifecycle.
+
+``start(run)`` once before the first step; ``step(run)`` after every step (the driver has been told, the
+step's history entry is ``run.history[-1]``); then either ``finish(run)`` once after the last step, or
+``stop(run, error)`` once if the run ends early (Ctrl-C, a lost scheduler, a programming error). Observers are
+called in order, so the checkpoint, which verifies a replay, comes first and nothing is written for a step it
+refuses.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import json
+import traceback
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .atomic import write_csv, write_text
+
+__all__ = [
+    "CheckpointObserver",
+    "HistoryObserver",
+    "LogObserver",
+    "ManifestObserver",
+    "Observer",
+    "ProgressObserver",
+    "ReplayMismatch",
+    "ResultsObserver",
+    "default_observers",
+    "now",
+    "population_hash",
+]
+
+
+class ReplayMismatch(ValueError):
+    """Replaying a run gave another population than its checkpoint recorded."""
+
+
+def now() -> str:
+    """The UTC time, ISO 8601, to the second."""
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+def population_hash(x: np.ndarray) -> str:
+    """16 hex digits of the SHA-256 of a population's designs (little-endian float64)."""
+    return hashlib.sha256(np.ascontiguousarray(x, dtype="<f8").tobytes()).hexdigest()[:16]
+
+
+class Observer:
+    """Base class: every hook does nothing."""
+
+    def start(self, run) -> None:
+        """Before the first step."""
+
+    def step(self, run) -> None:
+        """After each step."""
+
+    def finish(self, run) -> None:
+        """After the last step."""
+
+    def stop(self, run, error: BaseException) -> None:
+        """When the run ends early with ``error``."""
+
+
+class CheckpointObserver(Observer):
+    """``checkpoint.json``: the hash of the population after every finished step. A continued run is replayed,
+    and every replayed step must give the recorded population; the file is only extended, never rewritten
+    with a replay's values, so a failed check fails again however often the run is resumed."""
+
+    def __init__(self) -> None:
+        self.expected: list[str] = []
+
+    def _path(self, run) -> Path:
+        return run.directory / "checkpoint.json"
+
+    def start(self, run) -> None:
+        """Before the first step."""
+        path = self._path(run)
+        self.expected = []
+        if run.plan.state == "continue" and path.exists():
+            try:
+                self.expected = list(json.loads(path.read_text(encoding="utf-8"))["populations"])
+            except (json.JSONDecodeError, KeyError, TypeError):
+                raise ReplayMismatch(f"{path}: unreadable checkpoint; pass --restart to start the run over") from None
+
+    def _write(self, run, hashes: list[str], finished: bool) -> None:
+        record = {
+            "generation": len(hashes),
+            "populations": hashes,
+            "evaluations": len(run.rows),
+            "finished": finished,
+            "time": now(),
+        }
+        write_text(self._path(run), json.dumps(record))
+
+    def step(self, run) -> None:
+        """After each step."""
+        h = population_hash(run.driver.population())
+        g = run.generation
+        if g <= len(self.expected):
+            if self.expected[g - 1] != h:
+                raise ReplayMismatch(
+                    f"{run.directory}: replaying generation {g} gave another population than the checkpoint "
+                    "(a change the run key does not cover?); pass --restart to start the run over"
+                )
+            return
+        self.expected.append(h)
+        self._write(run, self.expected, finished=False)
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        self._write(run, self.expected, finished=True)
+
+
+class HistoryObserver(Observer):
+    """``history.csv``, rewritten after every step."""
+
+    def step(self, run) -> None:
+        """After each step."""
+        write_csv(run.directory / "history.csv", pd.DataFrame(run.history))
+
+
+class ManifestObserver(Observer):
+    """``manifest.json``: written at the start ("running"), updated after every step (counts, generation)
+    and at the end ("finished", or "interrupted" / "stopped" with the reason)."""
+
+    def _write(self, run, status: str, reason: str | None = None) -> None:
+        write_text(run.directory / "manifest.json", json.dumps(run.manifest(status, reason), indent=2))
+
+    def start(self, run) -> None:
+        """Before the first step."""
+        self._write(run, "running")
+
+    def step(self, run) -> None:
+        """After each step."""
+        self._write(run, "running")
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        self._write(run, "finished")
+
+    def stop(self, run, error: BaseException) -> None:
+        """When the run ends early."""
+        if isinstance(error, KeyboardInterrupt):
+            self._write(run, "interrupted", "interrupted (Ctrl-C)")
+        else:
+            self._write(run, "stopped", f"{type(error).__name__}: {error}")
+
+
+class LogObserver(Observer):
+    """``run.log``: time-stamped lines; a step where most designs failed is flagged; the traceback of an error
+    that stopped the run."""
+
+    def start(self, run) -> None:
+        """Before the first step."""
+        c = run.campaign
+        run.log(
+            f"start {c.name} ({run.plan.state}): {c.kind}"
+            + (f" {c.algorithm}" if c.kind != "grid" else "")
+            + f", seed {c.seed}, namespace {run.ctx.fingerprint()}"
+        )
+        if run.evaluator.damaged:
+            run.log(f"WARNING: {run.evaluator.damaged} damaged store record(s) skipped; their designs are recomputed")
+
+    def step(self, run) -> None:
+        """After each step."""
+        h = run.history[-1]
+        run.log(
+            f"generation {h['generation']}: {h['evaluations']} evaluations ({run.computed} computed, "
+            f"{run.cached} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
+        )
+        if h["failed_share"] > 0.5:
+            run.log(
+                f"WARNING: generation {h['generation']}: {h['failed_share']:.0%} of the designs failed; "
+                f"commonest: {run.commonest_error(run.last_errors)}"
+            )
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        run.log(
+            f"finished: {len(run.rows)} evaluations, {run.computed} computed, {run.cached} from cache; "
+            f"{run.n_feasible} feasible, {run.n_failed} failed"
+        )
+
+    def stop(self, run, error: BaseException) -> None:
+        """When the run ends early."""
+        if isinstance(error, KeyboardInterrupt):
+            run.log(f"interrupted at generation {run.generation}")
+            return
+        run.log(f"stopped at generation {run.generation}: {type(error).__name__}: {error}")
+        run.log("".join(traceback.format_exception(error)).rstrip())
+
+
+class ProgressObserver(Observer):
+    """The progress line (:class:`study.progress.Progress`)."""
+
+    def __init__(self, progress) -> None:
+        self.progress = progress
+
+    def step(self, run) -> None:
+        """After each step."""
+        self.progress.update(run)
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        self.progress.finish(run)
+
+
+class ResultsObserver(Observer):
+    """``evaluations.csv``, ``pareto.csv``, ``references.csv`` at the end of the run."""
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        write_csv(run.directory / "evaluations.csv", run.evaluations)
+        write_csv(run.directory / "pareto.csv", run.pareto)
+        refs = pd.DataFrame([{"configuration": name} | values for name, values in run.references.items()])
+        write_csv(run.directory / "references.csv", refs)
+
+
+def default_observers(progress=None) -> list[Observer]:
+    """Checkpoint, history, results, manifest, log and (if given) progress, in that order."""
+    out = [CheckpointObserver(), HistoryObserver(), ResultsObserver(), ManifestObserver(), LogObserver()]
+    if progress is not None:
+        out.append(ProgressObserver(progress))
+    return out

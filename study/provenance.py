@@ -1,0 +1,124 @@
+"""What determines a result, derived rather than declared: the run key and the cache namespace.
+
+A design's outputs are a function of the model's source code, of the numerical libraries that execute it and of
+the *resolved* parameters of the base configuration (the vehicle, the starting PR-IHPS, the road, the frequency
+grid, the comfort point, the manoeuvres, after every default has been filled in). :func:`design_key` hashes each
+of these separately, so that a stale run can say *what* changed, and :func:`namespace` hashes them together into
+the name of the shared cache directory. Nothing here depends on ``MODEL_VERSION`` or on how the campaign file
+spells its values (``grid = {}`` and the spelled-out defaults give the same key).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+__all__ = ["changed_entries", "design_key", "library_versions", "model_source_hash", "namespace"]
+
+
+@cache
+def model_source_hash(package_dir: str | None = None) -> str:
+    """SHA-256 (24 hex digits) of the source files of the ``model`` package (relative names and bytes).
+
+    Parameters
+    ----------
+    package_dir : str, optional
+        The package directory; default: the imported :mod:`model`'s.
+    """
+    if package_dir is None:
+        import model
+
+        package_dir = str(Path(model.__file__).resolve().parent)
+    root = Path(package_dir)
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()[:24]
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries that compute a design's outputs: numpy, scipy, pymoo."""
+    import numpy
+    import pymoo
+    import scipy
+
+    return {"numpy": numpy.__version__, "scipy": scipy.__version__, "pymoo": pymoo.__version__}
+
+
+def _plain(obj: Any) -> Any:
+    """A JSON-able form of (nested) dataclasses, tuples, arrays and floats; floats keep every bit (repr)."""
+    import numpy as np
+
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {"__type__": type(obj).__name__} | {
+            f.name: _plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+        }
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in sorted(obj.items())}
+    if isinstance(obj, list | tuple):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [_plain(v) for v in obj.tolist()]
+    if isinstance(obj, float | np.floating):
+        return repr(float(obj))
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def _digest(obj: Any) -> str:
+    return hashlib.sha256(json.dumps(_plain(obj), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def design_key(resolved: dict[str, Any], variables: tuple[str, ...], columns: tuple[str, ...]) -> dict[str, str]:
+    """The entries that determine a design's outputs, each hashed or spelled out.
+
+    Parameters
+    ----------
+    resolved : dict
+        The resolved base parameters by name (dataclass instances, numbers, strings).
+    variables : tuple of str
+        The design variables, in order.
+    columns : tuple of str
+        The output columns, in order.
+
+    Returns
+    -------
+    dict
+        ``model_source``, ``numpy``, ``scipy``, ``pymoo``, ``base``, ``variables``, ``columns``.
+    """
+    return {
+        "model_source": model_source_hash(),
+        **library_versions(),
+        "base": _digest(resolved),
+        "variables": ",".join(variables),
+        "columns": _digest(list(columns)),
+    }
+
+
+def namespace(key: dict[str, str]) -> str:
+    """The cache directory name of a design key: 24 hex digits of its hash."""
+    return hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def changed_entries(old: dict[str, str] | None, new: dict[str, str]) -> list[str]:
+    """Human-readable ``name: old -> new`` for each entry of two design keys that differs."""
+    old = old or {}
+    names = {
+        "model_source": "the model's source code",
+        "base": "the resolved base parameters",
+        "variables": "the design variables",
+        "columns": "the output columns",
+    }
+    out = []
+    for k in sorted(set(old) | set(new)):
+        if old.get(k) != new.get(k):
+            out.append(f"{names.get(k, k)} ({old.get(k, 'absent')} -> {new.get(k, 'absent')})")
+    return out

@@ -172,8 +172,11 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
 
         try:
             if args.command == "validate":
+                from .plan import check_campaign
+
                 for path in args.campaigns:
                     c = load_campaign(path)
+                    check_campaign(c)  # references evaluated, bounds resolved: what a run would refuse
                     print(
                         f"{path}: valid {c.kind} campaign {c.name!r}: {len(c.variables)} variables, "
                         f"{len(c.objectives)} objectives, {len(c.constraints)} constraints"

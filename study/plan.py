@@ -32,7 +32,7 @@ from .design import FAILURES, DesignContext
 from .provenance import changed_entries
 from .scoring import ResolvedBound
 
-__all__ = ["BatchPlan", "RunLock", "RunPlan", "check_scheduler", "plan_batch"]
+__all__ = ["BatchPlan", "RunLock", "RunPlan", "check_campaign", "check_directory", "check_scheduler", "plan_batch"]
 
 RUN_FILES = (
     "manifest.json",
@@ -170,6 +170,20 @@ def _references(campaign: Campaign, ctx: DesignContext) -> dict[str, dict[str, f
     return out
 
 
+def check_campaign(campaign: Campaign) -> tuple[DesignContext, dict[str, dict[str, float]], list[ResolvedBound]]:
+    """What a campaign needs besides its file being valid: its design context, the reference configurations
+    evaluated under its base, and its bounds resolved (finite, lower <= upper).
+
+    Raises
+    ------
+    CampaignError
+        Naming the file and the key.
+    """
+    ctx = DesignContext(campaign.base, campaign.variable_names)
+    references = _references(campaign, ctx)
+    return ctx, references, _resolve_bounds(campaign, references)
+
+
 def check_scheduler(address: str, where: str, *, timeout: float = 5.0, worker_wait: float = 10.0) -> None:
     """Check that a dask scheduler with workers answers at ``address`` (``tcp://HOST:PORT``; "local" passes).
 
@@ -278,15 +292,13 @@ def plan_batch(
         if directory in seen:
             raise CampaignError(f"{where}: {directory} is also the directory of campaign {seen[directory]!r}")
         seen[directory] = c.name
-        ctx = DesignContext(c.base, c.variable_names)
+        ctx, references, bounds = check_campaign(c)
         state = check_directory(directory, c, ctx.key(), where, restart=restart)
         cache_root = c.cache if cache is None else (cache or None)
         cache_dir = None
         if cache_root is not None:
             cache_dir = Path(os.path.abspath(cache_root)) / ctx.fingerprint()
             _no_file_on_the_way(cache_dir, "--cache" if cache else f"{c.path}: [output.cache]")
-        references = _references(c, ctx)
-        bounds = _resolve_bounds(c, references)
         runs.append(RunPlan(c, directory, ctx, references, bounds, cache_dir, state))
     if backend == "dask":
         where = "--scheduler" if scheduler != first.scheduler else f"{first.path}: [execution.scheduler]"

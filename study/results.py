@@ -9,7 +9,23 @@ from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["RunResults", "load_run"]
+__all__ = ["RunResults", "load_run", "model_mismatch"]
+
+
+def model_mismatch(manifest: dict) -> str | None:
+    """A one-line warning if the run was made by another model or other numerical libraries than the ones
+    installed now (its manifest's ``key`` against :func:`study.provenance.model_source_hash` and
+    :func:`study.provenance.library_versions`); None if they match."""
+    from .provenance import library_versions, model_source_hash
+
+    key = manifest.get("key")
+    if not isinstance(key, dict):
+        return "made before runs recorded their model key: it may come from another model than the installed one"
+    now = {"model_source": model_source_hash(), **library_versions()}
+    changed = [f"{k} {key.get(k)} (now {v})" for k, v in now.items() if key.get(k) != v]
+    if not changed:
+        return None
+    return "made by another model or libraries than the installed ones: " + ", ".join(changed)
 
 
 @dataclass(frozen=True)
@@ -19,7 +35,8 @@ class RunResults:
     Attributes
     ----------
     directory : Path
-    manifest : dict; ``manifest.json``
+    manifest : dict; ``manifest.json``, plus ``model_warning``: :func:`model_mismatch` (None if the run was
+        made by the installed model)
     evaluations : DataFrame; every evaluation (generation, design, outputs, ``g_*`` constraint values,
         feasible, error)
     pareto : DataFrame; feasible non-dominated designs, columns ``name [unit]``
@@ -48,6 +65,7 @@ def load_run(directory: str | os.PathLike[str]) -> RunResults:
     if not manifest_path.exists():
         raise FileNotFoundError(f"{d}: no manifest.json; not a run directory")
     manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    manifest["model_warning"] = model_mismatch(manifest)
     if not (d / "evaluations.csv").exists():
         raise FileNotFoundError(f"{d}: the run has not finished (no evaluations.csv); resume it with --resume")
     evaluations = pd.read_csv(d / "evaluations.csv", dtype={"error": object})

@@ -127,7 +127,15 @@ class Executor:
     def __enter__(self) -> Executor:
         limit_blas_threads()
         if self.backend == "dask":
+            import logging
+
             from dask.distributed import Client, LocalCluster
+
+            # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
+            names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+            for logger in map(logging.getLogger, names):
+                self._stack.callback(logger.setLevel, logger.level)
+                logger.setLevel(logging.CRITICAL)
 
             if self.scheduler == "local":
                 cluster = self._stack.enter_context(
@@ -171,7 +179,7 @@ class Executor:
         try:
             return self._client.gather(futures)
         except (CancelledError, KilledWorker, OSError, TimeoutError) as error:
-            raise ClusterLost(f"{type(error).__name__}: {error}") from error
+            raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
         finally:
             for future in futures:
                 future.release()

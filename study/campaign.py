@@ -7,6 +7,7 @@ command line turns it into one message and exit status 2 before anything is writ
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import math
 import os
 import re
@@ -423,6 +424,10 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             "name",
             "= 'moead' is not allowed with [[constraints]]: pymoo's MOEA/D has no constraint handling; "
             "use 'nsga2', 'nsga3', 'smsemoa' or 'agemoea'",
+        )
+    if algorithm == "agemoea" and importlib.util.find_spec("numba") is None:
+        raise alg.fail(
+            "name", "= 'agemoea' needs numba (pymoo's AGE-MOEA is compiled with it): pip install -e '.[agemoea]'"
         )
     if algorithm in ("nsga3", "moead") and len(objectives) < 2:
         raise alg.fail("name", f"= {algorithm!r} needs at least two objectives (reference directions)")

@@ -15,41 +15,49 @@ import tempfile
 import time
 from pathlib import Path
 
-from study.campaign import load_campaign
 from study.engine import Run, execute
 from study.parallel import Executor
+from study.plan import plan_batch
 
 QUICK = Path(__file__).resolve().parents[1] / "campaigns" / "quick.toml"
 
 
-def timed_run(campaign, n_jobs: int, backend: str = "loky") -> tuple[float, float]:
-    """Wall time of the whole run, and the mean time per generation after the first."""
+def timed_run(generations: int | None, n_jobs: int, backend: str = "loky") -> tuple[float, float, int]:
+    """Wall time of the whole run (planning included), the mean time per generation after the first, and the
+    number of evaluations."""
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
-        run = Run(campaign, Path(tmp) / "run", resume=False, caches={})
-        with Executor(n_jobs, backend, "local", campaign.chunks_per_worker) as executor:
+        plan = plan_batch(
+            [QUICK],
+            out=Path(tmp) / "run",
+            per_campaign_out=False,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler="local",
+            cache=False,
+        )
+        rp = plan.runs[0]
+        if generations:
+            rp.campaign = dataclasses.replace(rp.campaign, generations=generations)
+        run = Run(rp, {})
+        with Executor(n_jobs, backend, "local", rp.campaign.chunks_per_worker) as executor:
             execute([run], executor, report=False)
         elapsed = time.perf_counter() - start
-        assert run.computed == campaign.population * campaign.generations
+        assert run.cached == 0
         steps = [h["elapsed_s"] for h in run.history]
-    return elapsed, (steps[-1] - steps[0]) / (len(steps) - 1)
+    return elapsed, (steps[-1] - steps[0]) / (len(steps) - 1), run.computed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--generations", type=int, help="override the quick campaign's generations")
     args = parser.parse_args()
-    campaign = dataclasses.replace(load_campaign(QUICK), cache=None)
-    if args.generations:
-        campaign = dataclasses.replace(campaign, generations=args.generations)
-    n_eval = campaign.population * campaign.generations
-    print(f"quick campaign: population {campaign.population}, {campaign.generations} generations, {n_eval} evaluations")
-    one, _ = timed_run(campaign, 1)
-    two, _ = timed_run(campaign, 2)
+    one, _, n_eval = timed_run(args.generations, 1)
+    two, _, _ = timed_run(args.generations, 2)
+    print(f"quick campaign: {n_eval} evaluations")
     print(f"n_jobs=1: {one:.2f} s ({one / n_eval * 1e3:.2f} ms per evaluation)")
     print(f"n_jobs=2: {two:.2f} s")
-    short = dataclasses.replace(campaign, generations=10)
-    (loky_total, loky_step), (dask_total, dask_step) = timed_run(short, 2, "loky"), timed_run(short, 2, "dask")
+    (loky_total, loky_step, _), (dask_total, dask_step, _) = timed_run(10, 2, "loky"), timed_run(10, 2, "dask")
     startup = dask_total - loky_total - 9 * (dask_step - loky_step)
     print(
         f"10 generations on 2 workers: loky {loky_total:.2f} s ({loky_step * 1e3:.0f} ms per generation), dask "

@@ -82,7 +82,7 @@ def summary_figure(manifest: dict, summary: pd.DataFrame, parameters: pd.DataFra
     for i, line in enumerate(lines):
         fig.text(0.06, 0.935 - 0.017 * i, line, fontsize=7, family="monospace")
     if manifest.get("model_warning"):  # the run was made by another model than the installed one
-        fig.text(0.06, 0.948, f"WARNING: {manifest['model_warning']}", fontsize=7, color="red", wrap=True)
+        fig.text(0.06, 0.99, f"WARNING: {manifest['model_warning']}", fontsize=7, color="red", va="top")
     y = 0.80
     if len(parameters):
         ax = fig.add_axes([0.06, y - 0.02 - 0.022 * len(parameters), 0.88, 0.022 * (len(parameters) + 1)])

@@ -22,10 +22,10 @@ def model_mismatch(manifest: dict) -> str | None:
     if not isinstance(key, dict):
         return "made before runs recorded their model key: it may come from another model than the installed one"
     now = {"model_source": model_source_hash(), **library_versions()}
-    changed = [f"{k} {key.get(k)} (now {v})" for k, v in now.items() if key.get(k) != v]
+    changed = [f"{k} {str(key.get(k))[:12]} (now {v[:12]})" for k, v in now.items() if key.get(k) != v]
     if not changed:
         return None
-    return "made by another model or libraries than the installed ones: " + ", ".join(changed)
+    return "run made by another model or libraries than the installed ones: " + ", ".join(changed)
 
 
 @dataclass(frozen=True)

@@ -115,7 +115,7 @@ def test_a_model_change_without_a_version_bump_changes_the_namespace_and_stops_a
         cwd=work,
         check=True,
     ).stdout
-    assert "another model" in report and new["key"]["model_source"] in report
+    assert "another model" in report and new["key"]["model_source"][:12] in report
     assert (
         subprocess.run(
             [sys.executable, "-m", "study", "report", str(tmp_path / "r")], cwd=work, capture_output=True, check=False

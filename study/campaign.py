@@ -28,7 +28,7 @@ __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable",
 
 KINDS = ("nsga2", "grid")  # "nsga2": an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
-TERMINATIONS = ("generations", "ftol")
+TERMINATIONS = ("generations", "ftol", "hvtol")
 SENSES = ("min", "max")
 BACKENDS = ("loky", "dask")
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9._-]*"  # a campaign name is one path component: no separators, no ".."
@@ -97,6 +97,7 @@ class Campaign:
     algorithm: str = "nsga2"
     termination: str = "generations"
     ftol: float = 0.0025
+    hvtol: float = 0.001
     period: int = 30
     n_jobs: int = 1
     backend: str = "loky"
@@ -415,10 +416,12 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     seed = alg.get("seed", int, 1, within=(0, 2**32 - 1))
     termination = alg.get("termination", str, "generations", allowed=TERMINATIONS)
     ftol = alg.get("ftol", float, 0.0025)
+    hvtol = alg.get("hvtol", float, 0.001)
     period = alg.get("period", int, 30, within=(1, 100000))
     alg.done()
-    if not 0.0 < ftol < 1.0:
-        raise alg.fail("ftol", f"= {ftol!r} is not allowed; expected a number in (0, 1)")
+    for key, tol in (("ftol", ftol), ("hvtol", hvtol)):
+        if not 0.0 < tol < 1.0:
+            raise alg.fail(key, f"= {tol!r} is not allowed; expected a number in (0, 1)")
     if algorithm == "moead" and constraints:
         raise alg.fail(
             "name",
@@ -460,6 +463,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         algorithm=algorithm,
         termination=termination,
         ftol=ftol,
+        hvtol=hvtol,
         period=period,
         n_jobs=n_jobs,
         backend=backend,

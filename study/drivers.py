@@ -9,18 +9,22 @@ Optimisation: ``[algorithm] name`` selects pymoo's NSGA-II, NSGA-III, MOEA/D (th
 ``ParallelMOEAD``), SMS-EMOA or AGE-MOEA. NSGA-III and MOEA/D take Riesz-energy reference directions, one per
 population member (``get_reference_directions("energy", n_obj, population, seed=1)``, deterministic). Every
 algorithm draws from its own generator seeded by the campaign, so a run is a pure function of its campaign;
-termination is after ``generations`` or, with ``termination = "ftol"``, when pymoo's objective-space tolerance
-(``MultiObjectiveSpaceTermination(ftol)`` made robust over ``period`` generations) says so, whichever is first.
+termination is after ``generations`` or, whichever is first, with ``termination = "ftol"`` when pymoo's
+objective-space tolerance (``MultiObjectiveSpaceTermination(ftol)``) holds over ``period`` generations, with
+``termination = "hvtol"`` when the relative change of the feasible designs' hypervolume (the run's own,
+:func:`study.scoring.normalised_hypervolume`; a pymoo ``DeltaToleranceTermination``) stays within ``hvtol`` over
+``period`` generations.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pymoo.termination.delta import DeltaToleranceTermination
 
 from .campaign import Campaign
-from .scoring import Scoring
+from .scoring import Scoring, normalised_hypervolume
 
-__all__ = ["GRID_BATCH", "Driver", "GridDriver", "OptimisationDriver", "make_driver"]
+__all__ = ["GRID_BATCH", "Driver", "GridDriver", "HypervolumeTolerance", "OptimisationDriver", "make_driver"]
 
 GRID_BATCH = 2000
 
@@ -79,7 +83,26 @@ def _algorithm(c: Campaign):
     raise AssertionError(c.algorithm)
 
 
-def _termination(c: Campaign):
+class HypervolumeTolerance(DeltaToleranceTermination):
+    """pymoo termination: the relative change of the hypervolume of the algorithm's feasible optimum between
+    generations is at most ``tol`` (objectives signed as pymoo sees them; ``signs`` and ``scale`` as in
+    :func:`study.scoring.normalised_hypervolume`)."""
+
+    def __init__(self, tol: float, signs: np.ndarray, scale: np.ndarray) -> None:
+        super().__init__(tol)
+        self.signs, self.scale = np.asarray(signs), np.asarray(scale)
+
+    def _data(self, algorithm) -> float:
+        opt = algorithm.opt
+        feasible = np.asarray(opt.get("CV"), dtype=float).reshape(len(opt), -1)[:, 0] <= 0
+        f = opt.get("F")[feasible] * self.signs  # back to the outputs' own signs
+        return normalised_hypervolume(f, self.signs, self.scale)
+
+    def _delta(self, prev: float, current: float) -> float:
+        return abs(current - prev) / max(abs(prev), 1e-12)
+
+
+def _termination(c: Campaign, signs: np.ndarray, scale: np.ndarray):
     from pymoo.termination.max_gen import MaximumGenerationTermination
 
     limit = MaximumGenerationTermination(c.generations)
@@ -89,9 +112,11 @@ def _termination(c: Campaign):
     from pymoo.termination.ftol import MultiObjectiveSpaceTermination
     from pymoo.termination.robust import RobustTermination
 
-    return TerminationCollection(
-        limit, RobustTermination(MultiObjectiveSpaceTermination(tol=c.ftol, only_feas=True), period=c.period)
-    )
+    if c.termination == "ftol":
+        tolerance = MultiObjectiveSpaceTermination(tol=c.ftol, only_feas=True)
+    else:
+        tolerance = HypervolumeTolerance(c.hvtol, signs, scale)
+    return TerminationCollection(limit, RobustTermination(tolerance, period=c.period))
 
 
 class OptimisationDriver(Driver):
@@ -101,9 +126,10 @@ class OptimisationDriver(Driver):
     ----------
     campaign : Campaign
     scoring : Scoring; turns outputs into ``F`` and ``G``
+    hv_scale : numpy.ndarray, shape (n_obj,); the objectives' ACS values, for ``termination = "hvtol"``
     """
 
-    def __init__(self, campaign: Campaign, scoring: Scoring) -> None:
+    def __init__(self, campaign: Campaign, scoring: Scoring, hv_scale: np.ndarray | None = None) -> None:
         super().__init__()
         from pymoo.core.problem import Problem
 
@@ -123,7 +149,9 @@ class OptimisationDriver(Driver):
         )
         self.constrained = constrained
         self.algorithm = _algorithm(campaign)
-        self.algorithm.setup(self.problem, termination=_termination(campaign), seed=campaign.seed, verbose=False)
+        scale = np.ones(len(campaign.objectives)) if hv_scale is None else hv_scale
+        termination = _termination(campaign, scoring.signs, scale)
+        self.algorithm.setup(self.problem, termination=termination, seed=campaign.seed, verbose=False)
         self.total_steps = campaign.generations
         self._pending = None
 
@@ -188,8 +216,8 @@ class GridDriver(Driver):
         return self._last
 
 
-def make_driver(campaign: Campaign, scoring: Scoring) -> Driver:
-    """The driver of the campaign's study kind."""
+def make_driver(campaign: Campaign, scoring: Scoring, hv_scale: np.ndarray | None = None) -> Driver:
+    """The driver of the campaign's study kind (``hv_scale``: :class:`OptimisationDriver`)."""
     if campaign.kind == "grid":
         return GridDriver(campaign)
-    return OptimisationDriver(campaign, scoring)
+    return OptimisationDriver(campaign, scoring, hv_scale)

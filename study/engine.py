@@ -36,7 +36,7 @@ from .observers import Observer, default_observers, now
 from .parallel import Executor, Task
 from .plan import RunPlan, clear_run
 from .results import RunResults
-from .scoring import Scoring
+from .scoring import Scoring, normalised_hypervolume
 from .store import ResultStore
 
 __all__ = ["AllDesignsFailed", "Run", "RunError", "execute"]
@@ -84,7 +84,10 @@ class Run:
         self.columns = self.ctx.columns
         self.references, self.bounds = plan.references, plan.bounds
         self.scoring = Scoring(self.columns, c.objectives, c.signs, plan.bounds)
-        self.driver = make_driver(c, self.scoring)
+        acs = self.references["acs"]
+        scale = np.array([abs(acs.get(o, np.nan)) for o in c.objectives])
+        self.hv_scale = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
+        self.driver = make_driver(c, self.scoring, self.hv_scale)
         self.total_steps = self.driver.total_steps
         self.observers = default_observers() if observers is None else observers
         self._caches = caches
@@ -97,9 +100,6 @@ class Run:
         self.log_path = self.directory / "run.log"
         self.evaluations: pd.DataFrame | None = None
         self.pareto: pd.DataFrame | None = None
-        acs = self.references["acs"]
-        scale = np.array([abs(acs.get(o, np.nan)) for o in c.objectives])
-        self.hv_scale = np.where(np.isfinite(scale) & (scale > 0), scale, 1.0)
 
     # ----- lifecycle ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -223,19 +223,9 @@ class Run:
         return entry
 
     def _hypervolume(self, values: np.ndarray) -> float:
-        """Hypervolume of feasible designs: a minimised objective as value / |ACS value|, a maximised one as
-        |ACS value| / value (infinite unless positive); reference point 2 in each (twice worse than the ACS)."""
-        if not len(values) or not self.scoring.objective_cols:
-            return 0.0
-        from pymoo.indicators.hv import HV
-
+        """:func:`study.scoring.normalised_hypervolume` of feasible designs' outputs (n, n_out)."""
         raw = values[:, self.scoring.objective_cols]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            f = np.where(self.scoring.signs > 0, raw / self.hv_scale, np.where(raw > 0, self.hv_scale / raw, np.inf))
-        f = f[np.all(f < 2.0, axis=1)]
-        if not len(f):
-            return 0.0
-        return float(HV(ref_point=np.full(f.shape[1], 2.0))(f))
+        return normalised_hypervolume(raw, self.scoring.signs, self.hv_scale)
 
     # ----- results ------------------------------------------------------------------------------------
     def evaluations_frame(self) -> pd.DataFrame:

@@ -16,9 +16,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FAILED", "ResolvedBound", "Scoring"]
+__all__ = ["FAILED", "ResolvedBound", "Scoring", "normalised_hypervolume"]
 
 FAILED = 1e6  # value of the "evaluated" constraint of a design that failed or has non-finite needed outputs
+
+
+def normalised_hypervolume(objectives: np.ndarray, signs: np.ndarray, scale: np.ndarray) -> float:
+    """Hypervolume of objective values (n, n_obj), each against its ACS value ``scale`` (positive): a minimised
+    objective as ``value / scale``, a maximised one as ``scale / value`` (infinite unless positive); reference
+    point 2 in each (twice worse than the ACS). 0 for no points inside it."""
+    if not len(objectives) or not objectives.shape[1]:
+        return 0.0
+    from pymoo.indicators.hv import HV
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.where(signs > 0, objectives / scale, np.where(objectives > 0, scale / objectives, np.inf))
+    f = f[np.all(f < 2.0, axis=1)]
+    if not len(f):
+        return 0.0
+    return float(HV(ref_point=np.full(f.shape[1], 2.0))(f))
 
 
 @dataclass(frozen=True)

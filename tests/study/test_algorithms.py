@@ -90,13 +90,20 @@ def test_a_maximised_objective_is_maximised(tiny_campaign, tmp_path):
         parse_campaign(text.replace('sense = "max"', 'sense = "up"'), path)
 
 
-def test_tolerance_termination_stops_before_the_generation_limit_and_is_deterministic(tiny_campaign, tmp_path):
+@pytest.mark.parametrize(("kind", "tol"), [("ftol", 0.2), ("hvtol", 0.01)])
+def test_tolerance_termination_stops_before_the_generation_limit_and_is_deterministic(
+    tiny_campaign, tmp_path, kind, tol
+):
     path = tiny_campaign(population=8, generations=60)
-    path.write_text(path.read_text().replace("seed = 3", 'seed = 3\ntermination = "ftol"\nftol = 0.2\nperiod = 3'))
+    text = path.read_text().replace("seed = 3", f'seed = 3\ntermination = "{kind}"\n{kind} = {tol}\nperiod = 3')
+    path.write_text(text)
     a = _run(path, tmp_path / "a")
     b = _run(path, tmp_path / "b", n_jobs=2)
     assert 3 <= len(a.history) < 60
     pd.testing.assert_frame_equal(a.evaluations, b.evaluations)
+    if kind == "hvtol":  # stopped because the hypervolume settled: its last relative changes are within tol
+        hv = a.history.hypervolume.to_numpy()
+        assert hv[-1] > 0 and np.all(np.abs(np.diff(hv[-3:])) <= tol * hv[-3:-1])
 
 
 def test_a_batch_gives_each_campaign_the_front_of_its_single_run(tiny_campaign, tmp_path):

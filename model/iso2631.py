@@ -1,4 +1,4 @@
-"""ISO 2631-1:1997 frequency weightings (Annex A, analytic form).
+"""ISO 2631-1:1997 frequency weightings (Annex A), defined once as analogue stages.
 
 ``H(p) = H_h(p) H_l(p) H_t(p) H_s(p)`` with ``p = j 2 pi f``:
 
@@ -7,15 +7,36 @@
 * upward step ``H_s = (w5/w6)^2 (1 + p/(Q5 w5) + (p/w5)^2) / (1 + p/(Q6 w6) + (p/w6)^2)``;
 
 ``w_i = 2 pi f_i``; a stage whose frequencies are not given is absent (infinite ``f``).
+
+:func:`weighting_stages` writes each stage as a pair of s-polynomials; everything else derives from them: the
+frequency response :func:`weighting` (``scipy.signal.freqs``) and the time-domain weighting
+:func:`weighted_history`. The latter is matched exactly to the analogue weighting: the record, padded with
+zeros until the weighting's impulse response has decayed (no wrap-around), is transformed with ``rfft``,
+multiplied by ``H(j 2 pi f_k)`` at every bin and transformed back. A sampled band-limited signal is thus
+weighted with the analogue gain and phase at every frequency up to Nyquist (a recursive bilinear filter at the
+2 ms default step, even pre-warped at each stage's corner, is 5.7 % low at 80 Hz for Wk). The step must keep
+the ISO band (up to :data:`BAND_UPPER_FREQUENCY`) below :data:`NYQUIST_FRACTION` of the Nyquist frequency, so
+that the weighted band is resolved by the simulated samples: ``step <= MAX_TIME_STEP``.
 """
 
 from __future__ import annotations
 
 import math
+from functools import cache, lru_cache
 
 import numpy as np
+from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
+from scipy.signal import freqs
 
-__all__ = ["WEIGHTINGS", "weighting"]
+__all__ = [
+    "BAND_UPPER_FREQUENCY",
+    "MAX_TIME_STEP",
+    "NYQUIST_FRACTION",
+    "WEIGHTINGS",
+    "weighted_history",
+    "weighting",
+    "weighting_stages",
+]
 
 # name: (f1, f2, f3, f4, Q4, f5, Q5, f6, Q6), Hz; None = stage absent.
 WEIGHTINGS: dict[str, tuple[float | None, ...]] = {
@@ -24,6 +45,59 @@ WEIGHTINGS: dict[str, tuple[float | None, ...]] = {
     "We": (0.4, 100.0, 1.0, 1.0, 0.63, None, None, None, None),
     "Wj": (0.4, 100.0, None, None, None, 3.75, 0.91, 5.32, 0.91),
 }
+
+BAND_UPPER_FREQUENCY = 80.0
+"""Upper edge of the ISO 2631-1 evaluation band (Hz): the weightings are specified from 0.5 to 80 Hz."""
+
+NYQUIST_FRACTION = 0.5
+"""The evaluation band must end below this fraction of the Nyquist frequency ``1 / (2 step)``."""
+
+MAX_TIME_STEP = NYQUIST_FRACTION / (2.0 * BAND_UPPER_FREQUENCY)
+"""Largest time step (s) whose samples resolve the ISO band: 3.125 ms."""
+
+_DECAY_DIGITS = 30.0  # pad until the slowest pole has decayed by e^-30 (1e-13)
+
+
+def _check_name(name: str) -> None:
+    if name not in WEIGHTINGS:
+        raise ValueError(f"unknown ISO 2631-1 weighting {name!r}; expected one of {sorted(WEIGHTINGS)}")
+
+
+@cache
+def weighting_stages(name: str) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """The stages of an ISO 2631-1 weighting as analogue transfer functions (module docstring).
+
+    Parameters
+    ----------
+    name : {"Wk", "Wd", "We", "Wj"}
+
+    Returns
+    -------
+    tuple of (b, a)
+        Numerator and denominator coefficients of each stage in descending powers of ``s`` (rad/s), each of
+        shape (3,); ``H(s)`` is the product of ``b(s) / a(s)`` over the stages.
+    """
+    _check_name(name)
+    f1, f2, f3, f4, q4, f5, q5, f6, q6 = WEIGHTINGS[name]
+    w1, w2 = 2 * math.pi * f1, 2 * math.pi * f2
+    stages = [
+        ([1.0, 0.0, 0.0], [1.0, math.sqrt(2) * w1, w1**2]),  # high-pass
+        ([0.0, 0.0, w2**2], [1.0, math.sqrt(2) * w2, w2**2]),  # low-pass
+    ]
+    if f3 is not None:
+        w3, w4 = 2 * math.pi * f3, 2 * math.pi * f4
+        stages.append(([0.0, w4**2 / w3, w4**2], [1.0, w4 / q4, w4**2]))  # transition
+    if f5 is not None:
+        w5, w6 = 2 * math.pi * f5, 2 * math.pi * f6
+        # (w5/w6)^2 (1 + s/(Q5 w5) + s^2/w5^2) / (1 + s/(Q6 w6) + s^2/w6^2), times w6^2 / w6^2
+        stages.append(([1.0, w5 / q5, w5**2], [1.0, w6 / q6, w6**2]))  # upward step
+    out = []
+    for b, a in stages:
+        b, a = np.array(b, dtype=float), np.array(a, dtype=float)
+        b.setflags(write=False)
+        a.setflags(write=False)
+        out.append((b, a))
+    return tuple(out)
 
 
 def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
@@ -39,20 +113,57 @@ def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
     numpy.ndarray, complex, the shape of ``frequency``
         Dimensionless; ``abs`` gives the weighting factor (e.g. Wk = 0.482 at 1 Hz).
     """
-    if name not in WEIGHTINGS:
-        raise ValueError(f"unknown ISO 2631-1 weighting {name!r}; expected one of {sorted(WEIGHTINGS)}")
+    _check_name(name)
     f = np.asarray(frequency, dtype=float)
     if np.any(f <= 0):
         raise ValueError("ISO 2631-1 weightings need positive frequencies")
-    f1, f2, f3, f4, q4, f5, q5, f6, q6 = WEIGHTINGS[name]
-    p = 2j * math.pi * f
-    w1, w2 = 2 * math.pi * f1, 2 * math.pi * f2
-    h = 1.0 / (1.0 + math.sqrt(2) * w1 / p + (w1 / p) ** 2)
-    h = h / (1.0 + math.sqrt(2) * p / w2 + (p / w2) ** 2)
-    if f3 is not None:
-        w3, w4 = 2 * math.pi * f3, 2 * math.pi * f4
-        h = h * (1.0 + p / w3) / (1.0 + p / (q4 * w4) + (p / w4) ** 2)
-    if f5 is not None:
-        w5, w6 = 2 * math.pi * f5, 2 * math.pi * f6
-        h = h * (w5 / w6) ** 2 * (1.0 + p / (q5 * w5) + (p / w5) ** 2) / (1.0 + p / (q6 * w6) + (p / w6) ** 2)
+    w = 2 * math.pi * f.ravel()
+    h = np.ones(w.shape, dtype=complex)
+    for b, a in weighting_stages(name):
+        h *= freqs(b, a, worN=w)[1]
+    return h.reshape(f.shape)
+
+
+@lru_cache(maxsize=64)
+def _bin_response(name: str, n_fft: int, step: float) -> np.ndarray:
+    f = rfftfreq(n_fft, step)
+    h = np.zeros(f.size, dtype=complex)  # every weighting is zero at DC (high-pass)
+    h[1:] = weighting(name, f[1:])
+    h.setflags(write=False)
     return h
+
+
+def _padding(name: str) -> float:
+    """Time (s) for the slowest pole of the weighting to decay by e^-30."""
+    decay = min(float(np.min(-np.roots(a).real)) for _, a in weighting_stages(name))
+    return _DECAY_DIGITS / decay
+
+
+def weighted_history(signal: np.ndarray, step: float, weighting_name: str) -> np.ndarray:
+    """ISO 2631-1 frequency-weighted time history of a record that starts from rest (module docstring).
+
+    Parameters
+    ----------
+    signal : array_like, shape (n,); acceleration, m/s^2, sampled every ``step``; zero before the record
+    step : float, s; at most :data:`MAX_TIME_STEP`
+    weighting_name : {"Wk", "Wd", "We", "Wj"}
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,), m/s^2
+
+    Raises
+    ------
+    ValueError
+        For an unknown weighting or a step too coarse for the ISO band.
+    """
+    _check_name(weighting_name)
+    step = float(step)
+    if not 0.0 < step <= MAX_TIME_STEP * (1 + 1e-12):
+        raise ValueError(
+            f"time step {step:g} s is too coarse for ISO 2631-1 weighting: the band up to "
+            f"{BAND_UPPER_FREQUENCY:g} Hz must lie below {NYQUIST_FRACTION:g} of Nyquist (step <= {MAX_TIME_STEP:g} s)"
+        )
+    x = np.asarray(signal, dtype=float)
+    n_fft = next_fast_len(x.size + math.ceil(_padding(weighting_name) / step), real=True)
+    return irfft(rfft(x, n_fft) * _bin_response(weighting_name, n_fft, step), n_fft)[: x.size]

@@ -8,25 +8,41 @@ each wheel ``z_g(t)`` (m, (fl, fr, rl, rr)). How they load the body is :func:`mo
                   default).
 ``SteadySteer``   a ramp to a constant lateral acceleration (slow enough to be quasi-static).
 ``StepSteer``     a fast rise to a constant lateral acceleration (ISO 7401-style step input).
-``DoubleLaneChange``  the lateral acceleration of a path shaped after ISO 3888-1 (lane offset 3.5 m; a 30 m
-                  transition, 25 m in the side lane, a 25 m transition back) driven at ``speed``; each transition
-                  is a cycloid ``y = Y (s - sin(2 pi s) / 2 pi)``, whose curvature (hence ``a_y = V^2 y''``) is
-                  continuous and zero at both ends; the history is scaled to ``peak_lateral_acceleration``
-                  (default 6 m/s^2: the path at 80 km/h would ask for more grip than a van has).
-``Bump``          a discrete obstacle (half-sine or plateau with half-sine flanks) under both wheels of an axle
-                  (or one side), the rear wheels after the wheelbase delay ``(a + b) / V``.
+``DoubleLaneChange``  the lateral acceleration of a path on the ISO 3888-1 course (lane offset 3.5 m; a 30 m
+                  transition, 25 m in the side lane, a 25 m transition back); each transition is a cycloid
+                  ``y = Y (s - sin(2 pi s) / 2 pi)``, whose curvature (hence ``a_y = V^2 y''``) is continuous and
+                  zero at both ends. ``variant = "course"`` (default) keeps the course's geometry and drives it at
+                  the speed whose peak lateral acceleration is ``peak_lateral_acceleration`` (6 m/s^2: about
+                  47 km/h; at the standard's 80 km/h the course asks 17 m/s^2, more grip than a van has), or at a
+                  given ``speed_kmh``. ``variant = "scaled"`` keeps the timing of ``speed_kmh`` and scales the
+                  history to the peak: the path then reaches only :attr:`DoubleLaneChange.path_offset`, not the
+                  course's offset.
+``Bump``          a discrete obstacle under both wheels of an axle (or one side), the rear wheels after the
+                  wheelbase delay ``(a + b) / V``; ``shape`` is ``"haversine"`` (``(1 - cos) / 2``, the default),
+                  ``"half_sine"`` (``sin``, a slope step at both ends) or ``"plateau"`` (a flat top with haversine
+                  flanks).
+
+Time steps are checked: every ``time_step`` keeps the ISO 2631-1 band below half the Nyquist frequency
+(:data:`model.iso2631.MAX_TIME_STEP`, 3.125 ms), and resolves the manoeuvre's shortest input event (a bump
+crossing or flank, a ramp, a rise, a lane-change transition) with at least :data:`MIN_SAMPLES_PER_EVENT`
+samples.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from .iso2631 import MAX_TIME_STEP
 from .parameters import ParameterError, ParameterSet, quantity
 
 __all__ = [
+    "BUMP_SHAPES",
+    "DLC_VARIANTS",
     "MANOEUVRES",
+    "MIN_SAMPLES_PER_EVENT",
     "Braking",
     "Bump",
     "DoubleLaneChange",
@@ -60,6 +76,23 @@ class ManoeuvreInput:
     input_end: float
 
 
+MIN_SAMPLES_PER_EVENT = 20
+"""Fewest samples a manoeuvre's shortest input event (bump crossing or flank, ramp, rise, transition) may span."""
+
+BUMP_SHAPES = ("haversine", "half_sine", "plateau")
+DLC_VARIANTS = ("course", "scaled")
+
+
+def _time_step(default: float) -> Any:
+    return quantity(
+        default,
+        "s",
+        f"output and integration step; at most {MAX_TIME_STEP:g} s keeps the ISO 2631-1 band (80 Hz) below half "
+        f"the Nyquist frequency, and at least {MIN_SAMPLES_PER_EVENT} samples must span the shortest input event",
+        high=MAX_TIME_STEP,
+    )
+
+
 def _grid(duration: float, step: float) -> np.ndarray:
     return np.arange(round(duration / step) + 1) * step
 
@@ -77,6 +110,10 @@ class Manoeuvre(ParameterSet):
 
     kind = ""
 
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        """``(what, seconds)`` of the input events the time step must resolve (none by default)."""
+        return ()
+
     def _check_grid(self) -> None:
         duration, step = getattr(self, "duration"), getattr(self, "time_step")  # noqa: B009
         if duration / step > 200000:
@@ -84,6 +121,27 @@ class Manoeuvre(ParameterSet):
                 f"{type(self).__name__}: duration / time_step = {duration / step:.0f} steps is too many "
                 "(at most 200000)"
             )
+        for what, seconds in self._events():
+            if 0.0 < seconds < MIN_SAMPLES_PER_EVENT * step * (1 - 1e-9):
+                raise ParameterError(
+                    f"{type(self).__name__}.time_step = {step:g} s does not resolve the {what} ({seconds:.4g} s): "
+                    f"at least {MIN_SAMPLES_PER_EVENT} samples are needed (time_step <= "
+                    f"{seconds / MIN_SAMPLES_PER_EVENT:.3g} s)"
+                )
+
+    def extended(self, extra: float) -> Manoeuvre | None:
+        """A copy simulating ``extra`` (s) longer after the input has stopped changing, or None if the windows
+        its metrics use cannot be lengthened (or the longer copy is not allowed)."""
+        field = self._window_field()
+        if field is None:
+            return None
+        try:
+            return self.replace(**{field: getattr(self, field) + extra})  # type: ignore[return-value]
+        except ParameterError:
+            return None
+
+    def _window_field(self) -> str | None:
+        return "duration"
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:  # pragma: no cover - overridden
         """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
@@ -99,8 +157,14 @@ class Braking(Manoeuvre):
     ramp_time: float = quantity(0.3, "s", "time to reach the peak (and to release)", low_inclusive=True, high=10.0)
     hold_time: float = quantity(2.5, "s", "time held at the peak", high=60.0)
     duration: float = quantity(6.0, "s", "simulated time", high=600.0)
-    time_step: float = quantity(2e-3, "s", "output and integration step", high=0.05)
+    time_step: float = _time_step(2e-3)
     kind = "braking"
+
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        return (("brake ramp (ramp_time)", self.ramp_time),)
+
+    def _window_field(self) -> str | None:
+        return None  # the steady window is the hold, fixed by the manoeuvre
 
     def _check(self) -> None:
         self._check_grid()
@@ -130,8 +194,11 @@ class SteadySteer(Manoeuvre):
     start: float = quantity(0.5, "s", "start of the ramp", low_inclusive=True, high=60.0)
     ramp_time: float = quantity(2.0, "s", "ramp duration", high=60.0)
     duration: float = quantity(8.0, "s", "simulated time", high=600.0)
-    time_step: float = quantity(2e-3, "s", "output and integration step", high=0.05)
+    time_step: float = _time_step(2e-3)
     kind = "steady_steer"
+
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        return (("steer ramp (ramp_time)", self.ramp_time),)
 
     def _check(self) -> None:
         self._check_grid()
@@ -156,8 +223,11 @@ class StepSteer(Manoeuvre):
     start: float = quantity(0.5, "s", "start of the rise", low_inclusive=True, high=60.0)
     rise_time: float = quantity(0.15, "s", "rise duration", low_inclusive=True, high=5.0)
     duration: float = quantity(5.0, "s", "simulated time", high=600.0)
-    time_step: float = quantity(2e-3, "s", "output and integration step", high=0.05)
+    time_step: float = _time_step(2e-3)
     kind = "step_steer"
+
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        return (("steer rise (rise_time)", self.rise_time),)
 
     def _check(self) -> None:
         self._check_grid()
@@ -174,75 +244,150 @@ class StepSteer(Manoeuvre):
 
 @dataclass(frozen=True)
 class DoubleLaneChange(Manoeuvre):
-    """Lateral acceleration of a double lane change shaped after ISO 3888-1."""
+    """Lateral acceleration of a double lane change on the ISO 3888-1 course (module docstring)."""
 
-    speed_kmh: float = quantity(80.0, "km/h", "entry speed (ISO 3888-1: 80 km/h)", high=200.0)
+    speed_kmh: float = quantity(
+        0.0,
+        "km/h",
+        "driving speed; 0 (course variant): the speed at which the course's peak lateral acceleration is "
+        "peak_lateral_acceleration",
+        low_inclusive=True,
+        high=200.0,
+    )
     lane_offset: float = quantity(3.5, "m", "lateral offset of the side lane", high=10.0)
     entry_length: float = quantity(15.0, "m", "straight before the first transition", low_inclusive=True, high=200.0)
     transition_out: float = quantity(30.0, "m", "length of the first transition", high=200.0)
     side_lane_length: float = quantity(25.0, "m", "length driven in the side lane", low_inclusive=True, high=200.0)
     transition_back: float = quantity(25.0, "m", "length of the transition back", high=200.0)
     peak_lateral_acceleration: float = quantity(
-        6.0, "m/s^2", "scale the history to this peak (0: as the path gives it)", low_inclusive=True, high=15.0
+        6.0,
+        "m/s^2",
+        "peak lateral acceleration: sets the speed (course variant) or scales the history (scaled variant); "
+        "0 with a given speed_kmh: as the course gives it",
+        low_inclusive=True,
+        high=15.0,
     )
-    settle_time: float = quantity(3.0, "s", "simulated time after the path", high=60.0)
-    time_step: float = quantity(2e-3, "s", "output and integration step", high=0.05)
+    settle_time: float = quantity(3.0, "s", "simulated time after the path", high=600.0)
+    time_step: float = _time_step(2e-3)
+    variant: str = "course"
     kind = "double_lane_change"
+
+    def _check(self) -> None:
+        if self.variant not in DLC_VARIANTS:
+            raise ParameterError(
+                f"DoubleLaneChange.variant = {self.variant!r} is not allowed; expected one of {DLC_VARIANTS}"
+            )
+        given_speed, given_peak = self.speed_kmh > 0, self.peak_lateral_acceleration > 0
+        if self.variant == "course" and given_speed == given_peak:
+            raise ParameterError(
+                f"DoubleLaneChange (course variant): set exactly one of speed_kmh (= {self.speed_kmh:g} km/h) and "
+                f"peak_lateral_acceleration (= {self.peak_lateral_acceleration:g} m/s^2); the other follows from "
+                "the course's geometry (or use variant = 'scaled')"
+            )
+        if self.variant == "scaled" and not (given_speed and given_peak):
+            raise ParameterError(
+                "DoubleLaneChange (scaled variant) needs both speed_kmh > 0 and peak_lateral_acceleration > 0; got "
+                f"{self.speed_kmh:g} km/h and {self.peak_lateral_acceleration:g} m/s^2"
+            )
+        self._check_grid()
+
+    def _transitions(self) -> tuple[tuple[float, float, float], ...]:
+        back = self.entry_length + self.transition_out + self.side_lane_length
+        return ((self.entry_length, self.transition_out, 1.0), (back, self.transition_back, -1.0))
+
+    def _course_peak(self, speed: float) -> float:
+        """Peak lateral acceleration of the course's path driven at ``speed`` (m/s), m/s^2."""
+        shortest = min(self.transition_out, self.transition_back)
+        return speed**2 * self.lane_offset * 2 * np.pi / shortest**2
+
+    @property
+    def speed(self) -> float:
+        """Driving speed, m/s (derived from the peak lateral acceleration in the course variant without a
+        speed)."""
+        if self.speed_kmh > 0:
+            return self.speed_kmh / 3.6
+        return float(np.sqrt(self.peak_lateral_acceleration / self._course_peak(1.0)))
+
+    @property
+    def path_offset(self) -> float:
+        """Lateral offset the driven path reaches, m: the course's ``lane_offset``, or less in the scaled
+        variant (the scale factor times ``lane_offset``)."""
+        if self.variant == "course":
+            return self.lane_offset
+        return self.lane_offset * self.peak_lateral_acceleration / self._course_peak(self.speed)
 
     @property
     def duration(self) -> float:
+        """Simulated time: the course at :attr:`speed` plus ``settle_time``, s."""
         length = self.entry_length + self.transition_out + self.side_lane_length + self.transition_back
-        return length / (self.speed_kmh / 3.6) + self.settle_time
+        return length / self.speed + self.settle_time
 
-    def _check(self) -> None:
-        self._check_grid()
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        return (("shorter lane-change transition", min(self.transition_out, self.transition_back) / self.speed),)
+
+    def _window_field(self) -> str | None:
+        return "settle_time"
 
     def inputs(self, wheelbase: float) -> ManoeuvreInput:
         """Input histories of this manoeuvre for a vehicle of ``wheelbase`` (m); see :class:`ManoeuvreInput`."""
-        v = self.speed_kmh / 3.6
+        v = self.speed
         t = _grid(self.duration, self.time_step)
         x = v * t
+        offset = self.path_offset
         a_y = np.zeros_like(t)
-        for start, length, sign in (
-            (self.entry_length, self.transition_out, 1.0),
-            (self.entry_length + self.transition_out + self.side_lane_length, self.transition_back, -1.0),
-        ):
+        for start, length, sign in self._transitions():
             s = (x - start) / length
             inside = (s >= 0) & (s <= 1)
             # cycloid y = sign Y (s - sin(2 pi s) / (2 pi)): continuous curvature, y'' = sign Y 2 pi sin(2 pi s) / L^2
-            a_y[inside] += sign * v**2 * self.lane_offset * 2 * np.pi / length**2 * np.sin(2 * np.pi * s[inside])
-        if self.peak_lateral_acceleration > 0:
-            a_y *= self.peak_lateral_acceleration / np.abs(a_y).max()
+            a_y[inside] += sign * v**2 * offset * 2 * np.pi / length**2 * np.sin(2 * np.pi * s[inside])
         end = (self.entry_length + self.transition_out + self.side_lane_length + self.transition_back) / v
         return ManoeuvreInput(t, np.zeros_like(t), a_y, np.zeros((t.size, 4)), None, end)
 
 
 @dataclass(frozen=True)
 class Bump(Manoeuvre):
-    """A discrete bump crossed at constant speed."""
+    """A discrete bump crossed at constant speed (module docstring for the shapes)."""
 
     height: float = quantity(0.05, "m", "bump height", low=-0.5, low_inclusive=True, high=0.5)
     length: float = quantity(0.5, "m", "bump length along the road (flanks included)", high=20.0)
-    plateau: float = quantity(0.0, "m", "flat top length (0: a half-sine)", low_inclusive=True, high=20.0)
+    plateau: float = quantity(0.0, "m", "flat top length (shape 'plateau' only)", low_inclusive=True, high=20.0)
     speed_kmh: float = quantity(30.0, "km/h", "crossing speed", high=200.0)
     start: float = quantity(0.5, "s", "time the front wheels reach the bump", low_inclusive=True, high=60.0)
     duration: float = quantity(4.0, "s", "simulated time", high=600.0)
-    time_step: float = quantity(1e-3, "s", "output and integration step", high=0.05)
+    time_step: float = _time_step(1e-3)
     sides: str = "both"
+    shape: str = "haversine"
     kind = "bump"
 
     def _check(self) -> None:
-        self._check_grid()
         if self.sides not in ("both", "left"):
             raise ParameterError(f"Bump.sides = {self.sides!r} is not allowed; expected 'both' or 'left'")
-        if self.plateau >= self.length:
-            raise ParameterError(f"Bump.plateau = {self.plateau:g} m must be shorter than length = {self.length:g} m")
+        if self.shape not in BUMP_SHAPES:
+            raise ParameterError(f"Bump.shape = {self.shape!r} is not allowed; expected one of {BUMP_SHAPES}")
+        if self.shape == "plateau" and not 0.0 < self.plateau < self.length:
+            raise ParameterError(
+                f"Bump.plateau = {self.plateau:g} m must be positive and shorter than length = {self.length:g} m "
+                "for shape 'plateau'"
+            )
+        if self.shape != "plateau" and self.plateau != 0.0:
+            raise ParameterError(f"Bump.plateau = {self.plateau:g} m needs shape = 'plateau' (shape is {self.shape!r})")
+        self._check_grid()
+
+    def _events(self) -> tuple[tuple[str, float], ...]:
+        v = self.speed_kmh / 3.6
+        if self.shape == "plateau":
+            return (("bump flank", (self.length - self.plateau) / 2 / v),)
+        return (("bump crossing", self.length / v),)
 
     def profile(self, distance: np.ndarray) -> np.ndarray:
         """Bump height at ``distance`` (m) past its start, m."""
-        flank = (self.length - self.plateau) / 2
         d = np.asarray(distance, dtype=float)
         z = np.zeros_like(d)
+        if self.shape == "half_sine":
+            on = (d >= 0) & (d <= self.length)
+            z[on] = np.sin(np.pi * d[on] / self.length)
+            return self.height * z
+        flank = (self.length - self.plateau) / 2
         rise = (d >= 0) & (d < flank)
         top = (d >= flank) & (d <= flank + self.plateau)
         fall = (d > flank + self.plateau) & (d <= self.length)

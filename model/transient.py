@@ -1,36 +1,47 @@
-"""Time-domain responses to manoeuvres: an exact linear solver and the nonlinear gas-spring PR-IHPS.
+"""Time-domain responses to manoeuvres: an exact linear solver and the nonlinear PR-IHPS with tyre lift-off.
 
 Loads are those of :func:`model.statics.body_loads` (braking through the CG height, cornering through the
 roll arm, the link load transfer, gravity); the road enters through the tyres.
 
 ``simulate_linear`` solves the linear model exactly for inputs linear between samples (first-order hold):
 each mode obeys ``q' = lambda q + w(t)``, so ``q_{k+1} = e^{lambda h} q_k + beta_0 w_k + beta_1 w_{k+1}``,
-a first-order recursion run by :func:`scipy.signal.lfilter`. ``simulate_nonlinear`` integrates the model
-with each circuit's polytropic gas pressure instead of the linearised accumulator stiffness
-(``scipy.integrate.solve_ivp``); valves and everything else stay linear, as in the linear model.
+a first-order recursion run by :func:`scipy.signal.lfilter`. Its tyres act in tension as in compression: it
+flags the first time a tyre load reaches zero (``lift_time``); everything after it is not physical
+(:attr:`TransientResponse.valid_until`), and its airborne metrics are NaN when a wheel lifts.
+
+``simulate_nonlinear`` integrates the model with each circuit's polytropic gas pressure instead of the
+linearised accumulator stiffness (``scipy.integrate.solve_ivp``, DOP853), and with unilateral tyre contact:
+a tyre's load ``F_0 + k_t (z_g - z_u)`` cannot become negative. When it reaches zero (an event located by
+``solve_ivp``) the wheel flies free of the road, under its suspension forces and gravity, until its tyre is
+compressed again (touchdown); the integration restarts at every such event, so each piece is smooth. Valves
+and everything else stay linear, as in the linear model. The tyres have no damping (the vehicle model has
+none), so the tyre force is continuous through lift-off and touchdown.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.signal import bilinear, lfilter, sosfilt
+from scipy.signal import lfilter
 
 from .comfort import ComfortPoint
-from .constants import N_DOF
+from .constants import N_DOF, STANDARD_GRAVITY
 from .errors import IntegrationFailed
-from .iso2631 import WEIGHTINGS
+from .iso2631 import weighted_history
 from .manoeuvres import Manoeuvre, ManoeuvreInput
 from .statics import body_loads, gas_spring_force, gas_spring_split
 from .system import LinearModel
 from .vehicle import Vehicle, corner_deflection_matrix, static_tyre_load
 
 __all__ = [
+    "SETTLE_BAND",
+    "SETTLE_CONFIRM",
     "TRANSIENT_UNITS",
+    "TransientEvaluation",
     "TransientResponse",
+    "evaluate_transient",
     "iso_metrics",
     "manoeuvre_loads",
     "metric_names",
@@ -42,6 +53,15 @@ __all__ = [
     "weighted_history",
 ]
 
+WHEELS = ("fl", "fr", "rl", "rr")
+SETTLE_BAND = 0.05
+"""Settling band: the response must stay within this fraction of its steady value (or of its peak)."""
+SETTLE_CONFIRM = 0.5
+"""Time (s) the response must stay inside the band before the window ends for the window to count as settled;
+the steady value is the mean over the same last interval."""
+MAX_EXTENSIONS = 4
+"""How often :func:`simulate` doubles the window after the input of a manoeuvre that has not settled."""
+
 
 @dataclass(frozen=True)
 class TransientResponse:
@@ -52,10 +72,19 @@ class TransientResponse:
     time : shape (n,), s
     displacement, velocity, acceleration : shape (n, 7); coordinates and their rates (SI)
     travel : shape (n, 4); suspension deflection change from static, m (positive extension)
-    tyre_load : shape (n, 4); total vertical tyre load (static plus dynamic), N
-    patient : dict of name -> shape (n,); acceleration at the stretcher points, m/s^2
+    tyre_load : shape (n, 4); total vertical tyre load (static plus dynamic), N; zero while a wheel is airborne
+        (nonlinear solver), negative (not physical) where the linear solver's tyre pulls
+    patient : dict of name -> shape (n,); specific force at the stretcher points (what the body feels,
+        gravity components of body tilt included in the horizontal channels), m/s^2
     inputs : ManoeuvreInput
     solver : {"linear", "nonlinear"}
+    contact : shape (n, 4), bool; whether each tyre touches the road (linear solver: its load is positive)
+    airborne : tuple of (wheel, lift, touchdown)
+        Flight phases of the nonlinear solver: wheel index (fl, fr, rl, rr), lift-off and touchdown times (s);
+        touchdown is NaN for a wheel still airborne at the end of the window. Empty for the linear solver.
+    steady_state : shape (7,) or None
+        Static equilibrium under the constant input of the manoeuvre's steady interval (None without one, or
+        if the nonlinear equilibrium was not found).
     """
 
     time: np.ndarray
@@ -67,11 +96,34 @@ class TransientResponse:
     patient: dict[str, np.ndarray]
     inputs: ManoeuvreInput
     solver: str
+    contact: np.ndarray = field(default=None)  # type: ignore[assignment]
+    airborne: tuple[tuple[int, float, float], ...] = ()
+    steady_state: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.contact is None:
+            object.__setattr__(self, "contact", self.tyre_load > 0.0)
 
     @property
     def wheel_lift(self) -> bool:
         """Whether any tyre load reached zero."""
-        return bool(np.any(self.tyre_load <= 0.0))
+        return bool(self.airborne) or bool(np.any(self.tyre_load <= 0.0))
+
+    @property
+    def lift_time(self) -> float:
+        """First time a tyre load reached zero, s; NaN if none did."""
+        if self.airborne:
+            return min(lift for _, lift, _ in self.airborne)
+        lifted = np.flatnonzero(np.any(self.tyre_load <= 0.0, axis=1))
+        return float(self.time[lifted[0]]) if lifted.size else float("nan")
+
+    @property
+    def valid_until(self) -> float:
+        """End of the physically valid part of the histories, s: the first lift-off for the linear solver
+        (its tyres pull after it), the end of the window otherwise."""
+        if self.solver == "linear" and self.wheel_lift:
+            return self.lift_time
+        return float(self.time[-1])
 
 
 def manoeuvre_loads(vehicle: Vehicle, inputs: ManoeuvreInput) -> tuple[np.ndarray, np.ndarray]:
@@ -109,7 +161,7 @@ def modal_step_response(a: np.ndarray, b: np.ndarray, u: np.ndarray, step: float
     return (q @ (right[:, keep] * paired).T).real
 
 
-def _state_model(model: LinearModel, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _state_model(model: LinearModel, gravity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     n = N_DOF
     k = model.stiffness + gravity
     a = np.zeros((2 * n, 2 * n))
@@ -119,41 +171,126 @@ def _state_model(model: LinearModel, gravity: np.ndarray) -> tuple[np.ndarray, n
     b = np.zeros((2 * n, n + 4))
     b[n:, :n] = np.linalg.inv(model.mass)
     b[n:, n:] = np.linalg.solve(model.mass, model.road_input)
-    return a, b, k
+    return a, b
 
 
 def _response(
     model: LinearModel,
     inputs: ManoeuvreInput,
-    x: np.ndarray,
-    v: np.ndarray,
+    state: np.ndarray,
     acc: np.ndarray,
     comfort: ComfortPoint,
     solver: str,
+    contact: np.ndarray | None = None,
+    airborne: tuple[tuple[int, float, float], ...] = (),
 ) -> TransientResponse:
     vehicle = model.vehicle
+    x, v = state[:, :N_DOF], state[:, N_DOF:]
     travel = x @ corner_deflection_matrix(vehicle).T
-    dynamic = vehicle.tyre_rate * (inputs.road - x[:, 3:])  # compression positive
-    load = static_tyre_load(vehicle)[None, :] + dynamic
+    load = static_tyre_load(vehicle)[None, :] + vehicle.tyre_rate * (inputs.road - x[:, 3:])  # compression +
+    if contact is not None:
+        load = np.where(contact, np.maximum(load, 0.0), 0.0)
     patient = {}
     for name, px in (("pelvis", comfort.pelvis_x), ("head", comfort.head_x)):
         patient[f"{name}_vertical"] = acc[:, 0] - px * acc[:, 1] + comfort.lateral_y * acc[:, 2]
-    patient["longitudinal"] = -inputs.deceleration + comfort.height * acc[:, 1]
-    patient["lateral"] = inputs.lateral - comfort.height * acc[:, 2]
-    return TransientResponse(inputs.time, x, v, acc, travel, load, patient, inputs, solver)
+    # specific force along the tilted floor: nose-down pitch adds -g theta, left-side-up roll +g phi
+    g = STANDARD_GRAVITY
+    patient["longitudinal"] = -inputs.deceleration + comfort.height * acc[:, 1] - g * x[:, 1]
+    patient["lateral"] = inputs.lateral - comfort.height * acc[:, 2] + g * x[:, 2]
+    return TransientResponse(inputs.time, x, v, acc, travel, load, patient, inputs, solver, contact, airborne)
+
+
+def _steady_index(inputs: ManoeuvreInput) -> int | None:
+    if inputs.steady is None:
+        return None
+    return int(np.searchsorted(inputs.time, 0.5 * (inputs.steady[0] + inputs.steady[1])))
 
 
 def simulate_linear(model: LinearModel, manoeuvre: Manoeuvre, comfort: ComfortPoint | None = None) -> TransientResponse:
-    """Exact linear response to ``manoeuvre`` (module docstring)."""
+    """Exact linear response to ``manoeuvre`` (module docstring); tyres that would pull are only flagged."""
     comfort = comfort or ComfortPoint(kind="stretcher")
     inputs = manoeuvre.inputs(model.vehicle.wheelbase)
     load, gravity = manoeuvre_loads(model.vehicle, inputs)
-    a, b, _ = _state_model(model, gravity)
+    a, b = _state_model(model, gravity)
     u = np.hstack([load, inputs.road])
     h = inputs.time[1] - inputs.time[0]
     state = modal_step_response(a, b, u, h)
     deriv = state @ a.T + u @ b.T
-    return _response(model, inputs, state[:, :N_DOF], state[:, N_DOF:], deriv[:, N_DOF:], comfort, "linear")
+    response = _response(model, inputs, state, deriv[:, N_DOF:], comfort, "linear")
+    i = _steady_index(inputs)
+    if i is not None:
+        x_ss = np.linalg.solve(model.stiffness + gravity, load[i] + model.road_input @ inputs.road[i])
+        object.__setattr__(response, "steady_state", x_ss)
+    return response
+
+
+class _NonlinearForces:
+    """Generalised forces of the nonlinear model (gas law, unilateral tyres) on the manoeuvre's sample grid."""
+
+    def __init__(self, model: LinearModel, inputs: ManoeuvreInput) -> None:
+        self.model, self.inputs = model, inputs
+        load, self.gravity = manoeuvre_loads(model.vehicle, inputs)
+        self.k_base, self.g = gas_spring_split(model)
+        self.k_base = self.k_base + self.gravity
+        self.u_ext = load + inputs.road @ model.road_input.T
+        self.m_inv = np.linalg.inv(model.mass)
+        self.f0 = static_tyre_load(model.vehicle)
+        self.k_t = model.vehicle.tyre_rate
+        self.t = inputs.time
+        self.h = self.t[1] - self.t[0]
+
+    def gas(self, x: np.ndarray) -> np.ndarray:
+        """The accumulators' gas-law force at ``x`` (the one place the transient solver calls the gas law)."""
+        return gas_spring_force(self.model, self.g, x)
+
+    def _at(self, series: np.ndarray, time: float) -> np.ndarray:
+        i = min(int(time / self.h), self.t.size - 2)
+        s = (time - self.t[i]) / self.h
+        return (1.0 - s) * series[i] + s * series[i + 1]
+
+    def tyre(self, time: float, y: np.ndarray) -> np.ndarray:
+        """Tyre loads ``F_0 + k_t (z_g - z_u)`` if in contact, N, shape (4,); negative: the wheel is clear."""
+        return self.f0 + self.k_t * (self._at(self.inputs.road, time) - y[3:N_DOF])
+
+    def tyre_rate_of_change(self, time: float, y: np.ndarray) -> np.ndarray:
+        """Time derivative of :meth:`tyre`, N/s, shape (4,)."""
+        i = min(int(time / self.h), self.t.size - 2)
+        road_rate = (self.inputs.road[i + 1] - self.inputs.road[i]) / self.h
+        return self.k_t * (road_rate - y[N_DOF + 3 :])
+
+    def force(self, time: float, y: np.ndarray, airborne: np.ndarray) -> np.ndarray:
+        """Generalised force less the inertia term, N and N m, shape (7,)."""
+        x, v = y[:N_DOF], y[N_DOF:]
+        f = self._at(self.u_ext, time) - self.k_base @ x - self.model.damping @ v + self.gas(x)
+        if airborne.any():
+            f[3:] -= np.where(airborne, self.tyre(time, y), 0.0)  # no tyre force: cancel the linear tyre's
+        return f
+
+    def rhs(self, time: float, y: np.ndarray, airborne: np.ndarray) -> np.ndarray:
+        """State derivative, shape (14,)."""
+        return np.concatenate([y[N_DOF:], self.m_inv @ self.force(time, y, airborne)])
+
+    def static_state(self, i: int) -> np.ndarray | None:
+        """Equilibrium with the constant input of sample ``i`` (a tyre that would pull is off the road); None
+        if not found. Newton-like iteration on the linearised stiffness (the tyres of lifted wheels removed)."""
+        time, y = float(self.t[i]), np.zeros(2 * N_DOF)
+        k_lin = self.model.stiffness + self.gravity
+        scale = max(float(np.max(np.abs(self.u_ext[i]))), 1.0)
+        for _ in range(200):
+            lifted = self.tyre(time, y) < 0.0
+            r = self.force(time, y, lifted)
+            if not np.all(np.isfinite(r)):
+                return None
+            if np.max(np.abs(r)) <= 1e-10 * scale:
+                return y[:N_DOF].copy()
+            k = k_lin.copy()
+            k[3 + np.flatnonzero(lifted), 3 + np.flatnonzero(lifted)] -= self.k_t
+            y[:N_DOF] += np.linalg.solve(k, r)
+        return None
+
+
+MAX_CONTACT_EVENTS = 2000
+"""More lift-off and touchdown events than this in one manoeuvre is chatter, reported as a failed integration."""
 
 
 def simulate_nonlinear(
@@ -163,154 +300,284 @@ def simulate_nonlinear(
     *,
     rtol: float = 1e-8,
     atol: float = 1e-11,
+    unilateral: bool = True,
 ) -> TransientResponse:
-    """Response with the PR-IHPS accumulators' polytropic gas law (module docstring); an ACS model is linear
-    and is solved the same way for comparison.
+    """Response with the PR-IHPS accumulators' polytropic gas law and unilateral tyre contact (module
+    docstring); an ACS model is linear in its suspension and is solved the same way.
+
+    Parameters
+    ----------
+    model : LinearModel
+    manoeuvre : Manoeuvre
+    comfort : ComfortPoint, optional; stretcher points of the patient channels
+    rtol, atol : float; DOP853 tolerances (atol in m, rad and their rates)
+    unilateral : bool; False lets the tyres pull (bilateral contact, as the linear model)
+
+    Returns
+    -------
+    TransientResponse
 
     Raises
     ------
-    ValueError
-        If an accumulator bottoms out or the integration fails.
+    IntegrationFailed
+        If an accumulator bottoms out, the integration fails or the contact chatters.
     """
     comfort = comfort or ComfortPoint(kind="stretcher")
-    vehicle = model.vehicle
-    inputs = manoeuvre.inputs(vehicle.wheelbase)
-    load, gravity = manoeuvre_loads(vehicle, inputs)
+    inputs = manoeuvre.inputs(model.vehicle.wheelbase)
+    forces = _NonlinearForces(model, inputs)
     t = inputs.time
-    h = t[1] - t[0]
-    n = N_DOF
-    m_inv = np.linalg.inv(model.mass)
-    k_base, g = gas_spring_split(model)
-    k_base = k_base + gravity
-    u_ext = load + inputs.road @ model.road_input.T
+    n2 = 2 * N_DOF
+    states = np.empty((t.size, n2))
+    contact = np.ones((t.size, 4), dtype=bool)
+    airborne = np.zeros(4, dtype=bool)
+    lifted_at = np.full(4, np.nan)
+    flights: list[tuple[int, float, float]] = []
+    t0, y0, filled = float(t[0]), np.zeros(n2), 0
+    for _ in range(MAX_CONTACT_EVENTS + 1):
+        flying = airborne.copy()
+        events = [_contact_event(forces, i, flying[i]) for i in range(4)] if unilateral else None
+        sol = solve_ivp(
+            lambda tt, yy, fl=flying: forces.rhs(tt, yy, fl),
+            (t0, t[-1]),
+            y0,
+            t_eval=t[filled:],
+            events=events,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            max_step=max(forces.h, 1e-3) * 5,
+        )
+        if sol.status == -1 or not np.all(np.isfinite(sol.y)):
+            raise IntegrationFailed(f"the nonlinear integration failed: {sol.message or 'an accumulator bottomed out'}")
+        k = sol.t.size
+        states[filled : filled + k] = sol.y.T
+        contact[filled : filled + k] = ~flying
+        filled += k
+        if sol.status != 1:
+            break
+        t0 = min(te[0] for te in sol.t_events if te.size)
+        y0 = next(ye[0] for te, ye in zip(sol.t_events, sol.y_events, strict=True) if te.size and te[0] == t0)
+        triggered = {i for i, te in enumerate(sol.t_events) if te.size and te[0] <= t0 + 1e-12}
+        load, rate = forces.tyre(t0, y0), forces.tyre_rate_of_change(t0, y0)
+        for i in range(4):
+            at_zero = abs(load[i]) <= 1e-9 * forces.f0[i]
+            if not airborne[i] and (i in triggered or (at_zero and rate[i] < 0)):
+                airborne[i], lifted_at[i] = True, t0
+            elif airborne[i] and (i in triggered or (at_zero and rate[i] > 0)):
+                airborne[i] = False
+                flights.append((i, float(lifted_at[i]), t0))
+        if t0 >= t[-1]:
+            break
+    else:
+        raise IntegrationFailed(f"more than {MAX_CONTACT_EVENTS} tyre lift-off and touchdown events: contact chatters")
+    if filled != t.size:
+        raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
+    flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
+    acc = np.array([forces.m_inv @ forces.force(ti, yi, ~ci) for ti, yi, ci in zip(t, states, contact, strict=True)])
+    response = _response(model, inputs, states, acc, comfort, "nonlinear", contact, tuple(sorted(flights)))
+    i = _steady_index(inputs)
+    if i is not None:
+        object.__setattr__(response, "steady_state", forces.static_state(i))
+    return response
 
-    def forcing(time: float) -> np.ndarray:
-        i = min(int(time / h), t.size - 2)
-        s = (time - t[i]) / h
-        return (1.0 - s) * u_ext[i] + s * u_ext[i + 1]
 
-    def rhs(time: float, y: np.ndarray) -> np.ndarray:
-        x, v = y[:n], y[n:]
-        f = forcing(time) - k_base @ x - model.damping @ v + gas_spring_force(model, g, x)
-        return np.concatenate([v, m_inv @ f])
+def _contact_event(forces: _NonlinearForces, wheel: int, airborne: bool):
+    def event(time: float, y: np.ndarray) -> float:
+        return float(forces.tyre(time, y)[wheel])
 
-    sol = solve_ivp(
-        rhs, (t[0], t[-1]), np.zeros(2 * n), t_eval=t, method="DOP853", rtol=rtol, atol=atol, max_step=max(h, 1e-3) * 5
-    )
-    if not sol.success or not np.all(np.isfinite(sol.y)):
-        raise IntegrationFailed(f"the nonlinear integration failed: {sol.message or 'an accumulator bottomed out'}")
-    y = sol.y.T
-    acc = np.array([rhs(ti, yi)[n:] for ti, yi in zip(t, y, strict=True)])
-    return _response(model, inputs, y[:, :n], y[:, n:], acc, comfort, "nonlinear")
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = 1.0 if airborne else -1.0  # type: ignore[attr-defined]
+    return event
 
 
 def simulate(
-    model: LinearModel, manoeuvre: Manoeuvre, comfort: ComfortPoint | None = None, *, solver: str = "linear"
+    model: LinearModel,
+    manoeuvre: Manoeuvre,
+    comfort: ComfortPoint | None = None,
+    *,
+    solver: str = "linear",
+    settle: bool = True,
 ) -> TransientResponse:
-    """:func:`simulate_linear` or :func:`simulate_nonlinear`."""
-    if solver == "linear":
-        return simulate_linear(model, manoeuvre, comfort)
-    if solver == "nonlinear":
-        return simulate_nonlinear(model, manoeuvre, comfort)
-    raise ValueError(f"unknown solver {solver!r}; expected 'linear' or 'nonlinear'")
+    """:func:`simulate_linear` or :func:`simulate_nonlinear`, with a window long enough to settle.
+
+    With ``settle``, a response whose body pitch or roll has not stayed inside the settling band for the last
+    :data:`SETTLE_CONFIRM` seconds of its window is simulated again with the time after the input doubled,
+    up to :data:`MAX_EXTENSIONS` times (where the manoeuvre allows it: a braking hold is fixed); its metrics
+    are NaN if it still has not settled (:func:`evaluate_transient` says why).
+    """
+    if solver not in ("linear", "nonlinear"):
+        raise ValueError(f"unknown solver {solver!r}; expected 'linear' or 'nonlinear'")
+    run = simulate_linear if solver == "linear" else simulate_nonlinear
+    response = run(model, manoeuvre, comfort)
+    for _ in range(MAX_EXTENSIONS):
+        if not settle or not _unsettled(response):
+            break
+        longer = manoeuvre.extended(float(response.time[-1] - response.inputs.input_end))
+        if longer is None:
+            break
+        manoeuvre = longer
+        response = run(model, manoeuvre, comfort)
+    return response
 
 
-@lru_cache(maxsize=64)
-def _weighting_sos(name: str, step: float) -> np.ndarray:
-    """Second-order sections of an ISO 2631-1 weighting discretised at ``step`` (bilinear, per stage)."""
-    f1, f2, f3, f4, q4, f5, q5, f6, q6 = WEIGHTINGS[name]
-    w1, w2 = 2 * np.pi * f1, 2 * np.pi * f2
-    stages = [([1.0, 0.0, 0.0], [1.0, np.sqrt(2) * w1, w1**2]), ([0.0, 0.0, w2**2], [1.0, np.sqrt(2) * w2, w2**2])]
-    if f3 is not None:
-        w3, w4 = 2 * np.pi * f3, 2 * np.pi * f4
-        stages.append(([0.0, w4**2 / w3, w4**2], [1.0, w4 / q4, w4**2]))
-    if f5 is not None:
-        w5, w6 = 2 * np.pi * f5, 2 * np.pi * f6
-        stages.append(
-            (
-                [
-                    1.0 * w6**2 / w5**2 * (w5 / w6) ** 2,
-                    w5 / q5 * w6**2 / w5**2 * (w5 / w6) ** 2,
-                    w6**2 * (w5 / w6) ** 2,
-                ],
-                [1.0, w6 / q6, w6**2],
-            )
-        )
-    sos = []
-    for num, den in stages:
-        b, a = bilinear(num, den, fs=1.0 / step)
-        sos.append(np.concatenate([np.pad(b, (3 - len(b), 0)), np.pad(a, (3 - len(a), 0))]))
-    return np.array(sos)
+NOISE_ANGLE = 1e-9
+"""Body angles (rad) whose peak stays below this are not excited by a manoeuvre (e.g. roll in straight braking):
+their settling time is 0 and their overshoot NaN."""
 
 
-def weighted_history(signal: np.ndarray, step: float, weighting: str) -> np.ndarray:
-    """ISO 2631-1 frequency-weighted time history: the Annex A filter, each stage discretised with the bilinear
-    transform at ``step`` (s), applied from rest."""
-    if weighting not in WEIGHTINGS:
-        raise ValueError(f"unknown ISO 2631-1 weighting {weighting!r}; expected one of {sorted(WEIGHTINGS)}")
-    return sosfilt(_weighting_sos(weighting, float(step)), signal)
-
-
-def _step_metrics(t: np.ndarray, y: np.ndarray, inputs: ManoeuvreInput, prefix: str) -> dict[str, float]:
+def _settling(response: TransientResponse, dof: int) -> tuple[dict[str, float], str]:
+    """Peak, steady value, overshoot and settling time of body coordinate ``dof`` (1 pitch, 2 roll), and why
+    any of them is NaN ("" if none is)."""
+    t, inputs = response.time, response.inputs
+    y = response.displacement[:, dof]
     peak = float(np.max(np.abs(y)))
-    out = {f"{prefix}_peak": peak}
+    out = {"peak": peak}
     if inputs.steady is not None:
         t0, t1 = inputs.steady
-        window = (t >= max(t0, t1 - 0.5)) & (t <= t1)
-        steady = float(np.mean(y[window]))
-        out[f"{prefix}_steady"] = steady
-        out[f"{prefix}_overshoot"] = (peak - abs(steady)) / abs(steady) if steady != 0 else float("nan")
-        reference = abs(steady)
-        start = t0
-        band = np.abs(y - steady) > 0.05 * reference
-        span = (t >= start) & (t <= t1)
+        steady_state = response.steady_state
+        steady = float(steady_state[dof]) if steady_state is not None else float("nan")
+        out["steady"] = steady
+        reference, start, end = abs(steady), t0, t1
     else:
-        reference = peak
-        start = inputs.input_end
-        band = np.abs(y) > 0.05 * reference
-        span = t >= start
-    outside = np.flatnonzero(band & span)
-    out[f"{prefix}_settling"] = float(max(0.0, t[outside[-1]] - start)) if outside.size else 0.0
-    return out
+        steady, reference, start, end = 0.0, peak, inputs.input_end, float(t[-1])
+    if peak < NOISE_ANGLE:
+        out |= {"settling": 0.0} | ({"overshoot": float("nan")} if inputs.steady is not None else {})
+        return out, ""
+    if not np.isfinite(steady):
+        out |= {"settling": float("nan"), "overshoot": float("nan")}
+        return out, "no static equilibrium under the constant input was found"
+    if inputs.steady is not None:
+        out["overshoot"] = (peak - reference) / reference if reference >= NOISE_ANGLE else float("nan")
+        # a coordinate the input barely moves in steady state (|steady| << peak) settles relative to its swing
+        reference = max(reference, peak - reference)
+    span = (t >= start) & (t <= end)
+    outside = np.flatnonzero(span & (np.abs(y - steady) > SETTLE_BAND * reference))
+    last = float(t[outside[-1]]) if outside.size else start
+    if last > end - SETTLE_CONFIRM:
+        out["settling"] = float("nan")
+        return out, (
+            f"not inside the {SETTLE_BAND:.0%} band for the last {SETTLE_CONFIRM:g} s before {end:.3g} s "
+            f"(last outside at {last:.3g} s)"
+        )
+    out["settling"] = max(0.0, last - start)
+    return out, ""
 
 
-def transient_metrics(response: TransientResponse) -> dict[str, float]:
-    """Scalar metrics of one manoeuvre.
+def _unsettled(response: TransientResponse) -> bool:
+    return any(_settling(response, dof)[1].startswith("not inside") for dof in (1, 2))
 
-    ``pitch_* / roll_*`` (rad; rates ``*_rate_peak`` in rad/s): ``peak`` max |.|; ``steady`` the mean over the
-    last 0.5 s of the constant-input interval; ``overshoot`` ``(peak - |steady|) / |steady|``; ``settling`` the
-    time after the input reaches its constant level (or, without one, after it ends) until the response stays
-    within 5 % of the steady value (of the peak). ``travel_peak`` (m) and ``tyre_load_min`` (N) over the
-    corners; ``wheel_lift`` 1 if a tyre load reached zero. For each patient channel (Wk pelvis vertical, Wj head
-    vertical, Wd longitudinal and lateral, ISO 2631-1): ``*_rms`` weighted RMS over the event, ``*_mtvv`` the
-    maximum transient vibration value (largest 1 s running RMS) and ``*_vdv`` the vibration dose value
-    ``(int a_w^4 dt)^(1/4)`` (m/s^1.75), and ``*_peak`` the largest unweighted |a| (m/s^2).
+
+TOUCHDOWN_WINDOW = 0.1
+"""Time after a touchdown (s) over which its load peak is taken (or until the wheel lifts again)."""
+
+
+def _contact_metrics(response: TransientResponse) -> tuple[dict[str, float], dict[str, str]]:
+    load = response.tyre_load
+    out = {
+        "tyre_load_min": float(np.min(load)),
+        "tyre_load_max": float(np.max(load)),
+        "wheel_lift": float(response.wheel_lift),
+        "lift_time": response.lift_time,
+    }
+    notes = {}
+    if response.solver == "linear":
+        if response.wheel_lift:
+            out["airborne_time"] = out["touchdown_load_peak"] = float("nan")
+            notes["airborne_time"] = notes["touchdown_load_peak"] = (
+                f"a tyre load reaches zero at {response.lift_time:.4g} s: the linear solver's tyres pull after "
+                "it; use the nonlinear solver"
+            )
+        else:
+            out["airborne_time"] = out["touchdown_load_peak"] = 0.0
+        return out, notes
+    t = response.time
+    flights = response.airborne
+    if any(np.isnan(touch) for _, _, touch in flights):
+        out["airborne_time"] = float("nan")
+        notes["airborne_time"] = "a wheel is still airborne at the end of the window"
+    else:
+        out["airborne_time"] = max((touch - lift for _, lift, touch in flights), default=0.0)
+    peak = 0.0
+    for wheel, _, touch in flights:
+        if np.isnan(touch):
+            continue
+        later = [lift for w, lift, _ in flights if w == wheel and lift > touch]
+        until = min([touch + TOUCHDOWN_WINDOW, *later])
+        window = (t >= touch) & (t <= until)
+        if window.any():
+            peak = max(peak, float(np.max(load[window, wheel])))
+    out["touchdown_load_peak"] = peak
+    return out, notes
+
+
+@dataclass(frozen=True)
+class TransientEvaluation:
+    """Metrics of one manoeuvre and the reasons for any NaN among them.
+
+    Attributes
+    ----------
+    metrics : dict of str -> float; keys and units in :data:`TRANSIENT_UNITS`
+    notes : dict of str -> str; metric name -> why it is NaN (or why it cannot be trusted)
     """
-    t, inputs = response.time, response.inputs
-    h = t[1] - t[0]
+
+    metrics: dict[str, float]
+    notes: dict[str, str]
+
+
+def evaluate_transient(response: TransientResponse) -> TransientEvaluation:
+    """Scalar metrics of one manoeuvre, with the reasons for NaN values.
+
+    ``pitch_* / roll_*`` (rad; rates ``*_rate_peak`` in rad/s): ``peak`` max |.|; ``steady`` the static
+    equilibrium under the constant input (manoeuvres with a constant-input interval); ``overshoot``
+    ``(peak - |steady|) / |steady|``; ``settling`` the time after the input reaches its constant level (or,
+    without one, after it ends) until the response stays within 5 % of the steady value (of the peak, about
+    zero; a coordinate with ``|steady|`` below its swing ``peak - |steady|`` settles relative to the swing). A
+    response that has not stayed inside the band for the last 0.5 s of its interval has a NaN settling time
+    (:func:`simulate` first extends the window where it can); the steady value is exact whatever the window,
+    so the overshoot stays defined. ``travel_peak`` (m);
+    ``tyre_load_min`` / ``tyre_load_max`` (N) over the corners; ``wheel_lift`` 1 if a tyre load reached zero
+    and ``lift_time`` when it first did (s, NaN if never); ``airborne_time`` the longest flight of a wheel (s)
+    and ``touchdown_load_peak`` the largest tyre load within 0.1 s after a touchdown (N), both 0 without
+    lift-off and NaN from the linear solver when a wheel lifts. For each patient channel (Wk pelvis vertical,
+    Wj head vertical, Wd longitudinal and lateral, ISO 2631-1): ``*_rms`` weighted RMS over the event,
+    ``*_mtvv`` the maximum transient vibration value (largest 1 s running RMS) and ``*_vdv`` the vibration dose
+    value ``(int a_w^4 dt)^(1/4)`` (m/s^1.75), and ``*_peak`` the largest unweighted |a| (m/s^2).
+    """
+    h = response.time[1] - response.time[0]
     out: dict[str, float] = {}
-    out |= _step_metrics(t, response.displacement[:, 1], inputs, "pitch")
-    out |= _step_metrics(t, response.displacement[:, 2], inputs, "roll")
+    notes: dict[str, str] = {}
+    for dof, prefix in ((1, "pitch"), (2, "roll")):
+        values, reason = _settling(response, dof)
+        out |= {f"{prefix}_{k}": v for k, v in values.items()}
+        if reason:
+            notes |= {f"{prefix}_{k}": reason for k, v in values.items() if np.isnan(v)}
     out["pitch_rate_peak"] = float(np.max(np.abs(response.velocity[:, 1])))
     out["roll_rate_peak"] = float(np.max(np.abs(response.velocity[:, 2])))
     out["travel_peak"] = float(np.max(np.abs(response.travel)))
-    out["tyre_load_min"] = float(np.min(response.tyre_load))
-    out["wheel_lift"] = float(response.wheel_lift)
+    contact, contact_notes = _contact_metrics(response)
+    out |= contact
+    notes |= contact_notes
     for name, weighting in PATIENT_CHANNELS.items():
         for metric, value in iso_metrics(response.patient[name], h, weighting).items():
             out[f"{name}_{metric}"] = value
-    return out
+    return TransientEvaluation(out, notes)
+
+
+def transient_metrics(response: TransientResponse) -> dict[str, float]:
+    """The metrics of :func:`evaluate_transient` (its docstring defines them), without the notes."""
+    return evaluate_transient(response).metrics
 
 
 PATIENT_CHANNELS = {"pelvis_vertical": "Wk", "head_vertical": "Wj", "longitudinal": "Wd", "lateral": "Wd"}
 
 
 def iso_metrics(acceleration: np.ndarray, step: float, weighting: str) -> dict[str, float]:
-    """ISO 2631-1 evaluation of an acceleration history (m/s^2, uniform ``step`` s).
+    """ISO 2631-1 evaluation of an acceleration history (m/s^2, uniform ``step`` s, from rest).
 
     Returns ``peak`` (largest unweighted |a|, m/s^2), ``rms`` (weighted RMS over the history, m/s^2),
     ``mtvv`` (maximum transient vibration value: the largest running RMS with a 1 s rectangular window,
-    m/s^2) and ``vdv`` (vibration dose value ``(int a_w^4 dt)^(1/4)``, m/s^1.75).
+    m/s^2) and ``vdv`` (vibration dose value ``(int a_w^4 dt)^(1/4)``, m/s^1.75). The weighting is
+    :func:`model.iso2631.weighted_history` (exact analogue gain and phase at every frequency).
     """
     aw = weighted_history(acceleration, step, weighting)
     window = max(1, round(1.0 / step))
@@ -341,14 +608,18 @@ TRANSIENT_UNITS = {
     "roll_rate_peak": "rad/s",
     "travel_peak": "m",
     "tyre_load_min": "N",
+    "tyre_load_max": "N",
     "wheel_lift": "1",
+    "lift_time": "s",
+    "airborne_time": "s",
+    "touchdown_load_peak": "N",
 } | {
     f"{c}_{m}": u
     for c in ("pelvis_vertical", "head_vertical", "longitudinal", "lateral")
     for m, u in (("peak", "m/s^2"), ("rms", "m/s^2"), ("mtvv", "m/s^2"), ("vdv", "m/s^1.75"))
 }
-"""Units of :func:`transient_metrics`' keys (steady, overshoot and settling exist for manoeuvres with a
-constant-input interval)."""
+"""Units of :func:`transient_metrics`' keys (steady and overshoot exist for manoeuvres with a constant-input
+interval)."""
 
 
 def metric_names(manoeuvre: Manoeuvre) -> tuple[str, ...]:

@@ -79,9 +79,10 @@ def test_nonlinear_agrees_with_linear_for_small_inputs():
 
 def test_nonlinear_steady_roll_equals_the_static_roll_curve():
     model = configuration("apr_ihps_optimized")
-    response = simulate_nonlinear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=5e-3))
+    response = simulate_nonlinear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=3e-3))
     assert response.displacement[-1, 2] == pytest.approx(steady_roll(model, 5.0).body, rel=1e-6)
-    linear = simulate_linear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=5e-3))
+    assert response.steady_state[2] == pytest.approx(steady_roll(model, 5.0).body, rel=1e-8)
+    linear = simulate_linear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=3e-3))
     assert abs(linear.displacement[-1, 2] - response.displacement[-1, 2]) > 1e-4  # the gas law matters here
 
 
@@ -125,13 +126,16 @@ def test_vdv_mtvv_and_rms_of_a_steady_sine():
 
 def test_metrics_cover_every_declared_name_and_make_sense():
     model = configuration("acs")
-    brake = transient_metrics(simulate_linear(model, Braking()))
-    assert sorted(brake) == sorted(metric_names(Braking()))
+    long_hold = Braking(hold_time=6.0, duration=9.0)
+    brake = transient_metrics(simulate_linear(model, long_hold))
+    assert sorted(brake) == sorted(metric_names(long_hold))
     assert brake["pitch_peak"] >= brake["pitch_steady"] > 0  # braking pitches nose down (theta > 0)
-    assert brake["pitch_overshoot"] >= 0 and brake["pitch_settling"] > 0
-    assert brake["longitudinal_peak"] == pytest.approx(0.7 * 9.80665, rel=1e-3)
+    assert brake["pitch_overshoot"] >= 0 and 2.5 < brake["pitch_settling"] < 6.0 - 0.5
+    # the patient feels the deceleration plus the tilt of the floor, g theta
+    g_theta = 9.80665 * brake["pitch_steady"]
+    assert brake["longitudinal_peak"] >= 0.7 * 9.80665 + 0.9 * g_theta
     dlc = transient_metrics(simulate_linear(model, DoubleLaneChange()))
-    assert "roll_steady" not in dlc and dlc["lateral_peak"] == pytest.approx(6.0, rel=1e-2)
+    assert "roll_steady" not in dlc and dlc["lateral_peak"] > 6.0  # a_y plus g phi minus the roll acceleration
 
 
 def test_prihps_reduces_peak_pitch_in_braking():
@@ -147,10 +151,19 @@ def test_prihps_reduces_peak_pitch_in_braking():
         (lambda: Braking(hold_time=10.0), "exceeds duration"),
         (lambda: SteadySteer(lateral_acceleration=30.0), "SteadySteer.lateral_acceleration = 30"),
         (lambda: StepSteer(duration=0.7), "leaves less than 1 s"),
-        (lambda: Bump(plateau=1.0, length=0.5), "shorter than length"),
+        (lambda: Bump(shape="plateau", plateau=1.0, length=0.5), "shorter than length"),
+        (lambda: Bump(plateau=0.2), "needs shape = 'plateau'"),
+        (lambda: Bump(shape="cosine"), "Bump.shape = 'cosine'"),
+        (lambda: Bump(time_step=0.05), "Bump.time_step = 0.05 s is not allowed"),
+        (lambda: Bump(time_step=0.02), "ISO 2631-1 band (80 Hz) below half the Nyquist"),
+        (lambda: Bump(speed_kmh=120.0, time_step=1e-3), "Bump.time_step = 0.001 s does not resolve the bump crossing"),
+        (lambda: StepSteer(rise_time=0.02), "StepSteer.time_step = 0.002 s does not resolve the steer rise"),
+        (lambda: DoubleLaneChange(speed_kmh=80.0), "set exactly one of speed_kmh"),
+        (lambda: DoubleLaneChange(variant="scaled", peak_lateral_acceleration=6.0), "needs both speed_kmh"),
+        (lambda: DoubleLaneChange(variant="iso"), "DoubleLaneChange.variant = 'iso'"),
         (lambda: Bump(sides="right"), "Bump.sides = 'right'"),
         (lambda: Bump(speed_kmh=1.0, duration=2.0).inputs(3.1), "after duration"),
-        (lambda: DoubleLaneChange(speed_kmh=0.0), "DoubleLaneChange.speed_kmh = 0"),
+        (lambda: DoubleLaneChange(speed_kmh=-1.0), "DoubleLaneChange.speed_kmh = -1"),
         (lambda: Braking(time_step=1e-5, duration=600.0), "too many"),
         (lambda: manoeuvre_from_dict({"kind": "drift"}), "kind 'drift' is unknown"),
         (lambda: manoeuvre_from_dict({"kind": "braking", "g": 1}), "Braking has no parameter 'g'"),

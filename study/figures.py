@@ -382,8 +382,25 @@ def contour_figure(
     return fig
 
 
+NOISE_FLOOR = 1e-9
+"""A history whose largest |value| is below this fraction of its panel's scale (1 rad, 1 N, 1 m/s^2) is numerical
+noise (e.g. pitch in a steer of a symmetric vehicle, ~1e-17 rad): :func:`manoeuvre_figure` says so instead of
+drawing it."""
+
+
+def _lifted_spans(time: np.ndarray, lifted: np.ndarray) -> list[tuple[float, float]]:
+    """``(start, end)`` of each run of True in ``lifted`` (times in s)."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], lifted.astype(int), [0]])))
+    return [(float(time[a]), float(time[min(b, time.size - 1)])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+
 def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
-    """Time histories of one manoeuvre: body angles, the smallest tyre load and the patient's accelerations."""
+    """Time histories of one manoeuvre: body angles, the smallest tyre load and the patient's accelerations.
+
+    A tyre load at or below zero means a wheel has lifted: the load is drawn at zero and the span shaded (the
+    linear solver's tyres would pull there, and its histories are not physical after the first lift). A
+    configuration whose history is numerical noise in a panel (below :data:`NOISE_FLOOR`) is not drawn.
+    """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
     fig = Figure(figsize=(8, 8))
@@ -399,15 +416,31 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
             None,
         ),
     ]
+    lifted_any = False
     for k, (column, label, transform) in enumerate(panels):
         ax = fig.add_subplot(3, 2, k + 1)
+        quiet = []
         for i, (config, g) in enumerate(data.groupby("configuration", sort=False)):
             y = g[column].to_numpy(float)
-            ax.plot(
-                g.time_s, transform(y) if transform else y, color=_colour(config, i), label=NAMES.get(config, config)
-            )
+            t = g.time_s.to_numpy(float)
+            name, colour = NAMES.get(config, config), _colour(config, i)
+            if np.nanmax(np.abs(y), initial=0.0) < NOISE_FLOOR:
+                quiet.append(name)
+                continue
+            if column == "tyre_load_min_n":
+                lifted = y <= 0.0
+                for j, (a, b) in enumerate(_lifted_spans(t, lifted)):
+                    ax.axvspan(a, b, color=colour, alpha=0.25, lw=0, label=f"{name}: wheel lifted" if j == 0 else None)
+                    ax.plot([a], [0.0], marker="v", color=colour, ms=5, ls="none")  # visible however short
+                lifted_any |= bool(lifted.any())
+                y = np.maximum(y, 0.0)
+            ax.plot(t, transform(y) if transform else y, color=colour, label=name)
+        if quiet:
+            ax.text(0.02, 0.95, "not excited: " + ", ".join(quiet), transform=ax.transAxes, fontsize=7, va="top")
         if column == "tyre_load_min_n":
             ax.axhline(0.0, color="k", lw=0.8, ls=":")
+            if lifted_any:
+                ax.legend(fontsize=6, loc="lower right")
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if k >= 4:
@@ -417,7 +450,7 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     _caption(
         fig,
-        f"Manoeuvre {manoeuvre!r} ({kind.replace('_', ' ')}): the best compromise against the ACS; "
-        "tyre load below zero (dotted) means a wheel lifts.",
+        f"Manoeuvre {manoeuvre!r} ({kind.replace('_', ' ')}): the best compromise against the ACS; shaded: a "
+        "wheel is off the road (linear solver: its results after the first lift are not physical).",
     )
     return fig

@@ -18,7 +18,7 @@ from .statics import steady_roll, suspension_roll_moment
 from .system import LinearModel, conventional_model, interconnected_model
 from .vehicle import Vehicle
 
-MODEL_VERSION = "1.2.0"
+MODEL_VERSION = "1.3.0"
 """Bumped whenever a change alters any computed number; part of every cache key."""
 
 __all__ = [

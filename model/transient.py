@@ -374,7 +374,9 @@ def simulate_nonlinear(
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
     acc = np.array([forces.m_inv @ forces.force(ti, yi, ~ci) for ti, yi, ci in zip(t, states, contact, strict=True)])
-    response = _response(model, inputs, states, acc, comfort, "nonlinear", contact, tuple(sorted(flights)))
+    response = _response(
+        model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
+    )
     i = _steady_index(inputs)
     if i is not None:
         object.__setattr__(response, "steady_state", forces.static_state(i))

@@ -28,7 +28,7 @@ from scipy.signal import lfilter
 
 from .comfort import ComfortPoint
 from .constants import N_DOF, STANDARD_GRAVITY
-from .errors import IntegrationFailed
+from .errors import AccumulatorBottomedOut, IntegrationFailed
 from .iso2631 import weighted_history
 from .manoeuvres import Manoeuvre, ManoeuvreInput
 from .statics import body_loads, gas_spring_force, gas_spring_split
@@ -238,10 +238,14 @@ class _NonlinearForces:
         self.k_t = model.vehicle.tyre_rate
         self.t = inputs.time
         self.h = self.t[1] - self.t[0]
+        self.bottomed_out = False  # set once the gas law met a diaphragm that has bottomed out (NaN)
 
     def gas(self, x: np.ndarray) -> np.ndarray:
         """The accumulators' gas-law force at ``x`` (the one place the transient solver calls the gas law)."""
-        return gas_spring_force(self.model, self.g, x)
+        f = gas_spring_force(self.model, self.g, x)
+        if np.isnan(f).any():
+            self.bottomed_out = True
+        return f
 
     def _at(self, series: np.ndarray, time: float) -> np.ndarray:
         i = min(int(time / self.h), self.t.size - 2)
@@ -319,8 +323,10 @@ def simulate_nonlinear(
 
     Raises
     ------
+    AccumulatorBottomedOut
+        If an accumulator's diaphragm bottoms out (the gas law has no answer there).
     IntegrationFailed
-        If an accumulator bottoms out, the integration fails or the contact chatters.
+        If the integration fails otherwise or the contact chatters.
     """
     comfort = comfort or ComfortPoint(kind="stretcher")
     inputs = manoeuvre.inputs(model.vehicle.wheelbase)
@@ -333,28 +339,45 @@ def simulate_nonlinear(
     lifted_at = np.full(4, np.nan)
     flights: list[tuple[int, float, float]] = []
     t0, y0, filled = float(t[0]), np.zeros(n2), 0
-    for _ in range(MAX_CONTACT_EVENTS + 1):
+    segments = _input_segments(forces)
+    events_seen = 0
+    while t0 < t[-1]:
+        stop, active = next((t[j], a) for j, a in segments if t[j] > t0)
+        last = int(np.searchsorted(t, stop))
         flying = airborne.copy()
         events = [_contact_event(forces, i, flying[i]) for i in range(4)] if unilateral else None
         sol = solve_ivp(
             lambda tt, yy, fl=flying: forces.rhs(tt, yy, fl),
-            (t0, t[-1]),
+            (t0, stop),
             y0,
-            t_eval=t[filled:],
+            t_eval=t[filled : last + 1],
             events=events,
             method="DOP853",
             rtol=rtol,
             atol=atol,
-            max_step=max(forces.h, 1e-3) * 5,
+            # while the input changes, steps short enough not to skip it; free steps while it is constant
+            max_step=max(forces.h, 1e-3) * 5 if active else np.inf,
         )
         if sol.status == -1 or not np.all(np.isfinite(sol.y)):
-            raise IntegrationFailed(f"the nonlinear integration failed: {sol.message or 'an accumulator bottomed out'}")
-        k = sol.t.size
-        states[filled : filled + k] = sol.y.T
+            if forces.bottomed_out:
+                raise AccumulatorBottomedOut(
+                    f"an accumulator bottomed out after {t0:.4g} s (more fluid drawn than it holds at the mean "
+                    "pressure): the gas law has no answer there"
+                )
+            raise IntegrationFailed(f"the nonlinear integration failed after {t0:.4g} s: {sol.message}")
+        k = len(sol.t)  # 0 (a list) when an event comes before the next sample
+        if k:
+            states[filled : filled + k] = sol.y.T
         contact[filled : filled + k] = ~flying
         filled += k
         if sol.status != 1:
-            break
+            t0, y0 = float(stop), states[last].copy()
+            continue
+        events_seen += 1
+        if events_seen > MAX_CONTACT_EVENTS:
+            raise IntegrationFailed(
+                f"more than {MAX_CONTACT_EVENTS} tyre lift-off and touchdown events: contact chatters"
+            )
         t0 = min(te[0] for te in sol.t_events if te.size)
         y0 = next(ye[0] for te, ye in zip(sol.t_events, sol.y_events, strict=True) if te.size and te[0] == t0)
         triggered = {i for i, te in enumerate(sol.t_events) if te.size and te[0] <= t0 + 1e-12}
@@ -366,10 +389,6 @@ def simulate_nonlinear(
             elif airborne[i] and (i in triggered or (at_zero and rate[i] > 0)):
                 airborne[i] = False
                 flights.append((i, float(lifted_at[i]), t0))
-        if t0 >= t[-1]:
-            break
-    else:
-        raise IntegrationFailed(f"more than {MAX_CONTACT_EVENTS} tyre lift-off and touchdown events: contact chatters")
     if filled != t.size:
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
@@ -381,6 +400,16 @@ def simulate_nonlinear(
     if i is not None:
         object.__setattr__(response, "steady_state", forces.static_state(i))
     return response
+
+
+def _input_segments(forces: _NonlinearForces) -> list[tuple[int, bool]]:
+    """``(end sample, input changing)`` of the runs of sample intervals over which the input changes or not."""
+    changing = np.any(np.diff(forces.u_ext, axis=0) != 0, axis=1) | np.any(
+        np.diff(forces.inputs.road, axis=0) != 0, axis=1
+    )
+    ends = np.flatnonzero(np.diff(changing.astype(int))) + 1  # sample indices where the activity switches
+    bounds = [*ends.tolist(), changing.size]
+    return [(int(j), bool(changing[j - 1])) for j in bounds]
 
 
 def _contact_event(forces: _NonlinearForces, wheel: int, airborne: bool):

@@ -179,3 +179,11 @@ def test_patient_feels_the_tilt_of_the_floor():
     r = simulate_linear(model, SteadySteer(lateral_acceleration=3.0, duration=30.0))
     phi = r.displacement[-1, 2]
     assert r.patient["lateral"][-1] == pytest.approx(3.0 + STANDARD_GRAVITY * phi, rel=1e-6)
+
+
+def test_a_bottomed_out_accumulator_is_named():
+    from model.errors import AccumulatorBottomedOut
+
+    model = configuration("apr_ihps_optimized")
+    with pytest.raises(AccumulatorBottomedOut, match="bottomed out"):
+        simulate_nonlinear(model, StepSteer(lateral_acceleration=6.0, duration=2.0))

@@ -238,13 +238,19 @@ class _NonlinearForces:
         self.k_t = model.vehicle.tyre_rate
         self.t = inputs.time
         self.h = self.t[1] - self.t[0]
-        self.bottomed_out = False  # set once the gas law met a diaphragm that has bottomed out (NaN)
+        self.bottomed_out = 0  # evaluations of the gas law past a bottomed-out diaphragm (NaN)
 
     def gas(self, x: np.ndarray) -> np.ndarray:
         """The accumulators' gas-law force at ``x`` (the one place the transient solver calls the gas law)."""
         f = gas_spring_force(self.model, self.g, x)
         if np.isnan(f).any():
-            self.bottomed_out = True
+            # a trial stage past the diaphragm's end; the integrator may step back, but not for ever
+            self.bottomed_out += 1
+            if self.bottomed_out > MAX_BOTTOMED_TRIALS:
+                raise AccumulatorBottomedOut(
+                    "an accumulator bottomed out (more fluid drawn than it holds at the mean pressure): the "
+                    "integration keeps running into the end of the gas law"
+                )
         return f
 
     def _at(self, series: np.ndarray, time: float) -> np.ndarray:
@@ -262,17 +268,18 @@ class _NonlinearForces:
         road_rate = (self.inputs.road[i + 1] - self.inputs.road[i]) / self.h
         return self.k_t * (road_rate - y[N_DOF + 3 :])
 
-    def force(self, time: float, y: np.ndarray, airborne: np.ndarray) -> np.ndarray:
-        """Generalised force less the inertia term, N and N m, shape (7,)."""
+    def force(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
+        """Generalised force less the inertia term, N and N m, shape (7,); with ``unilateral`` a tyre whose load
+        :meth:`tyre` would be negative carries none (the linear tyre's pull is cancelled)."""
         x, v = y[:N_DOF], y[N_DOF:]
         f = self._at(self.u_ext, time) - self.k_base @ x - self.model.damping @ v + self.gas(x)
-        if airborne.any():
-            f[3:] -= np.where(airborne, self.tyre(time, y), 0.0)  # no tyre force: cancel the linear tyre's
+        if unilateral:
+            f[3:] -= np.minimum(self.tyre(time, y), 0.0)
         return f
 
-    def rhs(self, time: float, y: np.ndarray, airborne: np.ndarray) -> np.ndarray:
+    def rhs(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
         """State derivative, shape (14,)."""
-        return np.concatenate([y[N_DOF:], self.m_inv @ self.force(time, y, airborne)])
+        return np.concatenate([y[N_DOF:], self.m_inv @ self.force(time, y, unilateral)])
 
     def static_state(self, i: int) -> np.ndarray | None:
         """Equilibrium with the constant input of sample ``i`` (a tyre that would pull is off the road); None
@@ -282,7 +289,7 @@ class _NonlinearForces:
         scale = max(float(np.max(np.abs(self.u_ext[i]))), 1.0)
         for _ in range(200):
             lifted = self.tyre(time, y) < 0.0
-            r = self.force(time, y, lifted)
+            r = self.force(time, y)
             if not np.all(np.isfinite(r)):
                 return None
             if np.max(np.abs(r)) <= 1e-10 * scale:
@@ -292,6 +299,10 @@ class _NonlinearForces:
             y[:N_DOF] += np.linalg.solve(k, r)
         return None
 
+
+MAX_BOTTOMED_TRIALS = 200
+"""Evaluations of the gas law past a bottomed-out diaphragm after which the integration stops (it creeps along
+the end of the gas law otherwise, with ever smaller steps)."""
 
 MAX_CONTACT_EVENTS = 2000
 """More lift-off and touchdown events than this in one manoeuvre is chatter, reported as a failed integration."""
@@ -334,20 +345,18 @@ def simulate_nonlinear(
     t = inputs.time
     n2 = 2 * N_DOF
     states = np.empty((t.size, n2))
-    contact = np.ones((t.size, 4), dtype=bool)
-    airborne = np.zeros(4, dtype=bool)
+    airborne = np.zeros(4, dtype=bool)  # which side of its kink each tyre is on (events, records)
     lifted_at = np.full(4, np.nan)
     flights: list[tuple[int, float, float]] = []
-    t0, y0, filled = float(t[0]), np.zeros(n2), 0
+    t0, y0, filled, first_step = float(t[0]), np.zeros(n2), 0, None
     segments = _input_segments(forces)
     events_seen = 0
     while t0 < t[-1]:
         stop, active = next((t[j], a) for j, a in segments if t[j] > t0)
         last = int(np.searchsorted(t, stop))
-        flying = airborne.copy()
-        events = [_contact_event(forces, i, flying[i]) for i in range(4)] if unilateral else None
+        events = [_contact_event(forces, i, airborne[i]) for i in range(4)] if unilateral else None
         sol = solve_ivp(
-            lambda tt, yy, fl=flying: forces.rhs(tt, yy, fl),
+            lambda tt, yy: forces.rhs(tt, yy, unilateral),
             (t0, stop),
             y0,
             t_eval=t[filled : last + 1],
@@ -357,6 +366,7 @@ def simulate_nonlinear(
             atol=atol,
             # while the input changes, steps short enough not to skip it; free steps while it is constant
             max_step=max(forces.h, 1e-3) * 5 if active else np.inf,
+            first_step=first_step,
         )
         if sol.status == -1 or not np.all(np.isfinite(sol.y)):
             if forces.bottomed_out:
@@ -368,10 +378,13 @@ def simulate_nonlinear(
         k = len(sol.t)  # 0 (a list) when an event comes before the next sample
         if k:
             states[filled : filled + k] = sol.y.T
-        contact[filled : filled + k] = ~flying
         filled += k
         if sol.status != 1:
-            t0, y0 = float(stop), states[last].copy()
+            t0, y0, first_step = float(stop), states[last].copy(), None
+            # a flight shorter than one step has no event; the force law holds anyway: resynchronise
+            side = forces.tyre(t0, y0) < 0.0
+            for i in np.flatnonzero(side != airborne):
+                _flip(i, t0, airborne, lifted_at, flights)
             continue
         events_seen += 1
         if events_seen > MAX_CONTACT_EVENTS:
@@ -384,15 +397,15 @@ def simulate_nonlinear(
         load, rate = forces.tyre(t0, y0), forces.tyre_rate_of_change(t0, y0)
         for i in range(4):
             at_zero = abs(load[i]) <= 1e-9 * forces.f0[i]
-            if not airborne[i] and (i in triggered or (at_zero and rate[i] < 0)):
-                airborne[i], lifted_at[i] = True, t0
-            elif airborne[i] and (i in triggered or (at_zero and rate[i] > 0)):
-                airborne[i] = False
-                flights.append((i, float(lifted_at[i]), t0))
+            if i in triggered or (at_zero and (rate[i] > 0 if airborne[i] else rate[i] < 0)):
+                _flip(i, t0, airborne, lifted_at, flights)
+        first_step = forces.h / 50  # restart with a short step: a flight of a few steps is not stepped over
     if filled != t.size:
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
-    acc = np.array([forces.m_inv @ forces.force(ti, yi, ~ci) for ti, yi, ci in zip(t, states, contact, strict=True)])
+    acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
+    wheel_load = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
+    contact = wheel_load > 0.0
     response = _response(
         model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
     )
@@ -400,6 +413,17 @@ def simulate_nonlinear(
     if i is not None:
         object.__setattr__(response, "steady_state", forces.static_state(i))
     return response
+
+
+def _flip(
+    wheel: int, time: float, airborne: np.ndarray, lifted_at: np.ndarray, flights: list[tuple[int, float, float]]
+) -> None:
+    """Record a lift-off or a touchdown of ``wheel`` at ``time`` (s)."""
+    if airborne[wheel]:
+        flights.append((wheel, float(lifted_at[wheel]), time))
+    else:
+        lifted_at[wheel] = time
+    airborne[wheel] = not airborne[wheel]
 
 
 def _input_segments(forces: _NonlinearForces) -> list[tuple[int, bool]]:

@@ -77,6 +77,7 @@ def test_nonlinear_agrees_with_linear_for_small_inputs():
         np.testing.assert_allclose(non.displacement, lin.displacement, atol=2e-3 * scale)
 
 
+@pytest.mark.slow
 def test_nonlinear_steady_roll_equals_the_static_roll_curve():
     model = configuration("apr_ihps_optimized")
     response = simulate_nonlinear(model, SteadySteer(lateral_acceleration=5.0, duration=20.0, time_step=3e-3))

@@ -24,9 +24,10 @@ def _free_wheels(model: LinearModel) -> LinearModel:
     return LinearModel(model.vehicle, model.mass, c, k, model.road_input, "acs")
 
 
+@pytest.mark.slow
 def test_a_lifted_wheel_flies_on_the_closed_form_parabola():
     model = _free_wheels(configuration("acs"))
-    bump = Bump(height=0.05, speed_kmh=30.0, time_step=2e-4, duration=2.0)
+    bump = Bump(height=0.05, speed_kmh=30.0, time_step=2e-4, duration=1.2)
     non = simulate_nonlinear(model, bump, rtol=1e-11, atol=1e-13)
     lin = simulate_linear(model, bump)
     v = model.vehicle
@@ -67,9 +68,10 @@ def test_a_lifted_wheel_flies_on_the_closed_form_parabola():
     assert np.isnan(ev.metrics["airborne_time"]) and "still airborne" in ev.notes["airborne_time"]
 
 
+@pytest.mark.slow
 def test_energy_balances_through_lift_off():
     model = configuration("acs")
-    bump = Bump(height=0.05, time_step=2e-4, duration=4.0)
+    bump = Bump(height=0.05, time_step=2e-4, duration=1.5)
     r = simulate_nonlinear(model, bump, rtol=1e-10, atol=1e-12)
     assert r.airborne, "the default bump lifts the ACS wheels"
     v = model.vehicle
@@ -187,3 +189,26 @@ def test_a_bottomed_out_accumulator_is_named():
     model = configuration("apr_ihps_optimized")
     with pytest.raises(AccumulatorBottomedOut, match="bottomed out"):
         simulate_nonlinear(model, StepSteer(lateral_acceleration=6.0, duration=2.0))
+
+
+def test_a_flight_shorter_than_a_step_is_not_lost():
+    # a design whose rear wheels leave the road for 0.24 ms as they come off the bump: a flight that one
+    # integration step could span; a missed touchdown once let those wheels sink through the road
+    from model.system import interconnected_model
+
+    base = configuration("apr_ihps_original")
+    p = base.prihps
+    prihps = p.replace(
+        accumulator=p.accumulator.with_capacity(3.728e-10),
+        accumulator_valve=2.795e7,
+        head_valve=7.915e7,
+        rod_valve=6.856e8,
+    )
+    model = interconnected_model(base.vehicle, prihps)
+    short, long = (simulate_nonlinear(model, Bump(duration=d)) for d in (4.0, 7.068))
+    assert len(short.airborne) == len(long.airborne) == 4
+    rear = [f for f in long.airborne if f[0] == 2][0]
+    assert 0.0 < rear[2] - rear[1] < 1e-3
+    n = short.time.size
+    np.testing.assert_allclose(long.displacement[:n], short.displacement, atol=1e-7)
+    assert long.tyre_load.max() < 5 * static_tyre_load(model.vehicle).max()

@@ -207,7 +207,7 @@ def test_a_flight_shorter_than_a_step_is_not_lost():
     model = interconnected_model(base.vehicle, prihps)
     short, long = (simulate_nonlinear(model, Bump(duration=d)) for d in (4.0, 7.068))
     assert len(short.airborne) == len(long.airborne) == 4
-    rear = [f for f in long.airborne if f[0] == 2][0]
+    rear = next(f for f in long.airborne if f[0] == 2)
     assert 0.0 < rear[2] - rear[1] < 1e-3
     n = short.time.size
     np.testing.assert_allclose(long.displacement[:n], short.displacement, atol=1e-7)

@@ -25,12 +25,13 @@ from model.paper import configuration
 from model.transient import simulate, simulate_nonlinear, transient_metrics
 
 
-def _bilinear_weighting(signal: np.ndarray, step: float, name: str) -> np.ndarray:
+def _bilinear_sections(step: float, name: str) -> np.ndarray:
+    """The replaced discretisation: each stage through the bilinear transform (no pre-warping)."""
     sos = []
     for b, a in weighting_stages(name):
         bz, az = bilinear(b, a, fs=1.0 / step)
         sos.append(np.concatenate([np.pad(bz, (3 - len(bz), 0)), np.pad(az, (3 - len(az), 0))]))
-    return sosfilt(np.array(sos), signal)
+    return np.array(sos)
 
 
 def main() -> None:
@@ -56,7 +57,8 @@ def main() -> None:
     print(f"bump simulation, unilateral / bilateral tyres: {t_uni / t_bi:.2f}x")
     x = np.random.default_rng(0).standard_normal(Braking().inputs(3.1).time.size)
     t_fft = best_time(lambda: weighted_history(x, 2e-3, "Wk"), 50)
-    t_iir = best_time(lambda: _bilinear_weighting(x, 2e-3, "Wk"), 50)
+    sos = _bilinear_sections(2e-3, "Wk")  # designed once, as the old code cached it
+    t_iir = best_time(lambda: sosfilt(sos, x), 50)
     print(f"Wk weighting of {x.size} samples: exact {t_fft * 1e3:.2f} ms, bilinear {t_iir * 1e3:.2f} ms")
     print(f"worst linear manoeuvre evaluation / random-road evaluation: {worst:.2f}x")
 

@@ -55,7 +55,7 @@ NYQUIST_FRACTION = 0.5
 MAX_TIME_STEP = NYQUIST_FRACTION / (2.0 * BAND_UPPER_FREQUENCY)
 """Largest time step (s) whose samples resolve the ISO band: 3.125 ms."""
 
-_DECAY_DIGITS = 30.0  # pad until the slowest pole has decayed by e^-30 (1e-13)
+_DECAY_DIGITS = 20.0  # pad until the slowest pole has decayed by e^-20 (2e-9): no wrap-around to speak of
 
 
 def _check_name(name: str) -> None:
@@ -134,7 +134,7 @@ def _bin_response(name: str, n_fft: int, step: float) -> np.ndarray:
 
 
 def _padding(name: str) -> float:
-    """Time (s) for the slowest pole of the weighting to decay by e^-30."""
+    """Time (s) for the slowest pole of the weighting to decay by e^-20."""
     decay = min(float(np.min(-np.roots(a).real)) for _, a in weighting_stages(name))
     return _DECAY_DIGITS / decay
 

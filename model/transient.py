@@ -11,9 +11,11 @@ flags the first time a tyre load reaches zero (``lift_time``); everything after 
 
 ``simulate_nonlinear`` integrates the model with each circuit's polytropic gas pressure instead of the
 linearised accumulator stiffness (``scipy.integrate.solve_ivp``, DOP853), and with unilateral tyre contact:
-a tyre's load ``F_0 + k_t (z_g - z_u)`` cannot become negative. When it reaches zero (an event located by
-``solve_ivp``) the wheel flies free of the road, under its suspension forces and gravity, until its tyre is
-compressed again (touchdown); the integration restarts at every such event, so each piece is smooth. Valves
+a tyre's load is ``max(F_0 + k_t (z_g - z_u), 0)``, it cannot pull. When it reaches zero the wheel flies free
+of the road, under its suspension forces and gravity, until its tyre is compressed again (touchdown). Each
+lift-off and touchdown is an event located by ``solve_ivp``, where the integration restarts (with a short
+first step), so each piece is smooth; the force law itself does not depend on the events, so a flight too
+short to be seen between two steps cannot leave a wheel inside the road. Valves
 and everything else stay linear, as in the linear model. The tyres have no damping (the vehicle model has
 none), so the tyre force is continuous through lift-off and touchdown.
 """
@@ -281,15 +283,15 @@ class _NonlinearForces:
         """State derivative, shape (14,)."""
         return np.concatenate([y[N_DOF:], self.m_inv @ self.force(time, y, unilateral)])
 
-    def static_state(self, i: int) -> np.ndarray | None:
+    def static_state(self, i: int, unilateral: bool = True) -> np.ndarray | None:
         """Equilibrium with the constant input of sample ``i`` (a tyre that would pull is off the road); None
         if not found. Newton-like iteration on the linearised stiffness (the tyres of lifted wheels removed)."""
         time, y = float(self.t[i]), np.zeros(2 * N_DOF)
         k_lin = self.model.stiffness + self.gravity
         scale = max(float(np.max(np.abs(self.u_ext[i]))), 1.0)
         for _ in range(200):
-            lifted = self.tyre(time, y) < 0.0
-            r = self.force(time, y)
+            lifted = (self.tyre(time, y) < 0.0) & unilateral
+            r = self.force(time, y, unilateral)
             if not np.all(np.isfinite(r)):
                 return None
             if np.max(np.abs(r)) <= 1e-10 * scale:
@@ -411,7 +413,7 @@ def simulate_nonlinear(
     )
     i = _steady_index(inputs)
     if i is not None:
-        object.__setattr__(response, "steady_state", forces.static_state(i))
+        object.__setattr__(response, "steady_state", forces.static_state(i, unilateral))
     return response
 
 

@@ -16,8 +16,9 @@ of the road, under its suspension forces and gravity, until its tyre is compress
 lift-off and touchdown is an event located by ``solve_ivp``, where the integration restarts (with a short
 first step), so each piece is smooth; the force law itself does not depend on the events, so a flight too
 short to be seen between two steps cannot leave a wheel inside the road. Valves
-and everything else stay linear, as in the linear model. The tyres have no damping (the vehicle model has
-none), so the tyre force is continuous through lift-off and touchdown.
+and everything else stay linear, as in the linear model. The vehicle model's tyres have no damping, so by
+default the tyre force is continuous through lift-off and touchdown; ``tyre_damping`` adds a viscous tyre
+damper that acts only while the tyre is compressed (its load jumps at touchdown, and never pulls).
 """
 
 from __future__ import annotations
@@ -229,8 +230,8 @@ def simulate_linear(model: LinearModel, manoeuvre: Manoeuvre, comfort: ComfortPo
 class _NonlinearForces:
     """Generalised forces of the nonlinear model (gas law, unilateral tyres) on the manoeuvre's sample grid."""
 
-    def __init__(self, model: LinearModel, inputs: ManoeuvreInput) -> None:
-        self.model, self.inputs = model, inputs
+    def __init__(self, model: LinearModel, inputs: ManoeuvreInput, tyre_damping: float = 0.0) -> None:
+        self.model, self.inputs, self.c_t = model, inputs, float(tyre_damping)
         load, self.gravity = manoeuvre_loads(model.vehicle, inputs)
         self.k_base, self.g = gas_spring_split(model)
         self.k_base = self.k_base + self.gravity
@@ -264,19 +265,29 @@ class _NonlinearForces:
         """Tyre loads ``F_0 + k_t (z_g - z_u)`` if in contact, N, shape (4,); negative: the wheel is clear."""
         return self.f0 + self.k_t * (self._at(self.inputs.road, time) - y[3:N_DOF])
 
+    def compression_rate(self, time: float, y: np.ndarray) -> np.ndarray:
+        """Rate of tyre compression ``z_g' - z_u'``, m/s, shape (4,)."""
+        i = min(int(time / self.h), self.t.size - 2)
+        return (self.inputs.road[i + 1] - self.inputs.road[i]) / self.h - y[N_DOF + 3 :]
+
     def tyre_rate_of_change(self, time: float, y: np.ndarray) -> np.ndarray:
         """Time derivative of :meth:`tyre`, N/s, shape (4,)."""
-        i = min(int(time / self.h), self.t.size - 2)
-        road_rate = (self.inputs.road[i + 1] - self.inputs.road[i]) / self.h
-        return self.k_t * (road_rate - y[N_DOF + 3 :])
+        return self.k_t * self.compression_rate(time, y)
+
+    def tyre_load(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
+        """Total tyre loads, N, shape (4,): spring and damper ``F_0 + k_t (z_g - z_u) + c_t (z_g' - z_u')``;
+        with ``unilateral``, zero where the tyre is not compressed (:meth:`tyre` <= 0) and never negative."""
+        spring = self.tyre(time, y)
+        load = spring + self.c_t * self.compression_rate(time, y) if self.c_t else spring
+        return np.where(spring > 0.0, np.maximum(load, 0.0), 0.0) if unilateral else load
 
     def force(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
-        """Generalised force less the inertia term, N and N m, shape (7,); with ``unilateral`` a tyre whose load
-        :meth:`tyre` would be negative carries none (the linear tyre's pull is cancelled)."""
+        """Generalised force less the inertia term, N and N m, shape (7,); the tyres act through
+        :meth:`tyre_load` (the linear tyre spring, already in the stiffness, is replaced by it)."""
         x, v = y[:N_DOF], y[N_DOF:]
         f = self._at(self.u_ext, time) - self.k_base @ x - self.model.damping @ v + self.gas(x)
-        if unilateral:
-            f[3:] -= np.minimum(self.tyre(time, y), 0.0)
+        if unilateral or self.c_t:
+            f[3:] += self.tyre_load(time, y, unilateral) - self.tyre(time, y)
         return f
 
     def rhs(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
@@ -318,6 +329,7 @@ def simulate_nonlinear(
     rtol: float = 1e-8,
     atol: float = 1e-11,
     unilateral: bool = True,
+    tyre_damping: float = 0.0,
 ) -> TransientResponse:
     """Response with the PR-IHPS accumulators' polytropic gas law and unilateral tyre contact (module
     docstring); an ACS model is linear in its suspension and is solved the same way.
@@ -329,6 +341,8 @@ def simulate_nonlinear(
     comfort : ComfortPoint, optional; stretcher points of the patient channels
     rtol, atol : float; DOP853 tolerances (atol in m, rad and their rates)
     unilateral : bool; False lets the tyres pull (bilateral contact, as the linear model)
+    tyre_damping : float, N s/m; viscous damping of each tyre, acting only while it is compressed (0: none,
+        as in the linear model)
 
     Returns
     -------
@@ -343,7 +357,9 @@ def simulate_nonlinear(
     """
     comfort = comfort or ComfortPoint(kind="stretcher")
     inputs = manoeuvre.inputs(model.vehicle.wheelbase)
-    forces = _NonlinearForces(model, inputs)
+    if not (np.isfinite(tyre_damping) and tyre_damping >= 0.0):
+        raise ValueError(f"tyre_damping = {tyre_damping!r} N s/m is not allowed; expected a finite value >= 0")
+    forces = _NonlinearForces(model, inputs, tyre_damping)
     t = inputs.time
     n2 = 2 * N_DOF
     states = np.empty((t.size, n2))
@@ -406,11 +422,12 @@ def simulate_nonlinear(
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
     acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
-    wheel_load = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
-    contact = wheel_load > 0.0
+    contact = np.array([forces.tyre(ti, yi) > 0.0 for ti, yi in zip(t, states, strict=True)])
+    load = np.array([forces.tyre_load(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
     response = _response(
         model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
     )
+    object.__setattr__(response, "tyre_load", load)
     i = _steady_index(inputs)
     if i is not None:
         object.__setattr__(response, "steady_state", forces.static_state(i, unilateral))

@@ -80,18 +80,21 @@ def test_energy_balances_through_lift_off():
     k_base = np.array(model.stiffness + gravity)
     k_base[3:, 3:] -= np.diag(model.road_input[3:].diagonal())
     x, vel, load = r.displacement, r.velocity, r.tyre_load
+    spring = np.maximum(f0 + k_t * (r.inputs.road - x[:, 3:]), 0.0)  # the tyre spring's share of the load
 
-    # E = kinetic + suspension/gravity + tyre (F^2 / 2 k_t) + preload F0 z_u; dE/dt = sum F z_g' - v^T C v
+    # E = kinetic + suspension/gravity + tyre spring (F_s^2 / 2 k_t) + preload F0 z_u;
+    # dE/dt = sum F z_g' - v^T C v - sum (F - F_s) (z_g' - z_u')  (the last: the tyre damper's loss)
     def energy(i):
         return (
             0.5 * vel[i] @ model.mass @ vel[i]
             + 0.5 * x[i] @ k_base @ x[i]
-            + np.sum(load[i] ** 2) / (2 * k_t)
+            + np.sum(spring[i] ** 2) / (2 * k_t)
             + f0 @ x[i, 3:]
         )
 
-    road_rate = np.diff(r.inputs.road, axis=0) / bump.time_step
-    road_work = np.sum(0.5 * (load[1:] + load[:-1]) * road_rate) * bump.time_step
+    h = bump.time_step
+    road_rate = np.diff(r.inputs.road, axis=0) / h
+    road_work = np.sum(0.5 * (load[1:] + load[:-1]) * road_rate) * h
     dissipation = np.trapezoid(np.einsum("ij,jk,ik->i", vel, model.damping, vel), r.time)
     change = energy(-1) - energy(0)
     assert change == pytest.approx(road_work - dissipation, abs=1e-4 * dissipation)
@@ -100,6 +103,35 @@ def test_energy_balances_through_lift_off():
     assert metrics["touchdown_load_peak"] > f0.max() and metrics["tyre_load_min"] == 0.0
     # the bilateral tyre (the linear model's) gives another history: the balance above is not vacuous
     assert np.max(np.abs(simulate_nonlinear(model, bump, unilateral=False).displacement - x)) > 1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("tyre_damping", "rtol"), [(0.0, 1e-5), (800.0, 5e-4)])
+def test_energy_balances_through_lift_off_with_a_damped_tyre(tyre_damping, rtol):
+    # a step steer on a flat road lifts the inner wheels of the ACS for about 0.5 s: the loads' work goes into
+    # the suspension's and the tyres' dampers and the stored energy; the tyre damper acts only when compressed
+    model = configuration("acs")
+    steer = StepSteer(lateral_acceleration=4.0, duration=3.0, time_step=5e-4)
+    r = simulate_nonlinear(model, steer, rtol=1e-10, atol=1e-12, tyre_damping=tyre_damping)
+    assert r.airborne
+    v = model.vehicle
+    k_t, f0 = v.tyre_rate, static_tyre_load(v)
+    u, gravity = __import__("model.transient", fromlist=["manoeuvre_loads"]).manoeuvre_loads(v, r.inputs)
+    k_base = np.array(model.stiffness + gravity)
+    k_base[3:, 3:] -= np.diag(model.road_input[3:].diagonal())
+    x, vel, load = r.displacement, r.velocity, r.tyre_load
+    spring = np.maximum(f0 + k_t * (r.inputs.road - x[:, 3:]), 0.0)
+    stored = (
+        0.5 * np.einsum("ij,jk,ik->i", vel, model.mass, vel)
+        + 0.5 * np.einsum("ij,jk,ik->i", x, k_base, x)
+        + np.sum(spring**2, axis=1) / (2 * k_t)
+        + x[:, 3:] @ f0
+    )
+    work = np.trapezoid(np.sum(vel * u, axis=1), r.time)
+    dissipation = np.trapezoid(np.einsum("ij,jk,ik->i", vel, model.damping, vel), r.time)
+    tyre_loss = np.trapezoid(np.sum((load - spring) * -vel[:, 3:], axis=1), r.time)  # road flat: z_g' = 0
+    assert (tyre_loss > 0.01 * dissipation) == (tyre_damping > 0) and tyre_loss >= 0.0
+    assert stored[-1] - stored[0] == pytest.approx(work - dissipation - tyre_loss, abs=rtol * dissipation)
 
 
 @pytest.mark.parametrize("name", ["acs", "apr_ihps_optimized"])
@@ -212,3 +244,8 @@ def test_a_flight_shorter_than_a_step_is_not_lost():
     n = short.time.size
     np.testing.assert_allclose(long.displacement[:n], short.displacement, atol=1e-7)
     assert long.tyre_load.max() < 5 * static_tyre_load(model.vehicle).max()
+
+
+def test_negative_tyre_damping_is_rejected():
+    with pytest.raises(ValueError, match=r"tyre_damping = -1\.0 N s/m is not allowed"):
+        simulate_nonlinear(configuration("acs"), Bump(), tyre_damping=-1.0)

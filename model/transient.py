@@ -281,6 +281,18 @@ class _NonlinearForces:
         load = spring + self.c_t * self.compression_rate(time, y) if self.c_t else spring
         return np.where(spring > 0.0, np.maximum(load, 0.0), 0.0) if unilateral else load
 
+    def sampled_tyres(self, states: np.ndarray, unilateral: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`tyre` > 0 (compressed) and :meth:`tyre_load` at every sample, shapes (n, 4)."""
+        spring = self.f0 + self.k_t * (self.inputs.road - states[:, 3:N_DOF])
+        load = spring
+        if self.c_t:
+            i = np.minimum((self.t / self.h).astype(int), self.t.size - 2)
+            road_rate = (self.inputs.road[i + 1] - self.inputs.road[i]) / self.h
+            load = spring + self.c_t * (road_rate - states[:, N_DOF + 3 :])
+        if unilateral:
+            load = np.where(spring > 0.0, np.maximum(load, 0.0), 0.0)
+        return spring > 0.0, load
+
     def force(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:
         """Generalised force less the inertia term, N and N m, shape (7,); the tyres act through
         :meth:`tyre_load` (the linear tyre spring, already in the stiffness, is replaced by it)."""
@@ -422,8 +434,7 @@ def simulate_nonlinear(
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
     acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
-    contact = np.array([forces.tyre(ti, yi) > 0.0 for ti, yi in zip(t, states, strict=True)])
-    load = np.array([forces.tyre_load(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
+    contact, load = forces.sampled_tyres(states, unilateral)
     response = _response(
         model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
     )

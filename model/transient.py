@@ -236,6 +236,7 @@ class _NonlinearForces:
         self.k_base, self.g = gas_spring_split(model)
         self.k_base = self.k_base + self.gravity
         self.u_ext = load + inputs.road @ model.road_input.T
+        self._inputs = np.hstack([self.u_ext, inputs.road])  # interpolated together in :meth:`force`
         self.m_inv = np.linalg.inv(model.mass)
         self.f0 = static_tyre_load(model.vehicle)
         self.k_t = model.vehicle.tyre_rate
@@ -297,9 +298,12 @@ class _NonlinearForces:
         """Generalised force less the inertia term, N and N m, shape (7,); the tyres act through
         :meth:`tyre_load` (the linear tyre spring, already in the stiffness, is replaced by it)."""
         x, v = y[:N_DOF], y[N_DOF:]
-        f = self._at(self.u_ext, time) - self.k_base @ x - self.model.damping @ v + self.gas(x)
-        if unilateral or self.c_t:
+        inputs = self._at(self._inputs, time)
+        f = inputs[:N_DOF] - self.k_base @ x - self.model.damping @ v + self.gas(x)
+        if self.c_t:
             f[3:] += self.tyre_load(time, y, unilateral) - self.tyre(time, y)
+        elif unilateral:  # the same without a damper, in fewer operations
+            f[3:] -= np.minimum(self.f0 + self.k_t * (inputs[N_DOF:] - x[3:]), 0.0)
         return f
 
     def rhs(self, time: float, y: np.ndarray, unilateral: bool = True) -> np.ndarray:

@@ -138,9 +138,9 @@ def test_stiffness_and_damping_equal_the_closed_forms_of_eqs_16_to_23(rod):
     _, c_add, k_add = linearised_matrices(VEHICLE, p)
     np.testing.assert_allclose(
         k_add,
-            kco / p.accumulator.ride_capacitance,
-            rtol=1e-10,
-            atol=1e-9 * np.abs(kco).max() / p.accumulator.ride_capacitance,
+        kco / p.accumulator.ride_capacitance,
+        rtol=1e-10,
+        atol=1e-9 * np.abs(kco).max() / p.accumulator.ride_capacitance,
     )
     c_expected = (
         p.accumulator_valve * kco

@@ -7,7 +7,14 @@ Pure functions of parameters (numpy and scipy only). Start from :func:`model.pap
 """
 
 from .comfort import ComfortPoint
-from .errors import AccumulatorBottomedOut, IntegrationFailed, ModelError, NoEquilibrium, UnstableSystem
+from .errors import (
+    AccumulatorBottomedOut,
+    GasFullyCompressed,
+    IntegrationFailed,
+    ModelError,
+    NoEquilibrium,
+    UnstableSystem,
+)
 from .hydraulics import PRIHPS, Accumulator, Cylinder, Fluid, Pipe, paper_cylinders
 from .indexes import INDEX_UNITS, Evaluation, Evaluator, evaluate
 from .modal import MODE_LABELS, modal_decomposition
@@ -35,6 +42,7 @@ __all__ = [
     "Evaluator",
     "Fluid",
     "FrequencyGrid",
+    "GasFullyCompressed",
     "IntegrationFailed",
     "LinearModel",
     "ModelError",

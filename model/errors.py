@@ -8,7 +8,14 @@ subclasses ``ValueError`` so that callers that predate it keep working.
 
 from __future__ import annotations
 
-__all__ = ["AccumulatorBottomedOut", "IntegrationFailed", "ModelError", "NoEquilibrium", "UnstableSystem"]
+__all__ = [
+    "AccumulatorBottomedOut",
+    "GasFullyCompressed",
+    "IntegrationFailed",
+    "ModelError",
+    "NoEquilibrium",
+    "UnstableSystem",
+]
 
 
 class ModelError(ValueError):
@@ -21,6 +28,11 @@ class UnstableSystem(ModelError):
 
 class AccumulatorBottomedOut(ModelError):
     """An accumulator's diaphragm bottomed out: more fluid was drawn than it holds at the mean pressure."""
+
+
+class GasFullyCompressed(ModelError):
+    """More fluid was pushed into an accumulator than it holds gas: the gas law has no volume left and the
+    circuits lock."""
 
 
 class NoEquilibrium(ModelError):

@@ -234,11 +234,16 @@ class Accumulator(ParameterSet):
         -------
         numpy.ndarray, shape of ``volume_drawn``, Pa. Where the draw exceeds the fluid the accumulator holds at
         the mean pressure, ``V_p - Vbar``, the diaphragm has bottomed out and the circuit cavitates: NaN there.
+        Where more fluid is pushed in than there is gas, ``-dV >= Vbar``, the gas is gone: +inf there.
         """
         volume_drawn = np.asarray(volume_drawn, dtype=float)
         v_bar = self.mean_gas_volume
         fluid_held = self.precharge_volume - v_bar
-        pressure = self.mean_pressure * (v_bar / np.maximum(v_bar + volume_drawn, 1e-300)) ** index
+        gas = v_bar + volume_drawn
+        with np.errstate(divide="ignore"):
+            pressure = np.where(
+                gas > 0.0, self.mean_pressure * (v_bar / np.where(gas > 0.0, gas, 1.0)) ** index, np.inf
+            )
         return np.where(volume_drawn <= fluid_held, pressure, np.nan)
 
     def gas_stiffness(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:

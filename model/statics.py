@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import brentq, root
 
 from .constants import N_DOF, STANDARD_GRAVITY
-from .errors import AccumulatorBottomedOut, NoEquilibrium
+from .errors import AccumulatorBottomedOut, GasFullyCompressed, NoEquilibrium
 from .hydraulics import PRIHPS, circuit_volume_vectors, linearised_matrices
 from .system import LinearModel
 from .vehicle import Vehicle
@@ -242,7 +242,11 @@ def suspension_roll_moment(model: LinearModel, roll_angle: float = 0.0436) -> fl
     left out, as in the paper's comparison (4578 N m at 0.0436 rad)."""
     if model.prihps is not None:
         moment = float(prihps_roll_moment(model.vehicle, model.prihps, roll_angle))
-        if not np.isfinite(moment):  # the gas law's NaN: an accumulator's diaphragm bottomed out
+        if np.isnan(moment):  # the gas law's NaN: an accumulator's diaphragm bottomed out
             raise AccumulatorBottomedOut(f"an accumulator bottoms out before the body rolls {roll_angle:g} rad")
+        if not np.isfinite(moment):  # the gas law's inf: an accumulator's gas is compressed to nothing
+            raise GasFullyCompressed(
+                f"an accumulator's gas is compressed to nothing before the body rolls {roll_angle:g} rad"
+            )
         return moment
     return float(arb_roll_moment(model.vehicle, roll_angle))

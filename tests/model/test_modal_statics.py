@@ -177,3 +177,19 @@ def test_body_labels_stay_on_the_body_modes_along_a_capacity_sweep():
         assert max(body) < 5.0 < min(wheels)
         pitch_energy.append(evaluator(model).indexes["D_pitch"])
     assert np.all(np.diff(pitch_energy) < 0)  # a softer accumulator lowers the pitch energy smoothly
+
+
+def test_an_accumulator_whose_gas_is_compressed_to_nothing_is_a_failure_not_a_huge_moment():
+    """A small accumulator holds less gas than a 2.5 deg roll pushes into it: the moment once came out as
+    5e299 N m and met the handling requirement."""
+    from model import GasFullyCompressed
+
+    p = original_prihps()
+    small = p.replace(accumulator=p.accumulator.with_capacity(3e-11))
+    g_phi = circuit_volume_vectors(Vehicle(), small)[:, 2]
+    acc = small.accumulator
+    assert np.max(-g_phi * 0.0436) > acc.mean_gas_volume  # more pushed in than there is gas
+    assert np.max(g_phi * 0.0436) < acc.precharge_volume - acc.mean_gas_volume  # and no diaphragm bottoms out
+    assert prihps_roll_moment(Vehicle(), small, 0.0436) == np.inf
+    with pytest.raises(GasFullyCompressed, match="compressed to nothing"):
+        suspension_roll_moment(interconnected_model(Vehicle(), small))

@@ -28,14 +28,16 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .iso2631 import weighting
+from .iso2631 import WEIGHTINGS, weighting
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
+from .quadrature import gauss_panels, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
-from .road import RoadInput
+from .road import RoadInput, RoadSources
 from .system import LinearModel
 from .vehicle import Vehicle, corner_deflection_matrix, static_suspension_deflection, static_tyre_load, wheel_selector
 
 __all__ = [
+    "EVALUATION_METHODS",
     "INDEX_UNITS",
     "Evaluation",
     "Evaluator",
@@ -121,6 +123,24 @@ def psd(transfer: np.ndarray, source_psd: np.ndarray) -> np.ndarray:
     return np.einsum("fos,fs->fo", transfer.real**2 + transfer.imag**2, source_psd)
 
 
+EVALUATION_METHODS = ("grid", "adaptive")
+"""How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
+
+
+@dataclass(frozen=True)
+class _Nodes:
+    """Quadrature nodes with everything the indexes need there; flattened (frequency, source) layout, column
+    ``f * n_src + s``."""
+
+    frequency: np.ndarray  # (n_f,), Hz
+    sources: RoadSources
+    directions: np.ndarray  # (4, n_f * n_src), complex
+    jw: np.ndarray  # (n_f * n_src,), rad/s
+    gw: np.ndarray  # (n_f * n_src,), source PSD times quadrature weight
+    gw_comfort: np.ndarray  # (n_f * n_src, n_ch), the same times w^2 |W|^2 of each comfort channel
+    weights_comfort: np.ndarray  # (n_f, n_ch), |W|^2 of each comfort channel
+
+
 class Evaluator:
     """Evaluates designs on one road, grid and comfort definition; everything that does not depend on the
     design (grid, road sources, weightings, quadrature weights, output maps) is computed once here.
@@ -128,10 +148,16 @@ class Evaluator:
     Parameters
     ----------
     road : RoadInput, default the paper's class B at 50 km/h, independent tracks
-    grid : FrequencyGrid, default 0.5-80 Hz, 1200 log-spaced points
+    grid : FrequencyGrid, default 0.5-80 Hz, 1200 log-spaced points; its band is the integration band, its
+        points those of the spectra (and of the indexes with ``method="grid"``)
     comfort : ComfortPoint, default the body CG (the paper's reading)
     vehicle : Vehicle, default Appendix 2; fixes the geometry, static loads and wheelbase delay. Models
         passed to :meth:`__call__` must share its geometry.
+    method : {"grid", "adaptive"}
+        ``"grid"`` (default, the reference path): Simpson's rule on the grid's points. ``"adaptive"``:
+        Gauss-Legendre panels graded around each design's own poles, the weightings' poles and the
+        wheelbase-delay ripple (:func:`model.quadrature.gauss_panels`); converged to about 1e-8 whatever the
+        damping, and several times cheaper than the default grid.
     """
 
     def __init__(
@@ -140,40 +166,100 @@ class Evaluator:
         grid: FrequencyGrid | None = None,
         comfort: ComfortPoint | None = None,
         vehicle: Vehicle | None = None,
+        *,
+        method: str = "grid",
     ) -> None:
+        if method not in EVALUATION_METHODS:
+            raise ValueError(f"Evaluator method {method!r} is unknown; expected one of {EVALUATION_METHODS}")
+        self.method = method
         self.road = road or RoadInput()
         self.grid = grid or FrequencyGrid()
         self.comfort = comfort or ComfortPoint()
         self.vehicle = vehicle or Vehicle()
         v = self.vehicle
-        self.frequency = self.grid.frequencies()
-        self.omega = 2.0 * np.pi * self.frequency
-        self.sources = self.road.sources(self.frequency, v.wheelbase)
-        self.quadrature = simpson_weights(self.frequency)
         self._channels = comfort_channels(self.comfort)
-        self._weights = np.stack([np.abs(weighting(w, self.frequency)) ** 2 for _, w, _ in self._channels], axis=1)
         # displacement outputs: theta, phi, four deflections, four wheel displacements
         self._x_rows = np.vstack([np.eye(N_DOF)[1:3], corner_deflection_matrix(v), wheel_selector()])
         self._a_rows = np.vstack([row for _, _, row in self._channels] + [np.eye(N_DOF)[:3]])
         self._d0 = static_suspension_deflection(v)
         self._f0 = static_tyre_load(v)
-        n_f, n_src = self.sources.psd.shape
-        # flattened (frequency, source) layout: column f * n_src + s
-        self._directions = self.sources.directions.transpose(1, 0, 2).reshape(4, n_f * n_src)
-        self._jw = np.repeat(1j * self.omega, n_src)
-        gw = self.sources.psd * self.quadrature[:, None]
-        self._gw = gw.ravel()
-        w2 = (self.omega**2)[:, None, None] * self._weights[:, None, :]  # (n_f, 1, n_ch)
-        self._gw_comfort = (gw[:, :, None] * w2).reshape(n_f * n_src, -1)
-        self._gw_body_acc = (gw * (self.omega**2)[:, None]).ravel()
+        self.frequency = self.grid.frequencies()
+        self.omega = 2.0 * np.pi * self.frequency
+        self.quadrature = simpson_weights(self.frequency)
+        self._grid = self._nodes(self.frequency, self.quadrature)
+        self.sources = self._grid.sources
+        self._weights = self._grid.weights_comfort
+        # fixed singularities of the integrand: the road PSD's (and coherence's) at f = 0, the weightings' poles
+        fixed = [(0.0, 0.0)]
+        for name in dict.fromkeys(w for _, w, _ in self._channels):
+            fixed += weighting_poles(WEIGHTINGS[name])
+        self._fixed_singularities = np.array(fixed)
+        self._delay = 0.0 if self.road.coherence == "independent_wheels" else v.wheelbase / self.road.speed
 
-    def _unflatten(self, y: np.ndarray) -> np.ndarray:
+    def _nodes(self, frequency: np.ndarray, weights: np.ndarray) -> _Nodes:
+        """Road sources, comfort weightings and weighted PSDs at quadrature nodes ``frequency`` (Hz)."""
+        omega = 2.0 * np.pi * frequency
+        sources = self.road.sources(frequency, self.vehicle.wheelbase)
+        n_f, n_src = sources.psd.shape
+        weights_comfort = np.stack([np.abs(weighting(w, frequency)) ** 2 for _, w, _ in self._channels], axis=1)
+        gw = sources.psd * weights[:, None]
+        w2 = (omega**2)[:, None, None] * weights_comfort[:, None, :]  # (n_f, 1, n_ch)
+        return _Nodes(
+            frequency=frequency,
+            sources=sources,
+            directions=sources.directions.transpose(1, 0, 2).reshape(4, n_f * n_src),
+            jw=np.repeat(1j * omega, n_src),
+            gw=gw.ravel(),
+            gw_comfort=(gw[:, :, None] * w2).reshape(n_f * n_src, -1),
+            weights_comfort=weights_comfort,
+        )
+
+    def adapted_nodes(self, eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ``"adaptive"`` method's nodes and weights for a design with these state eigenvalues.
+
+        Parameters
+        ----------
+        eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
+
+        Returns
+        -------
+        nodes, weights : numpy.ndarray, shape (n,), Hz
+        """
+        lam = eigenvalues[eigenvalues.imag >= 0.0]
+        poles = np.column_stack([lam.imag, -lam.real]) / (2.0 * np.pi)
+        singularities = np.vstack([poles, self._fixed_singularities])
+        return gauss_panels(self.grid.f_min, self.grid.f_max, singularities, self._delay)
+
+    def _unflatten(self, y: np.ndarray, nodes: _Nodes) -> np.ndarray:
         """(n_out, n_f * n_src) -> (n_f, n_out, n_src)."""
-        n_f, n_src = self.sources.psd.shape
+        n_f, n_src = nodes.sources.psd.shape
         return y.reshape(y.shape[0], n_f, n_src).transpose(1, 0, 2)
+
+    def _responses(
+        self, model: LinearModel, modal: ModalDecomposition, b: np.ndarray, nodes: _Nodes
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Displacement outputs ``x`` (10, n), acceleration-row velocities ``v`` (n_ch + 3, n) and the modal
+        coordinates ``q`` (14, n; None where the solve was direct), per unit source at the nodes."""
+        if modal.reliable:
+            q = modal_state_response(modal.eigenvalues, modal.left, b, nodes.directions, nodes.jw)
+            x = (self._x_rows @ modal.right[:N_DOF]) @ q
+            v = (self._a_rows @ modal.right[N_DOF:]) @ q
+        else:
+            q = None
+            coords = direct_response(model, nodes.frequency, nodes.sources.directions)
+            flat = coords.transpose(1, 0, 2).reshape(N_DOF, -1)
+            x = self._x_rows @ flat
+            v = nodes.jw[None, :] * (self._a_rows @ flat)
+        x[6:10] -= nodes.directions  # wheel minus road: tyre deflection
+        return x, v, q
 
     def __call__(self, model: LinearModel, *, spectra: bool = False) -> Evaluation:
         """Evaluate every random-road index of ``model`` (see the module docstring).
+
+        Parameters
+        ----------
+        model : LinearModel
+        spectra : bool; also return the PSDs on the grid's points (:class:`Spectra`), whatever the method
 
         Returns
         -------
@@ -183,22 +269,35 @@ class Evaluator:
             raise ValueError("the model's wheelbase differs from the one this Evaluator was built for")
         a, b = model.state_space()
         modal = modal_decomposition(a)
-        if modal.reliable:
-            q = modal_state_response(modal.eigenvalues, modal.left, b, self._directions, self._jw)
-            x = (self._x_rows @ modal.right[:N_DOF]) @ q
-            v = (self._a_rows @ modal.right[N_DOF:]) @ q
+        if self.method == "grid":
+            nodes = self._grid
         else:
-            q = None
-            coords = direct_response(model, self.frequency, self.sources.directions)
-            flat = coords.transpose(1, 0, 2).reshape(N_DOF, -1)
-            x = self._x_rows @ flat
-            v = self._jw[None, :] * (self._a_rows @ flat)
-        x[6:10] -= self._directions  # wheel minus road: tyre deflection
+            nodes = self._nodes(*self.adapted_nodes(modal.eigenvalues))
+        x, v, q = self._responses(model, modal, b, nodes)
+        idx, density = self._indexes(model, modal, nodes, x, v, q)
+        out = None
+        if spectra:
+            if nodes is not self._grid:
+                x, v, q = self._responses(model, modal, b, self._grid)
+                density = mode_energy_density(modal, model, q) if q is not None else None
+            out = self._spectra(v, density)
+        return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
+
+    def _indexes(
+        self,
+        model: LinearModel,
+        modal: ModalDecomposition,
+        nodes: _Nodes,
+        x: np.ndarray,
+        v: np.ndarray,
+        q: np.ndarray | None,
+    ) -> tuple[dict[str, float], np.ndarray | None]:
+        """Every index from the responses at the nodes; also the modes' energy densities (or None)."""
         x_abs2 = x.real**2 + x.imag**2
         v_abs2 = v.real**2 + v.imag**2
-        x_var = x_abs2 @ self._gw
+        x_var = x_abs2 @ nodes.gw
         n_ch = len(self._channels)
-        comfort_var = np.einsum("cn,nc->c", v_abs2[:n_ch], self._gw_comfort)
+        comfort_var = np.einsum("cn,nc->c", v_abs2[:n_ch], nodes.gw_comfort)
 
         idx: dict[str, float] = {}
         for (name, _, _), var in zip(self._channels, comfort_var, strict=True):
@@ -215,7 +314,7 @@ class Evaluator:
             idx[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
         if q is not None:
             density = mode_energy_density(modal, model, q)  # (7, n_f * n_src)
-            energies = density @ self._gw
+            energies = density @ nodes.gw
         else:
             density = None
             energies = np.full(len(MODE_LABELS), np.nan)
@@ -227,18 +326,22 @@ class Evaluator:
         for mode in modal.modes:
             idx[f"f_{mode.label}"] = mode.frequency_hz
             idx[f"zeta_{mode.label}"] = mode.damping_ratio
-        out = None
-        if spectra:
-            g = self.sources.psd
-            comfort_psd = psd(self._unflatten(v[:n_ch]), g) * (self.omega**2)[:, None] * self._weights
-            body_acc = psd(self._unflatten(v[n_ch:]), g) * (self.omega**2)[:, None]
-            if density is None:
-                mesd = np.full((self.frequency.size, len(MODE_LABELS)), np.nan)
-            else:
-                mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
-            comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
-            out = Spectra(self.frequency, body_acc, mesd, comfort)
-        return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
+        return idx, density
+
+    def _spectra(self, v: np.ndarray, density: np.ndarray | None) -> Spectra:
+        """PSDs on the grid from the grid responses ``v`` and energy densities."""
+        nodes = self._grid
+        n_ch = len(self._channels)
+        g = nodes.sources.psd
+        w2 = (self.omega**2)[:, None]
+        comfort_psd = psd(self._unflatten(v[:n_ch], nodes), g) * w2 * nodes.weights_comfort
+        body_acc = psd(self._unflatten(v[n_ch:], nodes), g) * w2
+        if density is None:
+            mesd = np.full((self.frequency.size, len(MODE_LABELS)), np.nan)
+        else:
+            mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
+        comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
+        return Spectra(self.frequency, body_acc, mesd, comfort)
 
 
 def mode_energy_density(modal: ModalDecomposition, model: LinearModel, q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,124 @@
+"""Design-adapted quadrature of the random-road band: Gauss-Legendre panels graded around the integrand's poles.
+
+Every index is an integral over ``[f_min, f_max]`` of a function that is analytic near the real axis except
+at known points of the complex frequency plane: the modes' poles (``f = (Im lambda - j Re lambda) / 2 pi``,
+a distance ``zeta f_n`` from the axis), the ISO 2631-1 weightings' poles, and the road PSD's singularity at
+``f = j n_c V`` (at 0 for a pure power law). The front/rear cross terms add the entire but oscillating factor
+``cos(2 pi f tau)``, ``tau`` the wheelbase delay. Gauss-Legendre on a panel converges geometrically with a
+rate set by the panel's length over its distance to the nearest singularity, so the panels are graded: each
+is at most ``ratio`` times the distance of its points to the nearest singularity, and at most ``ripple``
+periods of the delay long. The panel edges equidistribute that density (its cumulative trapezoid over
+candidate points placed uniformly in each singularity's own variable ``asinh((f - x) / y)``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+__all__ = ["GAUSS_NODES", "PANEL_RATIO", "RIPPLE_PERIODS", "gauss_panels", "second_order_poles", "weighting_poles"]
+
+GAUSS_NODES = 16
+"""Gauss-Legendre nodes per panel."""
+
+PANEL_RATIO = 2.5
+"""Largest panel length over the distance of its points to the nearest singularity."""
+
+RIPPLE_PERIODS = 2.5
+"""Largest panel length in periods of the wheelbase-delay ripple ``cos(2 pi f tau)``."""
+
+_CANDIDATES_PER_PANEL = 3  # oversampling of the density when placing the panel edges
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(GAUSS_NODES)
+
+
+def second_order_poles(frequency: float, quality: float) -> list[tuple[float, float]]:
+    """Poles of ``1 / (1 + p/(Q w) + (p/w)^2)`` (``w = 2 pi frequency``) as ``(x, y)`` points of the complex
+    frequency plane: real part ``x`` (Hz, >= 0) and distance ``y`` (Hz, > 0) from the real axis.
+
+    Parameters
+    ----------
+    frequency : float, Hz
+    quality : float, 1
+
+    Returns
+    -------
+    list of (float, float); one pole for an underdamped section, two for an overdamped one
+    """
+    half = 1.0 / (2.0 * quality)
+    if half < 1.0:
+        return [(frequency * math.sqrt(1.0 - half**2), frequency * half)]
+    root = math.sqrt(half**2 - 1.0)
+    return [(0.0, frequency * (half - root)), (0.0, frequency * (half + root))]
+
+
+def weighting_poles(stages: tuple[float | None, ...]) -> list[tuple[float, float]]:
+    """Poles of one ISO 2631-1 weighting (a :data:`model.iso2631.WEIGHTINGS` row), ``(x, y)`` in Hz.
+
+    The band limits are Butterworth sections (``Q = 1/sqrt2`` at ``f1`` and ``f2``), the transition's
+    denominator is ``(f4, Q4)``, the step's ``(f6, Q6)``; absent stages have no poles.
+    """
+    f1, f2, _f3, f4, q4, _f5, _q5, f6, q6 = stages
+    poles = second_order_poles(f1, 1.0 / math.sqrt(2.0)) + second_order_poles(f2, 1.0 / math.sqrt(2.0))
+    if f4 is not None:
+        poles += second_order_poles(f4, q4)
+    if f6 is not None:
+        poles += second_order_poles(f6, q6)
+    return poles
+
+
+def gauss_panels(
+    f_min: float,
+    f_max: float,
+    singularities: np.ndarray,
+    delay: float = 0.0,
+    *,
+    ratio: float = PANEL_RATIO,
+    ripple: float = RIPPLE_PERIODS,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of a Gauss-Legendre rule on ``[f_min, f_max]`` graded around ``singularities``.
+
+    Parameters
+    ----------
+    f_min, f_max : float, Hz; the band
+    singularities : numpy.ndarray, shape (n, 2); ``(x, y)``, real part and distance from the real axis (Hz)
+        of each singular point of the integrand in the complex frequency plane
+    delay : float, s; the wheelbase delay whose ripple the panels must follow (0: none)
+    ratio : float; largest panel length over the distance to the nearest singularity
+    ripple : float; largest panel length in periods of ``cos(2 pi f delay)``
+
+    Returns
+    -------
+    nodes, weights : numpy.ndarray, shape (n_panels * GAUSS_NODES,); Hz and Hz. ``weights @ g(nodes)``
+        approximates the integral of ``g`` over the band.
+    """
+    x = singularities[:, 0]
+    y = np.maximum(singularities[:, 1], 1e-9 * f_max)
+    # candidates: each singularity's own equidistributed points, u = asinh((f - x) / y) uniform
+    step = ratio / _CANDIDATES_PER_PANEL
+    u_lo, u_hi = np.arcsinh((f_min - x) / y), np.arcsinh((f_max - x) / y)
+    counts = np.ceil((u_hi - u_lo) / step).astype(int) + 1
+    owner = np.repeat(np.arange(x.size), counts)
+    start = np.cumsum(counts) - counts
+    t = (np.arange(counts.sum()) - start[owner]) / (counts[owner] - 1)
+    u = u_lo[owner] + t * (u_hi - u_lo)[owner]
+    parts = [x[owner] + y[owner] * np.sinh(u), [f_min, f_max]]
+    if delay > 0.0:
+        n_ripple = math.ceil((f_max - f_min) * delay * _CANDIDATES_PER_PANEL / ripple)
+        parts.append(np.linspace(f_min, f_max, n_ripple + 1))
+    c = np.unique(np.clip(np.concatenate(parts), f_min, f_max))
+    distance = np.sqrt((c[:, None] - x[None, :]) ** 2 + (y**2)[None, :]).min(axis=1)
+    density = 1.0 / (ratio * distance)
+    if delay > 0.0:
+        density = np.maximum(density, delay / ripple)
+    cumulative = cumulative_trapezoid(density, c, initial=0.0)
+    n_panels = max(1, math.ceil(cumulative[-1]))
+    edges = np.interp(np.linspace(0.0, cumulative[-1], n_panels + 1), cumulative, c)
+    edges[0], edges[-1] = f_min, f_max
+    half = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    nodes = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
+    weights = (half[:, None] * _GL_W[None, :]).ravel()
+    return nodes, weights

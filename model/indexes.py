@@ -123,6 +123,10 @@ def psd(transfer: np.ndarray, source_psd: np.ndarray) -> np.ndarray:
     return np.einsum("fos,fs->fo", transfer.real**2 + transfer.imag**2, source_psd)
 
 
+STACK_BLOCK = 8
+"""Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
+cache)."""
+
 EVALUATION_METHODS = ("grid", "adaptive")
 """How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
 
@@ -214,21 +218,30 @@ class Evaluator:
             weights_comfort=weights_comfort,
         )
 
-    def adapted_nodes(self, eigenvalues: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The ``"adaptive"`` method's nodes and weights for a design with these state eigenvalues.
+    def adapted_nodes(self, modal: ModalDecomposition) -> tuple[np.ndarray, np.ndarray]:
+        """The ``"adaptive"`` method's nodes and weights for one design.
 
         Parameters
         ----------
-        eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
+        modal : ModalDecomposition of the design's state matrix
 
         Returns
         -------
         nodes, weights : numpy.ndarray, shape (n,), Hz
         """
-        lam = eigenvalues[eigenvalues.imag >= 0.0]
-        poles = np.column_stack([lam.imag, -lam.real]) / (2.0 * np.pi)
-        singularities = np.vstack([poles, self._fixed_singularities])
-        return gauss_panels(self.grid.f_min, self.grid.f_max, singularities, self._delay)
+        lam = modal.eigenvalues[modal.groups.ravel()]
+        return gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam[None])[0], self._delay)
+
+    def _singularities(self, lam: np.ndarray) -> np.ndarray:
+        """Singular points ``(x, y)`` (Hz) of the integrands of designs with eigenvalues ``lam`` (n, 14) in mode
+        order (pairs 2 m, 2 m + 1): one pole per mode (a complex pair's two are mirror images; of a real pair
+        the one nearer zero, whose distance from every real frequency is the smaller), and the fixed ones."""
+        n = lam.shape[0]
+        pair = lam.reshape(n, len(MODE_LABELS), 2)
+        nearer = np.take_along_axis(pair, np.argmin(np.abs(pair), axis=2)[..., None], axis=2)[..., 0]
+        poles = np.stack([np.abs(nearer.imag), -nearer.real], axis=-1) / (2.0 * np.pi)  # (n, 7, 2), Hz
+        fixed = np.broadcast_to(self._fixed_singularities, (n, *self._fixed_singularities.shape))
+        return np.concatenate([poles, fixed], axis=1)
 
     def _unflatten(self, y: np.ndarray, nodes: _Nodes) -> np.ndarray:
         """(n_out, n_f * n_src) -> (n_f, n_out, n_src)."""
@@ -269,19 +282,147 @@ class Evaluator:
             raise ValueError("the model's wheelbase differs from the one this Evaluator was built for")
         a, b = model.state_space()
         modal = modal_decomposition(a)
+        density = None
         if self.method == "grid":
-            nodes = self._grid
-        else:
-            nodes = self._nodes(*self.adapted_nodes(modal.eigenvalues))
-        x, v, q = self._responses(model, modal, b, nodes)
-        idx, density = self._indexes(model, modal, nodes, x, v, q)
+            x, v, q = self._responses(model, modal, b, self._grid)
+            idx, density = self._indexes(model, modal, self._grid, x, v, q)
+        else:  # the stack path with a stack of one: the batched evaluation gives the same numbers
+            stack = self.evaluate_stack(model.mass[None], model.damping[None], model.stiffness[None], b[None], [modal])
+            idx = {name: float(value[0]) for name, value in stack.items()}
         out = None
         if spectra:
-            if nodes is not self._grid:
+            if self.method != "grid":
                 x, v, q = self._responses(model, modal, b, self._grid)
                 density = mode_energy_density(modal, model, q) if q is not None else None
             out = self._spectra(v, density)
         return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
+
+    def index_names(self) -> tuple[str, ...]:
+        """Names of every index :meth:`__call__` and :meth:`evaluate_stack` return, in their order."""
+        names = [f"a_w_{name}" for name, _, _ in self._channels] + ["R_I", "sigma_PAD", "sigma_RAD"]
+        for axle in ("front", "rear"):
+            names += [f"{kind}_{axle}" for kind in ("sigma_SWS", "gamma_SWS", "sigma_TDF", "gamma_TDF")]
+        names += [f"D_{label}" for label in MODE_LABELS] + [f"D_{short}" for short in BODY_MODES] + ["D_total"]
+        for label in MODE_LABELS:
+            names += [f"f_{label}", f"zeta_{label}"]
+        return tuple(names)
+
+    def evaluate_stack(
+        self,
+        mass: np.ndarray,
+        damping: np.ndarray,
+        stiffness: np.ndarray,
+        b: np.ndarray,
+        modals: list[ModalDecomposition],
+        *,
+        block: int = STACK_BLOCK,
+    ) -> dict[str, np.ndarray]:
+        """Every index of a stack of designs at once (population-batched evaluation).
+
+        The designs share this evaluator's vehicle geometry, road and comfort point; each is integrated on its
+        own nodes (the adaptive panels of its poles, or the grid), padded to a common length with zero
+        weights, so a design's indexes do not depend (beyond rounding) on the stack it is evaluated in.
+
+        Parameters
+        ----------
+        mass, damping, stiffness : numpy.ndarray, shape (n, 7, 7); SI units per coordinate
+        b : numpy.ndarray, shape (n, 14, 4); state input matrices (:meth:`LinearModel.state_space`)
+        modals : list of n ModalDecomposition, of the designs' state matrices
+        block : int; designs evaluated together (their responses stay in cache)
+
+        Returns
+        -------
+        dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS`
+        """
+        parts = [
+            self._stack_variances(
+                mass[k : k + block],
+                damping[k : k + block],
+                stiffness[k : k + block],
+                b[k : k + block],
+                modals[k : k + block],
+            )
+            for k in range(0, len(modals), block)
+        ]
+        x_var, comfort_var, energies = (np.concatenate(arrays) for arrays in zip(*parts, strict=True))
+        out: dict[str, np.ndarray] = {}
+        for c, (name, _, _) in enumerate(self._channels):
+            out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
+        out["R_I"] = np.sqrt(comfort_var.sum(axis=1))
+        out["sigma_PAD"], out["sigma_RAD"] = np.sqrt(x_var[:, 0]), np.sqrt(x_var[:, 1])
+        kt = self.vehicle.tyre_rate
+        for axle, c in (("front", slice(0, 2)), ("rear", slice(2, 4))):
+            sws = np.sqrt(x_var[:, 2:6][:, c].mean(axis=1))
+            tdf = kt * np.sqrt(x_var[:, 6:10][:, c].mean(axis=1))
+            out[f"sigma_SWS_{axle}"] = sws
+            out[f"gamma_SWS_{axle}"] = sws / float(self._d0[c].mean())
+            out[f"sigma_TDF_{axle}"] = tdf
+            out[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
+        for j, label in enumerate(MODE_LABELS):
+            out[f"D_{label}"] = energies[:, j]
+        for short, label in BODY_MODES.items():
+            out[f"D_{short}"] = out[f"D_{label}"]
+        out["D_total"] = energies.sum(axis=1)
+        for j, label in enumerate(MODE_LABELS):
+            out[f"f_{label}"] = np.array([m.modes[j].frequency_hz for m in modals])
+            out[f"zeta_{label}"] = np.array([m.modes[j].damping_ratio for m in modals])
+        return out
+
+    def _stack_variances(
+        self,
+        mass: np.ndarray,
+        damping: np.ndarray,
+        stiffness: np.ndarray,
+        b: np.ndarray,
+        modals: list[ModalDecomposition],
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Variances of the displacement outputs (n, 10) and comfort channels (n, n_ch), and the modes'
+        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs."""
+        n = len(modals)
+        # modal coordinates in mode order: rows 2 m and 2 m + 1 are the eigenpair of mode m
+        order = np.stack([m.groups.ravel() for m in modals])
+        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
+        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
+        if self.method == "grid":
+            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
+            wq = np.broadcast_to(self.quadrature, f.shape)
+        else:
+            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
+        n_f = f.shape[1]
+        sources = self.road.sources(f.ravel(), self.vehicle.wheelbase)
+        n_src = sources.psd.shape[1]
+        directions = sources.directions.reshape(n, n_f, 4, n_src).transpose(0, 2, 1, 3).reshape(n, 4, -1)
+        gw = (sources.psd.reshape(n, n_f, n_src) * wq[:, :, None]).reshape(n, -1)
+        omega = 2.0 * np.pi * f
+        w2 = np.stack([np.abs(weighting(w, f)) ** 2 for _, w, _ in self._channels], axis=-1) * (omega**2)[..., None]
+        gw_comfort = np.repeat(w2, n_src, axis=1) * gw[:, :, None]  # (n, n_f * n_src, n_ch)
+
+        # 1 / (j w - lambda) once per frequency, for all sources
+        decay = -lam.real[:, :, None]
+        detune = omega[:, None, :] - lam.imag[:, :, None]
+        scale = 1.0 / (decay**2 + detune**2)
+        resolvent = np.empty(detune.shape, dtype=complex)
+        resolvent.real = decay * scale
+        resolvent.imag = -detune * scale
+        forcing = ((left @ b) @ directions).reshape(n, 2 * N_DOF, n_f, n_src)
+        q = (forcing * resolvent[..., None]).reshape(n, 2 * N_DOF, -1)  # (n, 14, n_f * n_src)
+        x = (self._x_rows @ right[:, :N_DOF]) @ q
+        v = (self._a_rows @ right[:, N_DOF:]) @ q
+        reliable = np.array([m.reliable for m in modals])
+        for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
+            per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
+            model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
+            flat = direct_response(model, f[i], per_source).transpose(1, 0, 2).reshape(N_DOF, -1)
+            x[i] = self._x_rows @ flat
+            v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows @ flat)
+        x[:, 6:10] -= directions  # wheel minus road: tyre deflection
+        x_var = np.einsum("nkc,nc->nk", x.real**2 + x.imag**2, gw)
+        n_ch = len(self._channels)
+        comfort_var = np.einsum("nkc,nck->nk", v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2, gw_comfort)
+        energies = np.einsum("nmc,nc->nm", _energy_density_stack(right, mass, stiffness, q), gw)
+        energies[~reliable] = np.nan
+        return x_var, comfort_var, energies
 
     def _indexes(
         self,
@@ -342,6 +483,27 @@ class Evaluator:
             mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
         comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
         return Spectra(self.frequency, body_acc, mesd, comfort)
+
+
+def _energy_density_stack(right: np.ndarray, mass: np.ndarray, stiffness: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """:func:`mode_energy_density` of a stack whose eigenpairs are in mode order (columns and rows 2 m, 2 m + 1
+    are mode m's): shape (n, 7, n_cols) from right (n, 14, 14), mass and stiffness (n, 7, 7) and modal
+    coordinates q (n, 14, n_cols)."""
+    n = right.shape[0]
+    vx = right[:, :N_DOF].reshape(n, N_DOF, len(MODE_LABELS), 2)
+    vv = right[:, N_DOF:].reshape(n, N_DOF, len(MODE_LABELS), 2)
+    energy = 0.5 * (
+        np.einsum("ndmk,nde,neml->nmkl", vv.conj(), mass, vv)
+        + np.einsum("ndmk,nde,neml->nmkl", vx.conj(), stiffness, vx)
+    )
+    q0, q1 = q[:, 0::2], q[:, 1::2]
+    cross = q0.conj() * q1
+    e01 = energy[:, :, 0, 1][:, :, None]
+    return (
+        energy[:, :, 0, 0].real[:, :, None] * (q0.real**2 + q0.imag**2)
+        + energy[:, :, 1, 1].real[:, :, None] * (q1.real**2 + q1.imag**2)
+        + 2.0 * (e01.real * cross.real - e01.imag * cross.imag)
+    )
 
 
 def mode_energy_density(modal: ModalDecomposition, model: LinearModel, q: np.ndarray) -> np.ndarray:

@@ -29,7 +29,8 @@ PANEL_RATIO = 2.5
 RIPPLE_PERIODS = 2.5
 """Largest panel length in periods of the wheelbase-delay ripple ``cos(2 pi f tau)``."""
 
-_CANDIDATES_PER_PANEL = 3  # oversampling of the density when placing the panel edges
+_CANDIDATES_PER_PANEL = 3  # oversampling of the ripple's density when placing the panel edges
+_CANDIDATES = 32  # candidate points per singularity (asinh spacing <= 1 down to y = 1e-6 f_max)
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(GAUSS_NODES)
 
@@ -83,42 +84,68 @@ def gauss_panels(
     Parameters
     ----------
     f_min, f_max : float, Hz; the band
-    singularities : numpy.ndarray, shape (n, 2); ``(x, y)``, real part and distance from the real axis (Hz)
-        of each singular point of the integrand in the complex frequency plane
+    singularities : numpy.ndarray, shape (m, 2) for one design or (n, m, 2) for a stack; ``(x, y)``, real
+        part and distance from the real axis (Hz) of each singular point of the integrand in the complex
+        frequency plane
     delay : float, s; the wheelbase delay whose ripple the panels must follow (0: none)
     ratio : float; largest panel length over the distance to the nearest singularity
     ripple : float; largest panel length in periods of ``cos(2 pi f delay)``
 
     Returns
     -------
-    nodes, weights : numpy.ndarray, shape (n_panels * GAUSS_NODES,); Hz and Hz. ``weights @ g(nodes)``
-        approximates the integral of ``g`` over the band.
+    nodes, weights : numpy.ndarray, shape (n_panels * GAUSS_NODES,), or (n, N) for a stack; Hz and Hz.
+        ``weights @ g(nodes)`` approximates the integral of ``g`` over the band. In a stack each design has
+        its own panels; the rows are padded to a common length with zero-weight nodes at ``f_max``, and a
+        design's nodes are the same whatever stack it is in.
     """
-    x = singularities[:, 0]
-    y = np.maximum(singularities[:, 1], 1e-9 * f_max)
-    # candidates: each singularity's own equidistributed points, u = asinh((f - x) / y) uniform
-    step = ratio / _CANDIDATES_PER_PANEL
+    single = singularities.ndim == 2
+    sing = singularities[None] if single else singularities
+    n = sing.shape[0]
+    x = sing[..., 0]
+    y = np.maximum(sing[..., 1], 1e-9 * f_max)
+    # candidates: _CANDIDATES points per singularity, uniform in its own variable u = asinh((f - x) / y)
     u_lo, u_hi = np.arcsinh((f_min - x) / y), np.arcsinh((f_max - x) / y)
-    counts = np.ceil((u_hi - u_lo) / step).astype(int) + 1
-    owner = np.repeat(np.arange(x.size), counts)
-    start = np.cumsum(counts) - counts
-    t = (np.arange(counts.sum()) - start[owner]) / (counts[owner] - 1)
-    u = u_lo[owner] + t * (u_hi - u_lo)[owner]
-    parts = [x[owner] + y[owner] * np.sinh(u), [f_min, f_max]]
+    t = np.linspace(0.0, 1.0, _CANDIDATES)
+    u = u_lo[..., None] + t * (u_hi - u_lo)[..., None]  # (n, m, K)
+    parts = [(x[..., None] + y[..., None] * np.sinh(u)).reshape(n, -1), np.tile([f_min, f_max], (n, 1))]
     if delay > 0.0:
         n_ripple = math.ceil((f_max - f_min) * delay * _CANDIDATES_PER_PANEL / ripple)
-        parts.append(np.linspace(f_min, f_max, n_ripple + 1))
-    c = np.unique(np.clip(np.concatenate(parts), f_min, f_max))
-    distance = np.sqrt((c[:, None] - x[None, :]) ** 2 + (y**2)[None, :]).min(axis=1)
+        parts.append(np.tile(np.linspace(f_min, f_max, n_ripple + 1), (n, 1)))
+    c = np.sort(np.clip(np.concatenate(parts, axis=1), f_min, f_max), axis=1)
+    distance = np.sqrt(((c[:, :, None] - x[:, None, :]) ** 2 + (y**2)[:, None, :]).min(axis=2))
     density = 1.0 / (ratio * distance)
     if delay > 0.0:
         density = np.maximum(density, delay / ripple)
-    cumulative = cumulative_trapezoid(density, c, initial=0.0)
-    n_panels = max(1, math.ceil(cumulative[-1]))
-    edges = np.interp(np.linspace(0.0, cumulative[-1], n_panels + 1), cumulative, c)
-    edges[0], edges[-1] = f_min, f_max
-    half = 0.5 * np.diff(edges)
-    mid = 0.5 * (edges[1:] + edges[:-1])
-    nodes = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
-    weights = (half[:, None] * _GL_W[None, :]).ravel()
-    return nodes, weights
+    cumulative = cumulative_trapezoid(density, c, axis=1, initial=0.0)
+    panels = np.maximum(1, np.ceil(cumulative[:, -1])).astype(int)
+    edges = _equidistributed_edges(c, cumulative, panels, f_min, f_max)
+    half = 0.5 * np.diff(edges, axis=1)
+    mid = 0.5 * (edges[:, 1:] + edges[:, :-1])
+    nodes = (mid[:, :, None] + half[:, :, None] * _GL_X).reshape(n, -1)
+    weights = (half[:, :, None] * _GL_W).reshape(n, -1)
+    return (nodes[0], weights[0]) if single else (nodes, weights)
+
+
+def _equidistributed_edges(
+    c: np.ndarray, cumulative: np.ndarray, panels: np.ndarray, f_min: float, f_max: float
+) -> np.ndarray:
+    """Panel edges of each row where the cumulative density crosses ``k / panels`` of its total: shape
+    (n, max(panels) + 1), each row padded with ``f_max`` (zero-length panels) after its last edge."""
+    n, m = c.shape
+    total = cumulative[:, -1:]
+    level_of = np.arange(panels.max() + 1)[None, :]
+    valid = level_of <= panels[:, None]
+    row = np.broadcast_to(np.arange(n)[:, None], valid.shape)[valid]
+    levels = (level_of / panels[:, None])[valid]  # in [0, 1]
+    # one monotone sequence for all rows: row r occupies [2 r, 2 r + 1]
+    flat = (cumulative / np.where(total > 0, total, 1.0) + 2.0 * np.arange(n)[:, None]).ravel()
+    j = np.clip(np.searchsorted(flat, levels + 2.0 * row, side="right") - 1, row * m, row * m + m - 2)
+    lo, hi = flat[j], flat[j + 1]
+    share = np.where(hi > lo, (levels + 2.0 * row - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+    cf = c.ravel()
+    values = np.clip(cf[j] + share * (cf[j + 1] - cf[j]), f_min, f_max)
+    edges = np.full(valid.shape, f_max)
+    edges[valid] = values
+    edges[:, 0] = f_min
+    edges[np.arange(n), panels] = f_max
+    return edges

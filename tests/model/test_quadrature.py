@@ -177,3 +177,39 @@ acs_designs = st.builds(
 def test_random_designs_match_the_fine_grid_on_every_index(model):
     worst, key = _worst(model)
     assert worst < TOLERANCE, key
+
+
+def _stack_inputs(models):
+    ab = [m.state_space() for m in models]
+    stack = [np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")]
+    return (*stack, np.stack([b for _, b in ab]), [modal_decomposition(a) for a, _ in ab])
+
+
+@pytest.mark.parametrize("method", ["grid", "adaptive"])
+def test_a_stack_gives_each_designs_own_indexes(method):
+    models = [configuration("acs"), configuration("apr_ihps_optimized"), *(m for m, _ in LIGHT.values())] * 2
+    evaluator = Evaluator(method=method)
+    stack = evaluator.evaluate_stack(*_stack_inputs(models), block=4)
+    assert tuple(stack) == evaluator.index_names()
+    for i, model in enumerate(models):
+        one = evaluator(model).indexes
+        assert set(one) == set(stack)
+        for key, value in one.items():
+            assert stack[key][i] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+
+
+def test_a_stack_solves_ill_conditioned_designs_directly(monkeypatch):
+    import model.modal as modal_module
+
+    models = [configuration("acs"), configuration("apr_ihps_optimized")]
+    monkeypatch.setattr(modal_module, "ILL_CONDITIONED", 0.0)
+    evaluator = Evaluator(method="adaptive")
+    stack = evaluator.evaluate_stack(*_stack_inputs(models))
+    monkeypatch.undo()
+    for i, model in enumerate(models):
+        reliable = evaluator(model).indexes
+        for key, value in reliable.items():
+            if key.startswith("D_"):
+                assert np.isnan(stack[key][i]), key
+            else:
+                assert stack[key][i] == pytest.approx(value, rel=1e-8), key

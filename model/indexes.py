@@ -334,17 +334,31 @@ class Evaluator:
         -------
         dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS`
         """
-        parts = [
-            self._stack_variances(
-                mass[k : k + block],
-                damping[k : k + block],
-                stiffness[k : k + block],
-                b[k : k + block],
-                modals[k : k + block],
-            )
-            for k in range(0, len(modals), block)
-        ]
-        x_var, comfort_var, energies = (np.concatenate(arrays) for arrays in zip(*parts, strict=True))
+        n = len(modals)
+        order = np.stack([m.groups.ravel() for m in modals])  # mode order: rows 2 m, 2 m + 1 are mode m's pair
+        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        if self.method == "grid":
+            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
+            wq = np.broadcast_to(self.quadrature, f.shape)
+        else:
+            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
+        counts = (wq > 0).sum(axis=1)
+        x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, len(self._channels))), np.empty((n, 7))
+        # designs with the same number of nodes together, unpadded: a design's numbers do not depend on the
+        # others in the stack (the same bits whatever the chunking)
+        for count in np.unique(counts):
+            same = np.flatnonzero(counts == count)
+            for rows in (same[k : k + block] for k in range(0, same.size, block)):
+                x_var[rows], comfort_var[rows], energies[rows] = self._stack_variances(
+                    mass[rows],
+                    damping[rows],
+                    stiffness[rows],
+                    b[rows],
+                    [modals[i] for i in rows],
+                    order[rows],
+                    f[rows, :count],
+                    wq[rows, :count],
+                )
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
             out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
@@ -375,28 +389,25 @@ class Evaluator:
         stiffness: np.ndarray,
         b: np.ndarray,
         modals: list[ModalDecomposition],
+        order: np.ndarray,
+        f: np.ndarray,
+        wq: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Variances of the displacement outputs (n, 10) and comfort channels (n, n_ch), and the modes'
-        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs."""
+        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs, with their
+        eigenpairs in mode ``order`` (n, 14), on nodes ``f`` with weights ``wq`` (n, n_f; Hz)."""
         n = len(modals)
-        # modal coordinates in mode order: rows 2 m and 2 m + 1 are the eigenpair of mode m
-        order = np.stack([m.groups.ravel() for m in modals])
         lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
         right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
         left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
-        if self.method == "grid":
-            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
-            wq = np.broadcast_to(self.quadrature, f.shape)
-        else:
-            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
         n_f = f.shape[1]
         sources = self.road.sources(f.ravel(), self.vehicle.wheelbase)
         n_src = sources.psd.shape[1]
         directions = sources.directions.reshape(n, n_f, 4, n_src).transpose(0, 2, 1, 3).reshape(n, 4, -1)
         gw = (sources.psd.reshape(n, n_f, n_src) * wq[:, :, None]).reshape(n, -1)
         omega = 2.0 * np.pi * f
-        w2 = np.stack([np.abs(weighting(w, f)) ** 2 for _, w, _ in self._channels], axis=-1) * (omega**2)[..., None]
-        gw_comfort = np.repeat(w2, n_src, axis=1) * gw[:, :, None]  # (n, n_f * n_src, n_ch)
+        w2 = np.stack([np.abs(weighting(w, f)) ** 2 for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
+        weighted = np.repeat(w2, n_src, axis=2)  # (n, n_ch, n_f * n_src): w^2 |W|^2 of each comfort channel
 
         # 1 / (j w - lambda) once per frequency, for all sources
         decay = -lam.real[:, :, None]
@@ -417,10 +428,12 @@ class Evaluator:
             x[i] = self._x_rows @ flat
             v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows @ flat)
         x[:, 6:10] -= directions  # wheel minus road: tyre deflection
-        x_var = np.einsum("nkc,nc->nk", x.real**2 + x.imag**2, gw)
+        # stacked matrix products only (no einsum over the stack): each design's sums as on its own
+        column = gw[:, :, None]
+        x_var = ((x.real**2 + x.imag**2) @ column)[..., 0]
         n_ch = len(self._channels)
-        comfort_var = np.einsum("nkc,nck->nk", v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2, gw_comfort)
-        energies = np.einsum("nmc,nc->nm", _energy_density_stack(right, mass, stiffness, q), gw)
+        comfort_var = (((v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2) * weighted) @ column)[..., 0]
+        energies = (_energy_density_stack(right, mass, stiffness, q) @ column)[..., 0]
         energies[~reliable] = np.nan
         return x_var, comfort_var, energies
 
@@ -489,19 +502,18 @@ def _energy_density_stack(right: np.ndarray, mass: np.ndarray, stiffness: np.nda
     """:func:`mode_energy_density` of a stack whose eigenpairs are in mode order (columns and rows 2 m, 2 m + 1
     are mode m's): shape (n, 7, n_cols) from right (n, 14, 14), mass and stiffness (n, 7, 7) and modal
     coordinates q (n, 14, n_cols)."""
-    n = right.shape[0]
-    vx = right[:, :N_DOF].reshape(n, N_DOF, len(MODE_LABELS), 2)
-    vv = right[:, N_DOF:].reshape(n, N_DOF, len(MODE_LABELS), 2)
+    vx, vv = right[:, :N_DOF], right[:, N_DOF:]
     energy = 0.5 * (
-        np.einsum("ndmk,nde,neml->nmkl", vv.conj(), mass, vv)
-        + np.einsum("ndmk,nde,neml->nmkl", vx.conj(), stiffness, vx)
-    )
+        vv.conj().transpose(0, 2, 1) @ (mass @ vv) + vx.conj().transpose(0, 2, 1) @ (stiffness @ vx)
+    )  # (n, 14, 14); mode m's 2x2 block at rows and columns 2 m, 2 m + 1
+    e00 = np.diagonal(energy, 0, 1, 2)[:, 0::2].real[:, :, None]
+    e11 = np.diagonal(energy, 0, 1, 2)[:, 1::2].real[:, :, None]
+    e01 = np.diagonal(energy, 1, 1, 2)[:, 0::2][:, :, None]
     q0, q1 = q[:, 0::2], q[:, 1::2]
     cross = q0.conj() * q1
-    e01 = energy[:, :, 0, 1][:, :, None]
     return (
-        energy[:, :, 0, 0].real[:, :, None] * (q0.real**2 + q0.imag**2)
-        + energy[:, :, 1, 1].real[:, :, None] * (q1.real**2 + q1.imag**2)
+        e00 * (q0.real**2 + q0.imag**2)
+        + e11 * (q1.real**2 + q1.imag**2)
         + 2.0 * (e01.real * cross.real - e01.imag * cross.imag)
     )
 

@@ -130,22 +130,16 @@ def _equidistributed_edges(
     c: np.ndarray, cumulative: np.ndarray, panels: np.ndarray, f_min: float, f_max: float
 ) -> np.ndarray:
     """Panel edges of each row where the cumulative density crosses ``k / panels`` of its total: shape
-    (n, max(panels) + 1), each row padded with ``f_max`` (zero-length panels) after its last edge."""
+    (n, max(panels) + 1), each row padded with ``f_max`` (zero-length panels) after its last edge. Every row
+    is computed from its own values only (a design's panels do not depend on the stack it is in)."""
     n, m = c.shape
-    total = cumulative[:, -1:]
-    level_of = np.arange(panels.max() + 1)[None, :]
-    valid = level_of <= panels[:, None]
-    row = np.broadcast_to(np.arange(n)[:, None], valid.shape)[valid]
-    levels = (level_of / panels[:, None])[valid]  # in [0, 1]
-    # one monotone sequence for all rows: row r occupies [2 r, 2 r + 1]
-    flat = (cumulative / np.where(total > 0, total, 1.0) + 2.0 * np.arange(n)[:, None]).ravel()
-    j = np.clip(np.searchsorted(flat, levels + 2.0 * row, side="right") - 1, row * m, row * m + m - 2)
-    lo, hi = flat[j], flat[j + 1]
-    share = np.where(hi > lo, (levels + 2.0 * row - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
-    cf = c.ravel()
-    values = np.clip(cf[j] + share * (cf[j + 1] - cf[j]), f_min, f_max)
-    edges = np.full(valid.shape, f_max)
-    edges[valid] = values
+    k = np.arange(panels.max() + 1)[None, :]
+    levels = np.minimum(k, panels[:, None]) / panels[:, None] * cumulative[:, -1:]  # (n, P + 1)
+    j = np.clip((cumulative[:, None, :] <= levels[:, :, None]).sum(axis=2) - 1, 0, m - 2)
+    lo, hi = np.take_along_axis(cumulative, j, axis=1), np.take_along_axis(cumulative, j + 1, axis=1)
+    c_lo, c_hi = np.take_along_axis(c, j, axis=1), np.take_along_axis(c, j + 1, axis=1)
+    share = np.where(hi > lo, (levels - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+    edges = np.clip(c_lo + np.clip(share, 0.0, 1.0) * (c_hi - c_lo), f_min, f_max)
     edges[:, 0] = f_min
-    edges[np.arange(n), panels] = f_max
+    edges[k.repeat(n, axis=0) >= panels[:, None]] = f_max
     return edges

@@ -174,7 +174,9 @@ class DesignContext:
             raise ValueError(f"variables {sorted(overlap)} are both fixed and designed")
         self.base = base
         self.variables = tuple(variables)
-        self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point(), base.vehicle_parameters())
+        self.evaluator = Evaluator(
+            base.road(), base.frequency_grid(), base.comfort_point(), base.vehicle_parameters(), method="adaptive"
+        )
         self.manoeuvres = base.manoeuvre_objects()
         self.transient_comfort = base.transient_comfort()
         self.outputs = output_units(self.evaluator.comfort, self.manoeuvres)
@@ -189,6 +191,7 @@ class DesignContext:
             "base": asdict(self.base),
             "variables": self.variables,
             "model_version": MODEL_VERSION,
+            "evaluation": self.evaluator.method,
             "columns": self.columns,
         }
         return hashlib.sha256(json.dumps(spec, sort_keys=True, default=str).encode()).hexdigest()[:24]

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .batch import evaluate_designs
 from .design import BaseConfig, DesignContext
 
 __all__ = ["Executor", "Task", "evaluate_chunk"]
@@ -33,14 +34,9 @@ def _warm_up() -> None:
 
 
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Evaluate the designs ``xs`` (n, n_var); returns outputs (n, n_out) and error messages."""
-    ctx = _context(base, variables)
-    values = np.empty((len(xs), len(ctx.columns)))
-    errors = []
-    for i, x in enumerate(xs):
-        values[i], err = ctx.evaluate(x)
-        errors.append(err)
-    return values, errors
+    """Evaluate the designs ``xs`` (n, n_var) as a stack (:func:`study.batch.evaluate_designs`); returns outputs
+    (n, n_out) and error messages."""
+    return evaluate_designs(_context(base, variables), xs)
 
 
 @dataclass(frozen=True)

@@ -235,7 +235,7 @@ def test_grid_study_reproduces_the_model_at_its_points(tmp_path):
         model = interconnected_model(
             prihps=original_prihps().replace(accumulator_valve=z_a, head_valve=0.0, rod_valve=0.0)
         )
-        idx = Evaluator()(model).indexes
+        idx = Evaluator(method="adaptive")(model).indexes  # the studies' evaluator
         assert r_i == pytest.approx(idx["R_I"], rel=1e-12)
         assert d_pitch == pytest.approx(idx["D_pitch"], rel=1e-12)
 

@@ -1,0 +1,213 @@
+"""Population-batched evaluation of a chunk of design vectors: the same outputs as
+:meth:`study.design.DesignContext.evaluate`, design by design, at a fraction of the cost.
+
+The vectors map to stacked matrices (:mod:`model.batch`) without building a dataclass per design: each value
+is checked once, vectorised, against the interval its dataclass field declares (and the cross-field rules:
+mean pressure above pre-charge, two different chamber areas, a cylinder that fits its declared bore). The
+state matrices are formed in one batched solve, each design is labelled (:func:`model.modal_decomposition`),
+the random-road indexes come from :meth:`model.Evaluator.evaluate_stack` and the static handling from a
+vectorised Newton iteration (:func:`model.batch.statics_stack`).
+
+Failures keep the per-design semantics exactly: a design that fails a check, whose modal decomposition
+raises a :class:`model.errors.ModelError`, or whose gas-law equilibrium the iteration does not find, is
+evaluated by :meth:`~study.design.DesignContext.evaluate` itself, which records its error (or raises, for a
+programming error) as it always does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model import Accumulator, Cylinder, Vehicle, modal_decomposition
+from model.batch import (
+    AccumulatorStack,
+    MatrixStack,
+    accumulator_stack,
+    conventional_stack,
+    field_ok,
+    interconnected_stack,
+    state_space_stack,
+    statics_stack,
+)
+from model.errors import ModelError
+from model.hydraulics import PRIHPS
+
+from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
+
+__all__ = ["batchable", "evaluate_designs"]
+
+
+def batchable(ctx: DesignContext) -> bool:
+    """Whether :func:`evaluate_designs` evaluates ``ctx``'s designs as a stack (no manoeuvres: the transient
+    simulations are per design)."""
+    return not ctx.manoeuvres and ctx.base.suspension in ("acs", "apr_ihps")
+
+
+def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """All outputs of the designs ``xs`` (n, n_var) in ``ctx.columns`` order, and their error messages ("" if
+    none), equal to ``[ctx.evaluate(x) for x in xs]`` to rounding.
+
+    Parameters
+    ----------
+    ctx : DesignContext
+    xs : numpy.ndarray, shape (n, n_var); values of ``ctx.variables`` in their units
+
+    Returns
+    -------
+    values : numpy.ndarray, shape (n, n_out)
+    errors : list of str, length n
+    """
+    xs = np.asarray(xs, dtype=float).reshape(len(xs), len(ctx.variables))
+    n = len(xs)
+    values = np.full((n, len(ctx.columns)), np.nan)
+    errors = [""] * n
+    if not n:
+        return values, errors
+    if not batchable(ctx):
+        for i, x in enumerate(xs):
+            values[i], errors[i] = ctx.evaluate(x)
+        return values, errors
+    start = ctx.base.start_model()  # the vehicle and PR-IHPS the designs change
+    stack, capacity, valid = _stack(ctx, start.vehicle, start.prihps, xs)
+    ok = np.flatnonzero(valid)
+    if ok.size:
+        values[ok], batch_ok = _outputs(ctx, start.vehicle, _take(stack, ok), capacity[ok])
+        valid[ok[~batch_ok]] = False
+    for i in np.flatnonzero(~valid):  # the per-design path records (or raises) exactly as it always does
+        values[i], errors[i] = ctx.evaluate(xs[i])
+    return values, errors
+
+
+def _columns(ctx: DesignContext, xs: np.ndarray) -> dict[str, np.ndarray]:
+    n = len(xs)
+    out = {name: np.full(n, float(value)) for name, value in ctx.base.fixed.items()}
+    out |= {name: xs[:, j] for j, name in enumerate(ctx.variables)}
+    return out
+
+
+def _stack(
+    ctx: DesignContext, vehicle: Vehicle, p: PRIHPS | None, xs: np.ndarray
+) -> tuple[MatrixStack, np.ndarray, np.ndarray]:
+    """The designs' matrices, their accumulator capacity (NaN for an ACS) and which designs are valid."""
+    n = len(xs)
+    values = _columns(ctx, xs)
+    valid = np.ones(n, dtype=bool)
+    changes = {}
+    for name, field_name in VEHICLE_FIELDS.items():
+        if name in values:
+            changes[field_name] = values[name]
+            valid &= field_ok(Vehicle, field_name, values[name])
+    if ctx.base.suspension == "acs":
+        stack = conventional_stack(vehicle, changes, n, arb_convention=ctx.base.arb_convention)
+        return stack, np.full(n, np.nan), valid
+    acc_fields = {f: values[name] for name, f in ACCUMULATOR_FIELDS.items() if name in values}
+    for field_name, column in acc_fields.items():
+        valid &= field_ok(Accumulator, field_name, column)
+    acc = accumulator_stack(p.accumulator, n, **acc_fields)
+    valid &= acc.mean_pressure >= acc.precharge_pressure
+    if "C_a" in values:
+        valid &= np.isfinite(values["C_a"]) & (values["C_a"] > 0)
+        with np.errstate(all="ignore"):
+            acc = acc.with_capacity(values["C_a"])
+        valid &= field_ok(Accumulator, "precharge_volume", acc.precharge_volume)
+    valves = {f: values[name] for name, f in VALVE_FIELDS.items() if name in values}
+    for field_name, column in valves.items():
+        valid &= field_ok(PRIHPS, field_name, column)
+    areas = None
+    if {"eta_f", "eta_r", "mu"} & values.keys():
+        ratios = p.area_ratios
+        eta_f, eta_r, mu = (values.get(k, np.full(n, ratios[k])) for k in ("eta_f", "eta_r", "mu"))
+        s_rt = p.rear.t_area
+        areas = {"front_t": mu * s_rt, "front_b": eta_f * mu * s_rt, "rear_t": np.full(n, s_rt), "rear_b": eta_r * s_rt}
+        valid &= _cylinders_ok(areas["front_t"], areas["front_b"]) & _cylinders_ok(areas["rear_t"], areas["rear_b"])
+    valid &= _finite(acc)
+    safe = _sanitised(acc, valid)
+    stack = interconnected_stack(vehicle, p, changes, n, valves=valves, accumulator=safe, areas=areas)
+    return stack, safe.capacity, valid
+
+
+def _cylinders_ok(t_area: np.ndarray, b_area: np.ndarray) -> np.ndarray:
+    """The vectorised checks of :func:`model.hydraulics.cylinder_from_areas` and :class:`Cylinder`."""
+    with np.errstate(all="ignore"):
+        ok = (t_area > 0) & (b_area > 0) & (t_area != b_area)
+        head, annulus = np.maximum(t_area, b_area), np.minimum(t_area, b_area)
+        bore = np.sqrt(4.0 * head / np.pi)
+        rod = np.sqrt(4.0 * (head - annulus) / np.pi)
+        return ok & field_ok(Cylinder, "bore", bore) & field_ok(Cylinder, "rod_diameter", rod) & (rod < bore)
+
+
+def _finite(acc: AccumulatorStack) -> np.ndarray:
+    with np.errstate(all="ignore"):
+        return np.isfinite(acc.capacity) & (acc.capacity > 0)
+
+
+def _sanitised(acc: AccumulatorStack, valid: np.ndarray) -> AccumulatorStack:
+    """``acc`` with the invalid designs' entries replaced by the first valid one's (their rows are never
+    used: the per-design path evaluates them), so that no NaN reaches the batched solves."""
+    if valid.all() or not valid.any():
+        return acc
+    k = int(np.flatnonzero(valid)[0])
+    fields = {
+        name: np.where(valid, getattr(acc, name), getattr(acc, name)[k])
+        for name in ("precharge_pressure", "precharge_volume", "mean_pressure")
+    }
+    return AccumulatorStack(**fields, polytropic_index=acc.polytropic_index, capacity_formula=acc.capacity_formula)
+
+
+def _take(stack: MatrixStack, rows: np.ndarray) -> MatrixStack:
+    def pick(value):
+        if value is None:
+            return None
+        if isinstance(value, AccumulatorStack):
+            return AccumulatorStack(
+                value.precharge_pressure[rows],
+                value.precharge_volume[rows],
+                value.mean_pressure[rows],
+                value.polytropic_index,
+                value.capacity_formula,
+            )
+        return value[rows]
+
+    return MatrixStack(
+        pick(stack.mass),
+        pick(stack.damping),
+        pick(stack.stiffness),
+        stack.road_input,
+        pick(stack.circuits),
+        pick(stack.added_stiffness),
+        pick(stack.accumulator),
+        pick(stack.arb_rates),
+    )
+
+
+def _outputs(
+    ctx: DesignContext, vehicle: Vehicle, stack: MatrixStack, capacity: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
+    n = stack.mass.shape[0]
+    a, b = state_space_stack(stack)
+    modals, ok = [], np.ones(n, dtype=bool)
+    for i in range(n):
+        try:
+            modals.append(modal_decomposition(a[i]))
+        except ModelError:  # e.g. unstable: the per-design path records the failure
+            ok[i] = False
+    rows = np.flatnonzero(ok)
+    out = np.full((n, len(ctx.columns)), np.nan)
+    if not rows.size:
+        return out, ok
+    sub = _take(stack, rows)
+    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b[rows], modals)
+    try:
+        statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
+    except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
+        return out, np.zeros(n, dtype=bool)
+    results = indexes | {
+        "M_roll_limit": statics.roll_moment_limit,
+        "phi_static": statics.body,
+        "phi_static_suspension": statics.suspension,
+        "C_a": capacity[rows],
+    }
+    out[rows] = np.column_stack([results[c] for c in ctx.columns])
+    ok[rows[~statics.converged]] = False
+    return out, ok

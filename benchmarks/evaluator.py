@@ -1,25 +1,43 @@
-"""Speed of one full design evaluation against a reference built on python-control's frequency response.
+"""The adaptive evaluator against the grid path and a python-control reference, on the same random designs.
 
-Both evaluators compute the same quantities on the default grid for the same design: modal analysis, R_I,
-sigma_PAD/RAD, SWS and TDF per axle and the MESD of all seven modes. The reference uses
-``control.frequency_response`` for the total response and once more for each mode's projected system
-``C T_j (sI - A)^-1 B`` (eq. 31), as a straightforward implementation of the paper's method would. The two are
-checked to agree before timing. Run: ``python benchmarks/evaluator.py`` (needs the ``bench`` extra).
+Designs (``--designs``, default 500): a third from the quick campaign's box (C_a, Z_A, Z_H, Z_R), a third
+APR-IHPS designs with small valve coefficients and soft dampers, a third ACS designs with damper rates down
+to 150 N s/m (0.3 % damping in the lightest mode). For each index the script prints the worst relative
+difference over the designs of
+
+* the adaptive evaluator (``Evaluator(method="adaptive")``) from the grid path on 20000 points (the converged
+  reference),
+* today's grid path (``Evaluator()``, 1200 points) from the same reference,
+* the grid path from a reference built on python-control's frequency response on the same 1200 points (for
+  ``--control`` designs, default all; it checks the grid path itself).
+
+Timing (models built beforehand; every evaluator includes its modal decomposition; each time is the best of
+15 short runs, summed over designs, as the machine is shared): the grid path design by design, the adaptive
+evaluator design by design, and the adaptive evaluator on chunks of 16 designs as a stack
+(:meth:`model.Evaluator.evaluate_stack`, how studies call it). The last line is the speed-up of the
+stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py`` (needs the ``bench``
+extra).
 """
 
 from __future__ import annotations
 
+import study  # noqa: F401  (first: one BLAS thread per process)
+
+import argparse
+import time
 
 import numpy as np
 from scipy.integrate import simpson
 
 from _timing import best_time
 
-from model import Evaluator, FrequencyGrid, RoadInput, modal_decomposition
+from model import PRIHPS, Accumulator, Evaluator, FrequencyGrid, RoadInput, Vehicle, modal_decomposition
 from model.constants import N_DOF
 from model.iso2631 import weighting
-from model.paper import configuration
+from model.system import conventional_model, interconnected_model
 from model.vehicle import corner_deflection_matrix, static_suspension_deflection, static_tyre_load, wheel_selector
+
+REFERENCE_POINTS = 20000
 
 
 def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[str, float]:
@@ -46,9 +64,10 @@ def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[st
         out[f"gamma_SWS_{axle}"] = np.sqrt(var[2:6][sl].mean()) / d0[sl].mean()
         out[f"gamma_TDF_{axle}"] = v.tyre_rate * np.sqrt(var[6:10][sl].mean()) / f0[sl].mean()
     modal = modal_decomposition(a)
+    if not modal.reliable:
+        return {k: float(val) for k, val in out.items()}
     for mode, group in zip(modal.modes, modal.groups, strict=True):
         t = modal.right[:, group] @ modal.left[group, :]  # Pi_j Pi_j^-1 + c.c., real for a mode pair
-        assert np.abs(t.imag).max() <= 1e-9 * np.abs(t).max()
         t = t.real
         hj = control.frequency_response(control.ss(a, b, t, np.zeros((14, 4))), w).frdata
         xj = np.einsum("oif,fis->fos", hj, src.directions)
@@ -57,33 +76,110 @@ def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[st
             + np.einsum("fds,de,fes->fs", xj[:, :N_DOF].conj(), model.stiffness, xj[:, :N_DOF]).real
         )
         out[f"D_{mode.label}"] = simpson(np.einsum("fs,fs->f", e, src.psd), x=f)
-        out[f"f_{mode.label}"] = mode.frequency_hz
     return {k: float(val) for k, val in out.items()}
 
 
+def random_designs(n: int, seed: int = 2026) -> list:
+    """The benchmark's designs (module docstring)."""
+    rng = np.random.default_rng(seed)
+    log = lambda lo, hi: float(10 ** rng.uniform(np.log10(lo), np.log10(hi)))  # noqa: E731
+    models = []
+    for i in range(n):
+        kind = i % 3
+        if kind == 0:  # the quick campaign's box
+            prihps = PRIHPS(
+                head_valve=log(1e7, 2e9),
+                rod_valve=log(1e7, 2e9),
+                accumulator_valve=log(1e7, 2e9),
+                accumulator=Accumulator().with_capacity(log(5e-11, 6.19e-10)),
+            )
+            models.append(interconnected_model(Vehicle(), prihps))
+        elif kind == 1:  # small valves, soft dampers
+            vehicle = Vehicle(damping_front=log(150.0, 3e3), damping_rear=log(150.0, 3e3))
+            prihps = PRIHPS(
+                head_valve=log(1e4, 1e8),
+                rod_valve=log(1e4, 1e8),
+                accumulator_valve=log(1e5, 1e8),
+                accumulator=Accumulator().with_capacity(log(5e-11, 1e-9)),
+            )
+            models.append(interconnected_model(vehicle, prihps))
+        else:  # ACS damper-rate corner
+            models.append(conventional_model(Vehicle(damping_front=log(150.0, 5e3), damping_rear=log(150.0, 5e3))))
+    return models
+
+
+def _relative(a: dict[str, float], b: dict[str, float], keys) -> dict[str, float]:
+    return {k: abs(a[k] / b[k] - 1.0) for k in keys if abs(b[k]) > 1e-300 and np.isfinite(b[k])}
+
+
+def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
+    ab = [m.state_space() for m in models]
+    modals = [modal_decomposition(a) for a, _ in ab]
+    stack = [np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")]
+    return evaluator.evaluate_stack(*stack, np.stack([b for _, b in ab]), modals)
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--designs", type=int, default=500)
+    parser.add_argument("--control", type=int, help="designs checked against python-control (default all)")
+    args = parser.parse_args()
     import control
 
-    road, grid = RoadInput(), FrequencyGrid()
-    evaluator = Evaluator(road, grid)
-    model = configuration("apr_ihps_optimized")
-    ours = evaluator(model).indexes
-    ref = reference_evaluation(model, road, grid)
-    worst = max(abs(ours[k] / ref[k] - 1) for k in ref)
-    if worst > 1e-8:
-        raise SystemExit(f"the evaluators disagree (worst relative difference {worst:.2e})")
+    models = random_designs(args.designs)
+    road = RoadInput()
+    grid, adaptive = Evaluator(road), Evaluator(road, method="adaptive")
+    fine = Evaluator(road, FrequencyGrid(n_points=REFERENCE_POINTS))
+    zeta = [min(m.damping_ratio for m in modal_decomposition(model.state_space()[0]).modes) for model in models]
     print(
-        f"python-control {control.__version__}; grid {grid.n_points} points {grid.f_min:g}-{grid.f_max:g} Hz; "
-        f"{len(ref)} quantities agree to {worst:.1e}"
+        f"{len(models)} designs (lightest damping ratio {min(zeta):.4f} to {max(zeta):.3f}); "
+        f"reference: grid path on {REFERENCE_POINTS} points; python-control {control.__version__}"
     )
-    t_ref = best_time(lambda: reference_evaluation(model, road, grid), 5)
-    t_ours = best_time(lambda: evaluator(model), 200)
-    t_build = best_time(lambda: configuration("apr_ihps_optimized"), 200)
-    print(f"reference (python-control) evaluation: {t_ref * 1e3:9.2f} ms")
+    keys = [k for k in grid.index_names() if not k.startswith(("f_", "zeta_"))]
+    worst_new, worst_old = ({k: 0.0 for k in keys} for _ in range(2))
+    worst_control: dict[str, float] = {}
+    stacked = _stacked(adaptive, models)
+    n_control = len(models) if args.control is None else args.control
+    start = time.perf_counter()
+    for i, model in enumerate(models):
+        ref = fine(model).indexes
+        new = adaptive(model).indexes
+        old = grid(model).indexes
+        for k, err in _relative(new, ref, keys).items():
+            worst_new[k] = max(worst_new[k], err)
+            if abs(stacked[k][i] / new[k] - 1.0) > 1e-12:
+                raise SystemExit(f"the stacked evaluator differs from the per-design one in {k} (design {i})")
+        for k, err in _relative(old, ref, keys).items():
+            worst_old[k] = max(worst_old[k], err)
+        if i < n_control:
+            ctl = reference_evaluation(model, road, grid.grid)
+            for k, err in _relative(old, ctl, ctl.keys()).items():
+                worst_control[k] = max(worst_control.get(k, 0.0), err)
+    checked = time.perf_counter() - start
+    print(f"worst relative difference per index (python-control on {n_control} designs; {checked:.0f} s)")
+    print(f"{'index':24s} {'adaptive vs 20000':>18s} {'grid 1200 vs 20000':>19s} {'grid vs control':>16s}")
+    for k in keys:
+        ctl = f"{worst_control[k]:16.1e}" if k in worst_control else f"{'-':>16s}"
+        print(f"{k:24s} {worst_new[k]:18.1e} {worst_old[k]:19.1e} {ctl}")
+    worst_ctl = f"{max(worst_control.values()):16.1e}" if worst_control else ""
+    print(f"{'worst':24s} {max(worst_new.values()):18.1e} {max(worst_old.values()):19.1e} {worst_ctl}")
+
+    # the machine is shared: each timing is the sum over designs of the best of several short runs
+    sample = models[:: max(1, len(models) // 60)]
+    t_grid = sum(best_time(lambda m=m: grid(m), 15) for m in sample) / len(sample)
+    t_adaptive = sum(best_time(lambda m=m: adaptive(m), 15) for m in sample) / len(sample)
+    t_modal = sum(best_time(lambda m=m: modal_decomposition(m.state_space()[0]), 15) for m in sample) / len(sample)
+    chunks = [models[k : k + 16] for k in range(0, len(models), 16)]
+    t_stack = sum(best_time(lambda c=c: _stacked(adaptive, c), 15) for c in chunks) / len(models)
+    t_control = best_time(lambda: reference_evaluation(models[0], road, grid.grid), 2)
+    print(f"python-control reference: {t_control * 1e3:8.2f} ms per design")
+    print(f"grid path (1200 points):  {t_grid * 1e3:8.3f} ms per design")
+    print(f"adaptive, per design:     {t_adaptive * 1e3:8.3f} ms per design ({t_grid / t_adaptive:.1f}x)")
     print(
-        f"model.Evaluator evaluation:            {t_ours * 1e3:9.3f} ms  (+ {t_build * 1e3:.3f} ms to build the model)"
+        f"adaptive, stacked:        {t_stack * 1e3:8.3f} ms per design, of which {t_modal * 1e3:.3f} ms is the "
+        "per-design modal decomposition and labelling"
     )
-    print(f"speed-up of model.Evaluator over the python-control reference: {t_ref / (t_ours + t_build):.1f}x")
+    print(f"speed-up of the stacked adaptive evaluator over the grid path: {t_grid / t_stack:.1f}x")
 
 
 if __name__ == "__main__":

@@ -127,6 +127,9 @@ STACK_BLOCK = 8
 """Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
 cache)."""
 
+STACK_QUANTUM = 48
+"""The adaptive nodes of a design in a stack are padded to a multiple of this (three panels)."""
+
 EVALUATION_METHODS = ("grid", "adaptive")
 """How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
 
@@ -342,10 +345,15 @@ class Evaluator:
             wq = np.broadcast_to(self.quadrature, f.shape)
         else:
             f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
-        counts = (wq > 0).sum(axis=1)
+        # each design's nodes padded (zero weights at f_max) to a multiple of STACK_QUANTUM that depends on it
+        # alone, and designs of equal length evaluated together: a design's numbers do not depend on the others
+        # in the stack (the same bits whatever the chunking), and few lengths make large blocks
+        counts = -(-(wq > 0).sum(axis=1) // STACK_QUANTUM) * STACK_QUANTUM
+        if counts.max() > f.shape[1]:
+            extra = counts.max() - f.shape[1]
+            f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
+            wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
         x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, len(self._channels))), np.empty((n, 7))
-        # designs with the same number of nodes together, unpadded: a design's numbers do not depend on the
-        # others in the stack (the same bits whatever the chunking)
         for count in np.unique(counts):
             same = np.flatnonzero(counts == count)
             for rows in (same[k : k + block] for k in range(0, same.size, block)):
@@ -433,7 +441,7 @@ class Evaluator:
         x_var = ((x.real**2 + x.imag**2) @ column)[..., 0]
         n_ch = len(self._channels)
         comfort_var = (((v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2) * weighted) @ column)[..., 0]
-        energies = (_energy_density_stack(right, mass, stiffness, q) @ column)[..., 0]
+        energies = _energies_stack(right, mass, stiffness, q, column)
         energies[~reliable] = np.nan
         return x_var, comfort_var, energies
 
@@ -498,22 +506,24 @@ class Evaluator:
         return Spectra(self.frequency, body_acc, mesd, comfort)
 
 
-def _energy_density_stack(right: np.ndarray, mass: np.ndarray, stiffness: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """:func:`mode_energy_density` of a stack whose eigenpairs are in mode order (columns and rows 2 m, 2 m + 1
-    are mode m's): shape (n, 7, n_cols) from right (n, 14, 14), mass and stiffness (n, 7, 7) and modal
-    coordinates q (n, 14, n_cols)."""
+def _energies_stack(
+    right: np.ndarray, mass: np.ndarray, stiffness: np.ndarray, q: np.ndarray, column: np.ndarray
+) -> np.ndarray:
+    """Integrated :func:`mode_energy_density` (J) of a stack whose eigenpairs are in mode order (columns and rows
+    2 m, 2 m + 1 are mode m's): shape (n, 7) from right (n, 14, 14), mass and stiffness (n, 7, 7), modal
+    coordinates q (n, 14, n_cols) and the columns' weights (n, n_cols, 1). With ``E`` the pair's 2x2 energy
+    matrix, ``D = e00 sum w |q0|^2 + e11 sum w |q1|^2 + 2 Re(e01 sum w conj(q0) q1)``."""
     vx, vv = right[:, :N_DOF], right[:, N_DOF:]
     energy = 0.5 * (
         vv.conj().transpose(0, 2, 1) @ (mass @ vv) + vx.conj().transpose(0, 2, 1) @ (stiffness @ vx)
     )  # (n, 14, 14); mode m's 2x2 block at rows and columns 2 m, 2 m + 1
-    e00 = np.diagonal(energy, 0, 1, 2)[:, 0::2].real[:, :, None]
-    e11 = np.diagonal(energy, 0, 1, 2)[:, 1::2].real[:, :, None]
-    e01 = np.diagonal(energy, 1, 1, 2)[:, 0::2][:, :, None]
-    q0, q1 = q[:, 0::2], q[:, 1::2]
-    cross = q0.conj() * q1
+    diagonal = np.diagonal(energy, 0, 1, 2).real  # (n, 14)
+    e01 = np.diagonal(energy, 1, 1, 2)[:, 0::2]  # (n, 7)
+    power = ((q.real**2 + q.imag**2) @ column)[..., 0]  # (n, 14)
+    cross = ((q[:, 0::2].conj() * q[:, 1::2]) @ column.astype(complex))[..., 0]  # (n, 7)
     return (
-        e00 * (q0.real**2 + q0.imag**2)
-        + e11 * (q1.real**2 + q1.imag**2)
+        diagonal[:, 0::2] * power[:, 0::2]
+        + diagonal[:, 1::2] * power[:, 1::2]
         + 2.0 * (e01.real * cross.real - e01.imag * cross.imag)
     )
 

@@ -11,10 +11,10 @@ difference over the designs of
 * the grid path from a reference built on python-control's frequency response on the same 1200 points (for
   ``--control`` designs, default all; it checks the grid path itself).
 
-Timing (models built beforehand; every evaluator includes its modal decomposition; each time is the best of
-15 short runs, summed over designs, as the machine is shared): the grid path design by design, the adaptive
-evaluator design by design, and the adaptive evaluator on chunks of 16 designs as a stack
-(:meth:`model.Evaluator.evaluate_stack`, how studies call it). The last line is the speed-up of the
+Timing (models built beforehand; every evaluator includes its modal decomposition; process CPU time, the best
+of several runs, as the machine is shared): the grid path design by design, the adaptive evaluator design by
+design, and the adaptive evaluator on chunks of 80 designs (a quick-campaign population, what a study's
+worker gets) as a stack (:meth:`model.Evaluator.evaluate_stack`). The last line is the speed-up of the
 stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py`` (needs the ``bench``
 extra).
 """
@@ -29,7 +29,7 @@ import time
 import numpy as np
 from scipy.integrate import simpson
 
-from _timing import best_time
+from _timing import best_cpu_time, best_time
 
 from model import PRIHPS, Accumulator, Evaluator, FrequencyGrid, RoadInput, Vehicle, modal_decomposition
 from model.constants import N_DOF
@@ -164,13 +164,14 @@ def main() -> None:
     worst_ctl = f"{max(worst_control.values()):16.1e}" if worst_control else ""
     print(f"{'worst':24s} {max(worst_new.values()):18.1e} {max(worst_old.values()):19.1e} {worst_ctl}")
 
-    # the machine is shared: each timing is the sum over designs of the best of several short runs
+    # the machine is shared: process CPU times, each the best of several runs (per design, or per chunk of a
+    # population of 80 designs for the stack, as a study's worker gets them)
     sample = models[:: max(1, len(models) // 60)]
-    t_grid = sum(best_time(lambda m=m: grid(m), 15) for m in sample) / len(sample)
-    t_adaptive = sum(best_time(lambda m=m: adaptive(m), 15) for m in sample) / len(sample)
-    t_modal = sum(best_time(lambda m=m: modal_decomposition(m.state_space()[0]), 15) for m in sample) / len(sample)
-    chunks = [models[k : k + 16] for k in range(0, len(models), 16)]
-    t_stack = sum(best_time(lambda c=c: _stacked(adaptive, c), 15) for c in chunks) / len(models)
+    t_grid = sum(best_cpu_time(lambda m=m: grid(m), 10) for m in sample) / len(sample)
+    t_adaptive = sum(best_cpu_time(lambda m=m: adaptive(m), 10) for m in sample) / len(sample)
+    t_modal = sum(best_cpu_time(lambda m=m: modal_decomposition(m.state_space()[0]), 10) for m in sample) / len(sample)
+    chunks = [models[k : k + 80] for k in range(0, len(models), 80)]
+    t_stack = sum(best_cpu_time(lambda c=c: _stacked(adaptive, c), 5) for c in chunks) / len(models)
     t_control = best_time(lambda: reference_evaluation(models[0], road, grid.grid), 2)
     print(f"python-control reference: {t_control * 1e3:8.2f} ms per design")
     print(f"grid path (1200 points):  {t_grid * 1e3:8.3f} ms per design")

@@ -29,6 +29,7 @@ __all__ = [
     "AccumulatorStack",
     "MatrixStack",
     "StaticsStack",
+    "accumulator_stack",
     "conventional_stack",
     "field_ok",
     "interconnected_stack",

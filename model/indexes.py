@@ -127,8 +127,8 @@ STACK_BLOCK = 8
 """Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
 cache)."""
 
-STACK_QUANTUM = 48
-"""The adaptive nodes of a design in a stack are padded to a multiple of this (three panels)."""
+STACK_QUANTUM = 32
+"""The adaptive nodes of a design in a stack are padded to a multiple of this (two panels)."""
 
 EVALUATION_METHODS = ("grid", "adaptive")
 """How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""

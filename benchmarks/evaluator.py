@@ -63,7 +63,7 @@ def reference_evaluation(model, road: RoadInput, grid: FrequencyGrid) -> dict[st
     for axle, sl in (("front", slice(0, 2)), ("rear", slice(2, 4))):
         out[f"gamma_SWS_{axle}"] = np.sqrt(var[2:6][sl].mean()) / d0[sl].mean()
         out[f"gamma_TDF_{axle}"] = v.tyre_rate * np.sqrt(var[6:10][sl].mean()) / f0[sl].mean()
-    modal = modal_decomposition(a)
+    modal = modal_decomposition(a, model.mass)
     if not modal.reliable:
         return {k: float(val) for k, val in out.items()}
     for mode, group in zip(modal.modes, modal.groups, strict=True):
@@ -114,7 +114,7 @@ def _relative(a: dict[str, float], b: dict[str, float], keys) -> dict[str, float
 
 def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
     ab = [m.state_space() for m in models]
-    modals = [modal_decomposition(a) for a, _ in ab]
+    modals = [modal_decomposition(a, m.mass) for (a, _), m in zip(ab, models, strict=True)]
     stack = [np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")]
     return evaluator.evaluate_stack(*stack, np.stack([b for _, b in ab]), modals)
 
@@ -130,7 +130,9 @@ def main() -> None:
     road = RoadInput()
     grid, adaptive = Evaluator(road), Evaluator(road, method="adaptive")
     fine = Evaluator(road, FrequencyGrid(n_points=REFERENCE_POINTS))
-    zeta = [min(m.damping_ratio for m in modal_decomposition(model.state_space()[0]).modes) for model in models]
+    zeta = [
+        min(m.damping_ratio for m in modal_decomposition(model.state_space()[0], model.mass).modes) for model in models
+    ]
     print(
         f"{len(models)} designs (lightest damping ratio {min(zeta):.4f} to {max(zeta):.3f}); "
         f"reference: grid path on {REFERENCE_POINTS} points; python-control {control.__version__}"
@@ -169,7 +171,9 @@ def main() -> None:
     sample = models[:: max(1, len(models) // 60)]
     t_grid = sum(best_cpu_time(lambda m=m: grid(m), 10) for m in sample) / len(sample)
     t_adaptive = sum(best_cpu_time(lambda m=m: adaptive(m), 10) for m in sample) / len(sample)
-    t_modal = sum(best_cpu_time(lambda m=m: modal_decomposition(m.state_space()[0]), 10) for m in sample) / len(sample)
+    t_modal = sum(best_cpu_time(lambda m=m: modal_decomposition(m.state_space()[0], m.mass), 10) for m in sample) / len(
+        sample
+    )
     chunks = [models[k : k + 80] for k in range(0, len(models), 80)]
     t_stack = sum(best_cpu_time(lambda c=c: _stacked(adaptive, c), 5) for c in chunks) / len(models)
     t_control = best_time(lambda: reference_evaluation(models[0], road, grid.grid), 2)

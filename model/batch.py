@@ -8,8 +8,8 @@ cylinders' chamber areas. The arrays here follow the per-design path (:func:`mod
 with it to rounding; parameters are *not* validated here (the caller checks the stack's values once,
 vectorised, against the dataclasses' declared intervals: :func:`field_ok`).
 
-The gas law of the stack lives in one place, :class:`AccumulatorStack`, with the semantics of
-:meth:`model.hydraulics.Accumulator.gas_pressure`.
+The gas laws of the stack live in one place, :class:`AccumulatorStack`, with the semantics of
+:class:`model.hydraulics.Accumulator` (ride law in the linear model, handling law in the statics).
 """
 
 from __future__ import annotations
@@ -61,53 +61,59 @@ def field_ok(owner: type, name: str, values: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class AccumulatorStack:
-    """The accumulators of a stack of designs (one per circuit, the same in the four circuits of a design).
+    """The accumulators of a stack of designs (one per circuit, the same in the four circuits of a design):
+    the stacked :class:`~model.hydraulics.Accumulator`, its two gas laws (ride and handling) included.
 
     Attributes
     ----------
     precharge_pressure, precharge_volume, mean_pressure : numpy.ndarray, shape (n,); Pa, m^3, Pa
-    polytropic_index : float; the gas's index (shared)
-    capacity_formula : {"paper", "polytropic"}; see :class:`~model.hydraulics.Accumulator`
+    ride_index, handling_index : float; the gas laws' polytropic indexes (shared by the stack)
     """
 
     precharge_pressure: np.ndarray
     precharge_volume: np.ndarray
     mean_pressure: np.ndarray
-    polytropic_index: float
-    capacity_formula: str
+    ride_index: float
+    handling_index: float
 
     @property
     def mean_gas_volume(self) -> np.ndarray:
-        """Gas volume at the mean pressure, m^3, shape (n,) (:attr:`Accumulator.mean_gas_volume`)."""
-        return self.precharge_volume * (self.precharge_pressure / self.mean_pressure) ** (1.0 / self.polytropic_index)
+        """Gas volume at the static pressure after the isothermal charge, m^3, shape (n,)
+        (:attr:`Accumulator.mean_gas_volume`)."""
+        return self.precharge_pressure * self.precharge_volume / self.mean_pressure
 
     @property
     def capacity(self) -> np.ndarray:
-        """Linear capacity ``C_a``, m^3/Pa, shape (n,) (:attr:`Accumulator.capacity`)."""
-        gamma, p_bar = self.polytropic_index, self.mean_pressure
-        if self.capacity_formula == "paper":
-            return self.precharge_pressure * self.precharge_volume / (gamma * p_bar**2)
-        return self.mean_gas_volume / (gamma * p_bar)
+        """The design variable ``C_a``, m^3/Pa, shape (n,) (:attr:`Accumulator.capacity`)."""
+        return self.mean_gas_volume / self.mean_pressure
+
+    def capacitance(self, index: float) -> np.ndarray:
+        """``C_a / index``, m^3/Pa, shape (n,) (:meth:`Accumulator.capacitance`)."""
+        return self.capacity / index
 
     def with_capacity(self, capacity: np.ndarray) -> AccumulatorStack:
-        """Same pressures, ``V_p`` scaled so that :attr:`capacity` is ``capacity`` (m^3/Pa, shape (n,))."""
-        return dataclasses.replace(self, precharge_volume=self.precharge_volume * capacity / self.capacity)
+        """Same pressures, ``V_p`` such that :attr:`capacity` is ``capacity`` (m^3/Pa, shape (n,))."""
+        volume = capacity * self.mean_pressure**2 / self.precharge_pressure
+        return dataclasses.replace(self, precharge_volume=volume)
 
-    def gas_pressure(self, volume_drawn: np.ndarray) -> np.ndarray:
+    def gas_pressure(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
         """Gas pressure after ``volume_drawn`` (m^3, shape (n, ...)) left each accumulator, Pa; NaN where the
         diaphragm bottoms out (:meth:`Accumulator.gas_pressure`)."""
         shape = (-1,) + (1,) * (np.ndim(volume_drawn) - 1)
         v_bar = self.mean_gas_volume.reshape(shape)
         fluid_held = self.precharge_volume.reshape(shape) - v_bar
-        ratio = v_bar / np.maximum(v_bar + volume_drawn, 1e-300)
-        pressure = self.mean_pressure.reshape(shape) * ratio**self.polytropic_index
+        pressure = self.mean_pressure.reshape(shape) * (v_bar / np.maximum(v_bar + volume_drawn, 1e-300)) ** index
         return np.where(volume_drawn <= fluid_held, pressure, np.nan)
 
-    def gas_pressure_slope(self, volume_drawn: np.ndarray) -> np.ndarray:
-        """``d gas_pressure / d volume_drawn``, Pa/m^3, the shape of ``volume_drawn`` (n, ...)."""
+    def gas_stiffness(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
+        """``-dP/dV`` of :meth:`gas_pressure`, Pa/m^3, shape of ``volume_drawn`` (:meth:`Accumulator.gas_stiffness`)."""
         shape = (-1,) + (1,) * (np.ndim(volume_drawn) - 1)
-        v_bar = self.mean_gas_volume.reshape(shape)
-        return -self.polytropic_index * self.gas_pressure(volume_drawn) / (v_bar + volume_drawn)
+        return index * self.gas_pressure(volume_drawn, index) / (self.mean_gas_volume.reshape(shape) + volume_drawn)
+
+    def rows(self, rows: np.ndarray) -> AccumulatorStack:
+        """The accumulators of the designs ``rows``."""
+        fields = ("precharge_pressure", "precharge_volume", "mean_pressure")
+        return dataclasses.replace(self, **{name: getattr(self, name)[rows] for name in fields})
 
 
 def accumulator_stack(base: Accumulator, n: int, **arrays: np.ndarray) -> AccumulatorStack:
@@ -117,7 +123,7 @@ def accumulator_stack(base: Accumulator, n: int, **arrays: np.ndarray) -> Accumu
         name: np.broadcast_to(np.asarray(arrays.get(name, getattr(base, name)), dtype=float), (n,)).copy()
         for name in ("precharge_pressure", "precharge_volume", "mean_pressure")
     }
-    return AccumulatorStack(**values, polytropic_index=base.polytropic_index, capacity_formula=base.capacity_formula)
+    return AccumulatorStack(**values, ride_index=base.ride_index, handling_index=base.handling_index)
 
 
 @dataclass(frozen=True)
@@ -232,7 +238,7 @@ def interconnected_stack(
     d = rate[:, :, None] * np.repeat(e, 2, axis=0)[None]  # (n, 8 chambers, 7)
     g = np.stack([d[:, i] + d[:, j] for i, j in CIRCUITS], axis=1)  # (n, 4, 7)
     resistance, inertance, _ = prihps.pipe.lumped(prihps.fluid)
-    compliance = acc.capacity + prihps.pipe_capacitance()
+    compliance = acc.capacitance(acc.ride_index) + prihps.pipe_capacitance()
     head = _field(prihps, valves, "head_valve", n)
     rod = _field(prihps, valves, "rod_valve", n)
     branch = np.stack([head, rod] * 4, axis=1) + resistance  # (n, 8)
@@ -295,16 +301,20 @@ def statics_stack(vehicle: Vehicle, stack: MatrixStack, roll_angle: float, later
     """
     n = stack.stiffness.shape[0]
     load, gravity = body_loads(vehicle, 0.0, lateral_acceleration)
-    x = np.linalg.solve(stack.stiffness + gravity, np.broadcast_to(load, (n, N_DOF))[..., None])[..., 0]
+    loads = np.broadcast_to(load, (n, N_DOF))[..., None]
     converged = np.ones(n, dtype=bool)
     if stack.accumulator is None:
         moment = (stack.arb_rates[:, 0] + stack.arb_rates[:, 1]) * roll_angle
-    else:
+        x = np.linalg.solve(stack.stiffness + gravity, loads)[..., 0]
+    else:  # quasi-static: the handling gas law (model.statics)
         acc, g = stack.accumulator, stack.circuits
+        index = acc.handling_index
         g_phi = g[:, :, 2]
-        moment = -np.sum((acc.gas_pressure(roll_angle * g_phi) - acc.mean_pressure[:, None]) * g_phi, axis=1)
-        k_base = stack.stiffness - stack.added_stiffness + gravity
-        x, converged = _gas_law_equilibrium(k_base, g, acc, load, x)
+        moment = -np.sum((acc.gas_pressure(roll_angle * g_phi, index) - acc.mean_pressure[:, None]) * g_phi, axis=1)
+        k_base = stack.stiffness - stack.added_stiffness  # less the ride K_PR (statics.gas_spring_split)
+        handling = k_base + (g.transpose(0, 2, 1) @ g) / acc.capacitance(index)[:, None, None]
+        x = np.linalg.solve(handling + gravity, loads)[..., 0]
+        x, converged = _gas_law_equilibrium(k_base + gravity, g, acc, load, x)
     front = x[:, 2] - (x[:, 3] - x[:, 4]) / (2.0 * vehicle.half_track_front)
     rear = x[:, 2] - (x[:, 5] - x[:, 6]) / (2.0 * vehicle.half_track_rear)
     return StaticsStack(moment, x[:, 2].copy(), 0.5 * (front + rear), converged)
@@ -313,16 +323,19 @@ def statics_stack(vehicle: Vehicle, stack: MatrixStack, roll_angle: float, later
 def _gas_law_equilibrium(
     k_base: np.ndarray, g: np.ndarray, acc: AccumulatorStack, load: np.ndarray, x: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Newton on ``k_base x - g^T (P(g x) - Pbar) - load = 0`` (:func:`model.statics.steady_roll`), from ``x``;
+    """Newton on ``k_base x - g^T (P(g x) - Pbar) - load = 0`` with the handling gas law
+    (:func:`model.statics.steady_roll`), from ``x``;
     converged when a step changes no coordinate by more than 1e-13 of the largest one. Stacked matrix
     products and solves only, so that each design's iterates depend on its own values alone."""
     done = np.zeros(x.shape[0], dtype=bool)
     gt = g.transpose(0, 2, 1)
+    index = acc.handling_index
     for _ in range(NEWTON_ITERATIONS):
-        drawn = (g @ x[..., None])[..., 0]
-        force = (gt @ (acc.gas_pressure(drawn) - acc.mean_pressure[:, None])[..., None])[..., 0]
-        residual = (k_base @ x[..., None])[..., 0] - force - load
-        jacobian = k_base - gt @ (acc.gas_pressure_slope(drawn)[..., None] * g)
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):  # a diverging design: not converged
+            drawn = (g @ x[..., None])[..., 0]
+            force = (gt @ (acc.gas_pressure(drawn, index) - acc.mean_pressure[:, None])[..., None])[..., 0]
+            residual = (k_base @ x[..., None])[..., 0] - force - load
+            jacobian = k_base + gt @ (acc.gas_stiffness(drawn, index)[..., None] * g)
         finite = np.all(np.isfinite(residual), axis=1) & np.all(np.isfinite(jacobian), axis=(1, 2))
         step = np.zeros_like(x)
         active = finite & ~done

@@ -4,7 +4,8 @@
 The vectors map to stacked matrices (:mod:`model.batch`) without building a dataclass per design: each value
 is checked once, vectorised, against the interval its dataclass field declares (and the cross-field rules:
 mean pressure above pre-charge, two different chamber areas, a cylinder that fits its declared bore). The
-state matrices are formed in one batched solve, each design is labelled (:func:`model.modal_decomposition`),
+state matrices are formed in one batched solve and eigen-decomposed in one batched ``numpy.linalg.eig``, each
+design is labelled (:func:`model.modal.decompose`),
 the random-road indexes come from :meth:`model.Evaluator.evaluate_stack` and the static handling from a
 vectorised Newton iteration (:func:`model.batch.statics_stack`).
 
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model import Accumulator, Cylinder, Vehicle, modal_decomposition
+from model import Accumulator, Cylinder, Vehicle
 from model.batch import (
     AccumulatorStack,
     MatrixStack,
@@ -31,6 +32,7 @@ from model.batch import (
 )
 from model.errors import ModelError
 from model.hydraulics import PRIHPS
+from model.modal import decompose
 
 from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
 
@@ -147,26 +149,14 @@ def _sanitised(acc: AccumulatorStack, valid: np.ndarray) -> AccumulatorStack:
     if valid.all() or not valid.any():
         return acc
     k = int(np.flatnonzero(valid)[0])
-    fields = {
-        name: np.where(valid, getattr(acc, name), getattr(acc, name)[k])
-        for name in ("precharge_pressure", "precharge_volume", "mean_pressure")
-    }
-    return AccumulatorStack(**fields, polytropic_index=acc.polytropic_index, capacity_formula=acc.capacity_formula)
+    return acc.rows(np.where(valid, np.arange(valid.size), k))
 
 
 def _take(stack: MatrixStack, rows: np.ndarray) -> MatrixStack:
     def pick(value):
         if value is None:
             return None
-        if isinstance(value, AccumulatorStack):
-            return AccumulatorStack(
-                value.precharge_pressure[rows],
-                value.precharge_volume[rows],
-                value.mean_pressure[rows],
-                value.polytropic_index,
-                value.capacity_formula,
-            )
-        return value[rows]
+        return value.rows(rows) if isinstance(value, AccumulatorStack) else value[rows]
 
     return MatrixStack(
         pick(stack.mass),
@@ -186,10 +176,11 @@ def _outputs(
     """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
     n = stack.mass.shape[0]
     a, b = state_space_stack(stack)
+    lam, right = np.linalg.eig(a)  # batched; each design is then grouped and labelled
     modals, ok = [], np.ones(n, dtype=bool)
     for i in range(n):
         try:
-            modals.append(modal_decomposition(a[i]))
+            modals.append(decompose(lam[i], right[i], stack.mass[i]))
         except ModelError:  # e.g. unstable: the per-design path records the failure
             ok[i] = False
     rows = np.flatnonzero(ok)

@@ -85,7 +85,7 @@ LIGHT = {  # name: (model, its lightest damping ratio is below)
 @pytest.mark.parametrize("name", sorted(LIGHT))
 def test_lightly_damped_corners_match_the_fine_grid(name):
     model, zeta_below = LIGHT[name]
-    zeta = min(m.damping_ratio for m in modal_decomposition(model.state_space()[0]).modes)
+    zeta = min(m.damping_ratio for m in modal_decomposition(model.state_space()[0], model.mass).modes)
     assert zeta < zeta_below  # the corner the issue names: 0.3 % damping
     worst, key = _worst(model)
     assert worst < TOLERANCE, key
@@ -182,7 +182,11 @@ def test_random_designs_match_the_fine_grid_on_every_index(model):
 def _stack_inputs(models):
     ab = [m.state_space() for m in models]
     stack = [np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")]
-    return (*stack, np.stack([b for _, b in ab]), [modal_decomposition(a) for a, _ in ab])
+    return (
+        *stack,
+        np.stack([b for _, b in ab]),
+        [modal_decomposition(a, m.mass) for (a, _), m in zip(ab, models, strict=True)],
+    )
 
 
 @pytest.mark.parametrize("method", ["grid", "adaptive"])

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from model import Accumulator, Vehicle
-from model.batch import AccumulatorStack, field_ok, statics_stack
+from model.batch import accumulator_stack, field_ok, statics_stack
 from model.paper import configuration
 from model.statics import steady_roll, suspension_roll_moment
 from study.batch import batchable, evaluate_designs
@@ -149,18 +149,18 @@ def test_batched_statics_equal_the_per_design_statics():
     assert statics.converged.all()
 
 
-def test_the_stacks_gas_law_is_the_accumulators():
-    acc = Accumulator(precharge_pressure=0.6e6, precharge_volume=5e-4, mean_pressure=1.9e6, polytropic_index=1.3)
-    stack = AccumulatorStack(
-        np.array([acc.precharge_pressure]),
-        np.array([acc.precharge_volume]),
-        np.array([acc.mean_pressure]),
-        1.3,
-        "paper",
-    )
+def test_the_stacks_gas_laws_are_the_accumulators():
+    acc = Accumulator(precharge_pressure=0.6e6, precharge_volume=5e-4, mean_pressure=1.9e6, ride_index=1.3)
+    stack = accumulator_stack(acc, 1)
     drawn = np.array([[-2e-4, 0.0, 1e-5, 1e-4, 1.0]])
-    np.testing.assert_array_equal(np.isnan(stack.gas_pressure(drawn)), np.isnan(acc.gas_pressure(drawn[0]))[None])
-    np.testing.assert_allclose(stack.gas_pressure(drawn), acc.gas_pressure(drawn[0])[None], rtol=1e-15)
+    for index in (acc.ride_index, acc.handling_index):
+        expected = acc.gas_pressure(drawn[0], index)[None]
+        np.testing.assert_array_equal(np.isnan(stack.gas_pressure(drawn, index)), np.isnan(expected))
+        np.testing.assert_allclose(stack.gas_pressure(drawn, index), expected, rtol=1e-15)
+        np.testing.assert_allclose(
+            stack.gas_stiffness(drawn, index), acc.gas_stiffness(drawn[0], index)[None], rtol=1e-15
+        )
+        assert stack.capacitance(index)[0] == pytest.approx(acc.capacitance(index), rel=1e-15)
     assert stack.capacity[0] == pytest.approx(acc.capacity, rel=1e-15)
     assert stack.with_capacity(np.array([3e-10])).capacity[0] == pytest.approx(
         acc.with_capacity(3e-10).capacity, rel=1e-15

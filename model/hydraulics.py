@@ -51,6 +51,7 @@ __all__ = [
     "cylinder_from_areas",
     "linearised_matrices",
     "paper_cylinders",
+    "polytropic_pressure",
 ]
 
 CHAMBERS = ("flT", "flB", "frT", "frB", "rlT", "rlB", "rrT", "rrB")
@@ -139,6 +140,34 @@ def paper_cylinders(rod_diameter: float = 0.0306, bore: float = 0.05) -> tuple[C
     front = Cylinder(bore=bore, rod_diameter=rod_diameter, motion_ratio=1.0, t_chamber="head")
     rear = Cylinder(bore=bore, rod_diameter=rod_diameter, motion_ratio=-1.0, t_chamber="annulus")
     return front, rear
+
+
+def polytropic_pressure(
+    mean_pressure: np.ndarray,
+    mean_gas_volume: np.ndarray,
+    fluid_held: np.ndarray,
+    volume_drawn: np.ndarray,
+    index: float,
+) -> np.ndarray:
+    """The accumulator gas law about its working point, ``Pbar (Vbar / (Vbar + dV))^index``, Pa.
+
+    Parameters
+    ----------
+    mean_pressure, mean_gas_volume, fluid_held : array_like, Pa, m^3, m^3; broadcast against ``volume_drawn``
+    volume_drawn : array_like, m^3; fluid drawn from the accumulator (negative: pushed in)
+    index : float; polytropic index
+
+    Returns
+    -------
+    numpy.ndarray, the broadcast shape, Pa: NaN where more is drawn than the fluid held (the diaphragm bottoms
+    out), +inf where more is pushed in than there is gas (``-dV >= Vbar``: the gas is gone, the circuit locks).
+    """
+    volume_drawn = np.asarray(volume_drawn, dtype=float)
+    gas = mean_gas_volume + volume_drawn
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = mean_gas_volume / np.where(gas > 0.0, gas, 1.0)
+        pressure = np.where(gas > 0.0, mean_pressure * ratio**index, np.inf)
+    return np.where(volume_drawn <= fluid_held, pressure, np.nan)
 
 
 @dataclass(frozen=True)
@@ -236,15 +265,8 @@ class Accumulator(ParameterSet):
         the mean pressure, ``V_p - Vbar``, the diaphragm has bottomed out and the circuit cavitates: NaN there.
         Where more fluid is pushed in than there is gas, ``-dV >= Vbar``, the gas is gone: +inf there.
         """
-        volume_drawn = np.asarray(volume_drawn, dtype=float)
         v_bar = self.mean_gas_volume
-        fluid_held = self.precharge_volume - v_bar
-        gas = v_bar + volume_drawn
-        with np.errstate(divide="ignore"):
-            pressure = np.where(
-                gas > 0.0, self.mean_pressure * (v_bar / np.where(gas > 0.0, gas, 1.0)) ** index, np.inf
-            )
-        return np.where(volume_drawn <= fluid_held, pressure, np.nan)
+        return polytropic_pressure(self.mean_pressure, v_bar, self.precharge_volume - v_bar, volume_drawn, index)
 
     def gas_stiffness(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
         """``-dP/dV`` of :meth:`gas_pressure`, Pa/m^3 (shape of ``volume_drawn``)."""

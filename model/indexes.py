@@ -28,14 +28,16 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .iso2631 import weighting
+from .iso2631 import WEIGHTINGS, weighting
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
+from .quadrature import gauss_panels, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
-from .road import RoadInput
+from .road import RoadInput, RoadSources
 from .system import LinearModel
 from .vehicle import Vehicle, corner_deflection_matrix, static_suspension_deflection, static_tyre_load, wheel_selector
 
 __all__ = [
+    "EVALUATION_METHODS",
     "INDEX_UNITS",
     "Evaluation",
     "Evaluator",
@@ -121,6 +123,31 @@ def psd(transfer: np.ndarray, source_psd: np.ndarray) -> np.ndarray:
     return np.einsum("fos,fs->fo", transfer.real**2 + transfer.imag**2, source_psd)
 
 
+STACK_BLOCK = 8
+"""Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
+cache)."""
+
+STACK_QUANTUM = 32
+"""The adaptive nodes of a design in a stack are padded to a multiple of this (two panels)."""
+
+EVALUATION_METHODS = ("grid", "adaptive")
+"""How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
+
+
+@dataclass(frozen=True)
+class _Nodes:
+    """Quadrature nodes with everything the indexes need there; flattened (frequency, source) layout, column
+    ``f * n_src + s``."""
+
+    frequency: np.ndarray  # (n_f,), Hz
+    sources: RoadSources
+    directions: np.ndarray  # (4, n_f * n_src), complex
+    jw: np.ndarray  # (n_f * n_src,), rad/s
+    gw: np.ndarray  # (n_f * n_src,), source PSD times quadrature weight
+    gw_comfort: np.ndarray  # (n_f * n_src, n_ch), the same times w^2 |W|^2 of each comfort channel
+    weights_comfort: np.ndarray  # (n_f, n_ch), |W|^2 of each comfort channel
+
+
 class Evaluator:
     """Evaluates designs on one road, grid and comfort definition; everything that does not depend on the
     design (grid, road sources, weightings, quadrature weights, output maps) is computed once here.
@@ -128,10 +155,16 @@ class Evaluator:
     Parameters
     ----------
     road : RoadInput, default the paper's class B at 50 km/h, independent tracks
-    grid : FrequencyGrid, default 0.5-80 Hz, 1200 log-spaced points
+    grid : FrequencyGrid, default 0.5-80 Hz, 1200 log-spaced points; its band is the integration band, its
+        points those of the spectra (and of the indexes with ``method="grid"``)
     comfort : ComfortPoint, default the body CG (the paper's reading)
     vehicle : Vehicle, default Appendix 2; fixes the geometry, static loads and wheelbase delay. Models
         passed to :meth:`__call__` must share its geometry.
+    method : {"grid", "adaptive"}
+        ``"grid"`` (default, the reference path): Simpson's rule on the grid's points. ``"adaptive"``:
+        Gauss-Legendre panels graded around each design's own poles, the weightings' poles and the
+        wheelbase-delay ripple (:func:`model.quadrature.gauss_panels`); converged to about 1e-8 whatever the
+        damping, and several times cheaper than the default grid.
     """
 
     def __init__(
@@ -140,40 +173,109 @@ class Evaluator:
         grid: FrequencyGrid | None = None,
         comfort: ComfortPoint | None = None,
         vehicle: Vehicle | None = None,
+        *,
+        method: str = "grid",
     ) -> None:
+        if method not in EVALUATION_METHODS:
+            raise ValueError(f"Evaluator method {method!r} is unknown; expected one of {EVALUATION_METHODS}")
+        self.method = method
         self.road = road or RoadInput()
         self.grid = grid or FrequencyGrid()
         self.comfort = comfort or ComfortPoint()
         self.vehicle = vehicle or Vehicle()
         v = self.vehicle
-        self.frequency = self.grid.frequencies()
-        self.omega = 2.0 * np.pi * self.frequency
-        self.sources = self.road.sources(self.frequency, v.wheelbase)
-        self.quadrature = simpson_weights(self.frequency)
         self._channels = comfort_channels(self.comfort)
-        self._weights = np.stack([np.abs(weighting(w, self.frequency)) ** 2 for _, w, _ in self._channels], axis=1)
         # displacement outputs: theta, phi, four deflections, four wheel displacements
         self._x_rows = np.vstack([np.eye(N_DOF)[1:3], corner_deflection_matrix(v), wheel_selector()])
         self._a_rows = np.vstack([row for _, _, row in self._channels] + [np.eye(N_DOF)[:3]])
         self._d0 = static_suspension_deflection(v)
         self._f0 = static_tyre_load(v)
-        n_f, n_src = self.sources.psd.shape
-        # flattened (frequency, source) layout: column f * n_src + s
-        self._directions = self.sources.directions.transpose(1, 0, 2).reshape(4, n_f * n_src)
-        self._jw = np.repeat(1j * self.omega, n_src)
-        gw = self.sources.psd * self.quadrature[:, None]
-        self._gw = gw.ravel()
-        w2 = (self.omega**2)[:, None, None] * self._weights[:, None, :]  # (n_f, 1, n_ch)
-        self._gw_comfort = (gw[:, :, None] * w2).reshape(n_f * n_src, -1)
-        self._gw_body_acc = (gw * (self.omega**2)[:, None]).ravel()
+        self.frequency = self.grid.frequencies()
+        self.omega = 2.0 * np.pi * self.frequency
+        self.quadrature = simpson_weights(self.frequency)
+        self._grid = self._nodes(self.frequency, self.quadrature)
+        self.sources = self._grid.sources
+        self._weights = self._grid.weights_comfort
+        # fixed singularities of the integrand: the road PSD's (and coherence's) at f = 0, the weightings' poles
+        fixed = [(0.0, 0.0)]
+        for name in dict.fromkeys(w for _, w, _ in self._channels):
+            fixed += weighting_poles(WEIGHTINGS[name])
+        self._fixed_singularities = np.array(fixed)
+        self._delay = 0.0 if self.road.coherence == "independent_wheels" else v.wheelbase / self.road.speed
 
-    def _unflatten(self, y: np.ndarray) -> np.ndarray:
+    def _nodes(self, frequency: np.ndarray, weights: np.ndarray) -> _Nodes:
+        """Road sources, comfort weightings and weighted PSDs at quadrature nodes ``frequency`` (Hz)."""
+        omega = 2.0 * np.pi * frequency
+        sources = self.road.sources(frequency, self.vehicle.wheelbase)
+        n_f, n_src = sources.psd.shape
+        weights_comfort = np.stack([np.abs(weighting(w, frequency)) ** 2 for _, w, _ in self._channels], axis=1)
+        gw = sources.psd * weights[:, None]
+        w2 = (omega**2)[:, None, None] * weights_comfort[:, None, :]  # (n_f, 1, n_ch)
+        return _Nodes(
+            frequency=frequency,
+            sources=sources,
+            directions=sources.directions.transpose(1, 0, 2).reshape(4, n_f * n_src),
+            jw=np.repeat(1j * omega, n_src),
+            gw=gw.ravel(),
+            gw_comfort=(gw[:, :, None] * w2).reshape(n_f * n_src, -1),
+            weights_comfort=weights_comfort,
+        )
+
+    def adapted_nodes(self, modal: ModalDecomposition) -> tuple[np.ndarray, np.ndarray]:
+        """The ``"adaptive"`` method's nodes and weights for one design.
+
+        Parameters
+        ----------
+        modal : ModalDecomposition of the design's state matrix
+
+        Returns
+        -------
+        nodes, weights : numpy.ndarray, shape (n,), Hz
+        """
+        lam = modal.eigenvalues[modal.groups.ravel()]
+        return gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam[None])[0], self._delay)
+
+    def _singularities(self, lam: np.ndarray) -> np.ndarray:
+        """Singular points ``(x, y)`` (Hz) of the integrands of designs with eigenvalues ``lam`` (n, 14) in mode
+        order (pairs 2 m, 2 m + 1): one pole per mode (a complex pair's two are mirror images; of a real pair
+        the one nearer zero, whose distance from every real frequency is the smaller), and the fixed ones."""
+        n = lam.shape[0]
+        pair = lam.reshape(n, len(MODE_LABELS), 2)
+        nearer = np.take_along_axis(pair, np.argmin(np.abs(pair), axis=2)[..., None], axis=2)[..., 0]
+        poles = np.stack([np.abs(nearer.imag), -nearer.real], axis=-1) / (2.0 * np.pi)  # (n, 7, 2), Hz
+        fixed = np.broadcast_to(self._fixed_singularities, (n, *self._fixed_singularities.shape))
+        return np.concatenate([poles, fixed], axis=1)
+
+    def _unflatten(self, y: np.ndarray, nodes: _Nodes) -> np.ndarray:
         """(n_out, n_f * n_src) -> (n_f, n_out, n_src)."""
-        n_f, n_src = self.sources.psd.shape
+        n_f, n_src = nodes.sources.psd.shape
         return y.reshape(y.shape[0], n_f, n_src).transpose(1, 0, 2)
+
+    def _responses(
+        self, model: LinearModel, modal: ModalDecomposition, b: np.ndarray, nodes: _Nodes
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Displacement outputs ``x`` (10, n), acceleration-row velocities ``v`` (n_ch + 3, n) and the modal
+        coordinates ``q`` (14, n; None where the solve was direct), per unit source at the nodes."""
+        if modal.reliable:
+            q = modal_state_response(modal.eigenvalues, modal.left, b, nodes.directions, nodes.jw)
+            x = (self._x_rows @ modal.right[:N_DOF]) @ q
+            v = (self._a_rows @ modal.right[N_DOF:]) @ q
+        else:
+            q = None
+            coords = direct_response(model, nodes.frequency, nodes.sources.directions)
+            flat = coords.transpose(1, 0, 2).reshape(N_DOF, -1)
+            x = self._x_rows @ flat
+            v = nodes.jw[None, :] * (self._a_rows @ flat)
+        x[6:10] -= nodes.directions  # wheel minus road: tyre deflection
+        return x, v, q
 
     def __call__(self, model: LinearModel, *, spectra: bool = False) -> Evaluation:
         """Evaluate every random-road index of ``model`` (see the module docstring).
+
+        Parameters
+        ----------
+        model : LinearModel
+        spectra : bool; also return the PSDs on the grid's points (:class:`Spectra`), whatever the method
 
         Returns
         -------
@@ -183,22 +285,181 @@ class Evaluator:
             raise ValueError("the model's wheelbase differs from the one this Evaluator was built for")
         a, b = model.state_space()
         modal = modal_decomposition(a, model.mass)
-        if modal.reliable:
-            q = modal_state_response(modal.eigenvalues, modal.left, b, self._directions, self._jw)
-            x = (self._x_rows @ modal.right[:N_DOF]) @ q
-            v = (self._a_rows @ modal.right[N_DOF:]) @ q
+        density = None
+        if self.method == "grid":
+            x, v, q = self._responses(model, modal, b, self._grid)
+            idx, density = self._indexes(model, modal, self._grid, x, v, q)
+        else:  # the stack path with a stack of one: the batched evaluation gives the same numbers
+            stack = self.evaluate_stack(model.mass[None], model.damping[None], model.stiffness[None], b[None], [modal])
+            idx = {name: float(value[0]) for name, value in stack.items()}
+        out = None
+        if spectra:
+            if self.method != "grid":
+                x, v, q = self._responses(model, modal, b, self._grid)
+                density = mode_energy_density(modal, model, q) if q is not None else None
+            out = self._spectra(v, density)
+        return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
+
+    def index_names(self) -> tuple[str, ...]:
+        """Names of every index :meth:`__call__` and :meth:`evaluate_stack` return, in their order."""
+        names = [f"a_w_{name}" for name, _, _ in self._channels] + ["R_I", "sigma_PAD", "sigma_RAD"]
+        for axle in ("front", "rear"):
+            names += [f"{kind}_{axle}" for kind in ("sigma_SWS", "gamma_SWS", "sigma_TDF", "gamma_TDF")]
+        names += [f"D_{label}" for label in MODE_LABELS] + [f"D_{short}" for short in BODY_MODES] + ["D_total"]
+        for label in MODE_LABELS:
+            names += [f"f_{label}", f"zeta_{label}"]
+        return tuple(names)
+
+    def evaluate_stack(
+        self,
+        mass: np.ndarray,
+        damping: np.ndarray,
+        stiffness: np.ndarray,
+        b: np.ndarray,
+        modals: list[ModalDecomposition],
+        *,
+        block: int = STACK_BLOCK,
+    ) -> dict[str, np.ndarray]:
+        """Every index of a stack of designs at once (population-batched evaluation).
+
+        The designs share this evaluator's vehicle geometry, road and comfort point; each is integrated on its
+        own nodes (the adaptive panels of its poles, or the grid), padded to a common length with zero
+        weights, so a design's indexes do not depend (beyond rounding) on the stack it is evaluated in.
+
+        Parameters
+        ----------
+        mass, damping, stiffness : numpy.ndarray, shape (n, 7, 7); SI units per coordinate
+        b : numpy.ndarray, shape (n, 14, 4); state input matrices (:meth:`LinearModel.state_space`)
+        modals : list of n ModalDecomposition, of the designs' state matrices
+        block : int; designs evaluated together (their responses stay in cache)
+
+        Returns
+        -------
+        dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS`
+        """
+        n = len(modals)
+        order = np.stack([m.groups.ravel() for m in modals])  # mode order: rows 2 m, 2 m + 1 are mode m's pair
+        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        if self.method == "grid":
+            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
+            wq = np.broadcast_to(self.quadrature, f.shape)
         else:
-            q = None
-            coords = direct_response(model, self.frequency, self.sources.directions)
-            flat = coords.transpose(1, 0, 2).reshape(N_DOF, -1)
-            x = self._x_rows @ flat
-            v = self._jw[None, :] * (self._a_rows @ flat)
-        x[6:10] -= self._directions  # wheel minus road: tyre deflection
+            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
+        # each design's nodes padded (zero weights at f_max) to a multiple of STACK_QUANTUM that depends on it
+        # alone, and designs of equal length evaluated together: a design's numbers do not depend on the others
+        # in the stack (the same bits whatever the chunking), and few lengths make large blocks
+        counts = -(-(wq > 0).sum(axis=1) // STACK_QUANTUM) * STACK_QUANTUM
+        if counts.max() > f.shape[1]:
+            extra = counts.max() - f.shape[1]
+            f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
+            wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
+        x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, len(self._channels))), np.empty((n, 7))
+        for count in np.unique(counts):
+            same = np.flatnonzero(counts == count)
+            for rows in (same[k : k + block] for k in range(0, same.size, block)):
+                x_var[rows], comfort_var[rows], energies[rows] = self._stack_variances(
+                    mass[rows],
+                    damping[rows],
+                    stiffness[rows],
+                    b[rows],
+                    [modals[i] for i in rows],
+                    order[rows],
+                    f[rows, :count],
+                    wq[rows, :count],
+                )
+        out: dict[str, np.ndarray] = {}
+        for c, (name, _, _) in enumerate(self._channels):
+            out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
+        out["R_I"] = np.sqrt(comfort_var.sum(axis=1))
+        out["sigma_PAD"], out["sigma_RAD"] = np.sqrt(x_var[:, 0]), np.sqrt(x_var[:, 1])
+        kt = self.vehicle.tyre_rate
+        for axle, c in (("front", slice(0, 2)), ("rear", slice(2, 4))):
+            sws = np.sqrt(x_var[:, 2:6][:, c].mean(axis=1))
+            tdf = kt * np.sqrt(x_var[:, 6:10][:, c].mean(axis=1))
+            out[f"sigma_SWS_{axle}"] = sws
+            out[f"gamma_SWS_{axle}"] = sws / float(self._d0[c].mean())
+            out[f"sigma_TDF_{axle}"] = tdf
+            out[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
+        for j, label in enumerate(MODE_LABELS):
+            out[f"D_{label}"] = energies[:, j]
+        for short, label in BODY_MODES.items():
+            out[f"D_{short}"] = out[f"D_{label}"]
+        out["D_total"] = energies.sum(axis=1)
+        for j, label in enumerate(MODE_LABELS):
+            out[f"f_{label}"] = np.array([m.modes[j].frequency_hz for m in modals])
+            out[f"zeta_{label}"] = np.array([m.modes[j].damping_ratio for m in modals])
+        return out
+
+    def _stack_variances(
+        self,
+        mass: np.ndarray,
+        damping: np.ndarray,
+        stiffness: np.ndarray,
+        b: np.ndarray,
+        modals: list[ModalDecomposition],
+        order: np.ndarray,
+        f: np.ndarray,
+        wq: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Variances of the displacement outputs (n, 10) and comfort channels (n, n_ch), and the modes'
+        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs, with their
+        eigenpairs in mode ``order`` (n, 14), on nodes ``f`` with weights ``wq`` (n, n_f; Hz)."""
+        n = len(modals)
+        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
+        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
+        n_f = f.shape[1]
+        sources = self.road.sources(f.ravel(), self.vehicle.wheelbase)
+        n_src = sources.psd.shape[1]
+        directions = sources.directions.reshape(n, n_f, 4, n_src).transpose(0, 2, 1, 3).reshape(n, 4, -1)
+        gw = (sources.psd.reshape(n, n_f, n_src) * wq[:, :, None]).reshape(n, -1)
+        omega = 2.0 * np.pi * f
+        w2 = np.stack([np.abs(weighting(w, f)) ** 2 for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
+        weighted = np.repeat(w2, n_src, axis=2)  # (n, n_ch, n_f * n_src): w^2 |W|^2 of each comfort channel
+
+        # 1 / (j w - lambda) once per frequency, for all sources
+        decay = -lam.real[:, :, None]
+        detune = omega[:, None, :] - lam.imag[:, :, None]
+        scale = 1.0 / (decay**2 + detune**2)
+        resolvent = np.empty(detune.shape, dtype=complex)
+        resolvent.real = decay * scale
+        resolvent.imag = -detune * scale
+        forcing = ((left @ b) @ directions).reshape(n, 2 * N_DOF, n_f, n_src)
+        q = (forcing * resolvent[..., None]).reshape(n, 2 * N_DOF, -1)  # (n, 14, n_f * n_src)
+        x = (self._x_rows @ right[:, :N_DOF]) @ q
+        v = (self._a_rows @ right[:, N_DOF:]) @ q
+        reliable = np.array([m.reliable for m in modals])
+        for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
+            per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
+            model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
+            flat = direct_response(model, f[i], per_source).transpose(1, 0, 2).reshape(N_DOF, -1)
+            x[i] = self._x_rows @ flat
+            v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows @ flat)
+        x[:, 6:10] -= directions  # wheel minus road: tyre deflection
+        # stacked matrix products only (no einsum over the stack): each design's sums as on its own
+        column = gw[:, :, None]
+        x_var = ((x.real**2 + x.imag**2) @ column)[..., 0]
+        n_ch = len(self._channels)
+        comfort_var = (((v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2) * weighted) @ column)[..., 0]
+        energies = _energies_stack(right, mass, stiffness, q, column)
+        energies[~reliable] = np.nan
+        return x_var, comfort_var, energies
+
+    def _indexes(
+        self,
+        model: LinearModel,
+        modal: ModalDecomposition,
+        nodes: _Nodes,
+        x: np.ndarray,
+        v: np.ndarray,
+        q: np.ndarray | None,
+    ) -> tuple[dict[str, float], np.ndarray | None]:
+        """Every index from the responses at the nodes; also the modes' energy densities (or None)."""
         x_abs2 = x.real**2 + x.imag**2
         v_abs2 = v.real**2 + v.imag**2
-        x_var = x_abs2 @ self._gw
+        x_var = x_abs2 @ nodes.gw
         n_ch = len(self._channels)
-        comfort_var = np.einsum("cn,nc->c", v_abs2[:n_ch], self._gw_comfort)
+        comfort_var = np.einsum("cn,nc->c", v_abs2[:n_ch], nodes.gw_comfort)
 
         idx: dict[str, float] = {}
         for (name, _, _), var in zip(self._channels, comfort_var, strict=True):
@@ -215,7 +476,7 @@ class Evaluator:
             idx[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
         if q is not None:
             density = mode_energy_density(modal, model, q)  # (7, n_f * n_src)
-            energies = density @ self._gw
+            energies = density @ nodes.gw
         else:
             density = None
             energies = np.full(len(MODE_LABELS), np.nan)
@@ -227,18 +488,44 @@ class Evaluator:
         for mode in modal.modes:
             idx[f"f_{mode.label}"] = mode.frequency_hz
             idx[f"zeta_{mode.label}"] = mode.damping_ratio
-        out = None
-        if spectra:
-            g = self.sources.psd
-            comfort_psd = psd(self._unflatten(v[:n_ch]), g) * (self.omega**2)[:, None] * self._weights
-            body_acc = psd(self._unflatten(v[n_ch:]), g) * (self.omega**2)[:, None]
-            if density is None:
-                mesd = np.full((self.frequency.size, len(MODE_LABELS)), np.nan)
-            else:
-                mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
-            comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
-            out = Spectra(self.frequency, body_acc, mesd, comfort)
-        return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
+        return idx, density
+
+    def _spectra(self, v: np.ndarray, density: np.ndarray | None) -> Spectra:
+        """PSDs on the grid from the grid responses ``v`` and energy densities."""
+        nodes = self._grid
+        n_ch = len(self._channels)
+        g = nodes.sources.psd
+        w2 = (self.omega**2)[:, None]
+        comfort_psd = psd(self._unflatten(v[:n_ch], nodes), g) * w2 * nodes.weights_comfort
+        body_acc = psd(self._unflatten(v[n_ch:], nodes), g) * w2
+        if density is None:
+            mesd = np.full((self.frequency.size, len(MODE_LABELS)), np.nan)
+        else:
+            mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
+        comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
+        return Spectra(self.frequency, body_acc, mesd, comfort)
+
+
+def _energies_stack(
+    right: np.ndarray, mass: np.ndarray, stiffness: np.ndarray, q: np.ndarray, column: np.ndarray
+) -> np.ndarray:
+    """Integrated :func:`mode_energy_density` (J) of a stack whose eigenpairs are in mode order (columns and rows
+    2 m, 2 m + 1 are mode m's): shape (n, 7) from right (n, 14, 14), mass and stiffness (n, 7, 7), modal
+    coordinates q (n, 14, n_cols) and the columns' weights (n, n_cols, 1). With ``E`` the pair's 2x2 energy
+    matrix, ``D = e00 sum w |q0|^2 + e11 sum w |q1|^2 + 2 Re(e01 sum w conj(q0) q1)``."""
+    vx, vv = right[:, :N_DOF], right[:, N_DOF:]
+    energy = 0.5 * (
+        vv.conj().transpose(0, 2, 1) @ (mass @ vv) + vx.conj().transpose(0, 2, 1) @ (stiffness @ vx)
+    )  # (n, 14, 14); mode m's 2x2 block at rows and columns 2 m, 2 m + 1
+    diagonal = np.diagonal(energy, 0, 1, 2).real  # (n, 14)
+    e01 = np.diagonal(energy, 1, 1, 2)[:, 0::2]  # (n, 7)
+    power = ((q.real**2 + q.imag**2) @ column)[..., 0]  # (n, 14)
+    cross = ((q[:, 0::2].conj() * q[:, 1::2]) @ column.astype(complex))[..., 0]  # (n, 7)
+    return (
+        diagonal[:, 0::2] * power[:, 0::2]
+        + diagonal[:, 1::2] * power[:, 1::2]
+        + 2.0 * (e01.real * cross.real - e01.imag * cross.imag)
+    )
 
 
 def mode_energy_density(modal: ModalDecomposition, model: LinearModel, q: np.ndarray) -> np.ndarray:

@@ -178,7 +178,9 @@ class DesignContext:
             raise ValueError(f"variables {sorted(overlap)} are both fixed and designed")
         self.base = base
         self.variables = tuple(variables)
-        self.evaluator = Evaluator(base.road(), base.frequency_grid(), base.comfort_point(), base.vehicle_parameters())
+        self.evaluator = Evaluator(
+            base.road(), base.frequency_grid(), base.comfort_point(), base.vehicle_parameters(), method="adaptive"
+        )
         self.manoeuvres = base.manoeuvre_objects()
         self.transient_comfort = base.transient_comfort()
         self.outputs = output_units(self.evaluator.comfort, self.manoeuvres)
@@ -200,6 +202,7 @@ class DesignContext:
             "road": self.evaluator.road,
             "grid": self.evaluator.grid,
             "comfort": self.evaluator.comfort,
+            "evaluation_method": self.evaluator.method,
             "lateral_acceleration": b.lateral_acceleration,
             "limit_roll_angle": b.limit_roll_angle,
             "fixed": dict(b.fixed),

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .batch import evaluate_designs
 from .design import BaseConfig, DesignContext
 
 __all__ = ["ClusterLost", "Executor", "Task", "evaluate_chunk", "limit_blas_threads"]
@@ -59,7 +60,7 @@ def _warm_up() -> None:
 
 
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Evaluate the designs ``xs`` (n, n_var) of one namespace.
+    """Evaluate the designs ``xs`` (n, n_var) of one namespace, as a stack (:func:`study.batch.evaluate_designs`).
 
     Returns
     -------
@@ -68,20 +69,16 @@ def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray)
     errors : list of str; "" or the failure's message, per design
 
     A failure (:data:`study.design.FAILURES`) is a recorded design; any other exception propagates, with a
-    note naming the design.
+    note naming the chunk's designs.
     """
     limit_blas_threads()
     ctx = _context(base, variables)
-    values = np.empty((len(xs), len(ctx.columns)))
-    errors = []
-    for i, x in enumerate(xs):
-        try:
-            values[i], err = ctx.evaluate(x)
-        except Exception as error:
-            error.add_note(f"while evaluating the design {dict(zip(variables, x.tolist(), strict=True))}")
-            raise
-        errors.append(err)
-    return values, errors
+    try:
+        return evaluate_designs(ctx, xs)
+    except Exception as error:
+        designs = [dict(zip(variables, x.tolist(), strict=True)) for x in np.asarray(xs)]
+        error.add_note(f"while evaluating the chunk of designs {designs}")
+        raise
 
 
 @dataclass(frozen=True)

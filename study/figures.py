@@ -1,29 +1,49 @@
 """Report figures. Every function takes DataFrames (never live model objects) and returns a
-:class:`matplotlib.figure.Figure`; nothing here touches matplotlib's global state."""
+:class:`matplotlib.figure.Figure` of one page size (A4 portrait, :data:`PAGE`); nothing here touches
+matplotlib's global state.
+
+Conventions an engineer expects: spectra on log-log axes with 1-2-5 ticks, the Wk weighting and the mode
+frequencies marked; ISO 2631-1 Annex C comfort bands behind every R_I axis; log axes for log-spaced sweeps;
+Pareto axes on the feasible region with the paper's designs drawn; tables paginated, never cut.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from model.modal import MODE_LABELS
 
 __all__ = [
+    "COMFORT_BANDS",
+    "PAGE",
     "acceleration_psd_figure",
     "contour_figure",
     "convergence_figure",
+    "detail_figure",
     "hydraulic_force_figure",
     "mesd_spectra_figure",
     "mode_energy_figure",
+    "parallel_figure",
     "pareto_figure",
     "radar_figure",
+    "roll_moment_family_figure",
     "roll_moment_figure",
-    "summary_figure",
     "sweep_figure",
+    "sweep_summary_figure",
+    "table_page",
+    "table_page_count",
+    "table_pages",
+    "verdict_figure",
 ]
 
+PAGE = (8.27, 11.69)  # A4 portrait, inches: every page of every report
 COLOURS = {"acs": "#444444", "apr_ihps_original": "#1f77b4", "apr_ihps_optimized": "#2ca02c", "compromise": "#d62728"}
+# further designs (best in each objective, other runs): distinct from the four above and from each other
+EXTRA_COLOURS = ("#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+MARKERS = {"acs": "*", "apr_ihps_original": "s", "apr_ihps_optimized": "^", "compromise": "D"}
 NAMES = {
     "acs": "ACS",
     "apr_ihps_original": "original APR-IHPS (App. 2)",
@@ -42,165 +62,523 @@ LABELS = {
     "gamma_SWS_rear": "γ(σ_SWS) rear",
     "gamma_TDF_front": "γ(σ_TDF) front",
     "gamma_TDF_rear": "γ(σ_TDF) rear",
+    "M_roll_limit": "roll moment at limit [N m]",
 }
+# ISO 2631-1:1997 Annex C, likely reactions to the frequency-weighted RMS acceleration (m/s^2); the bands overlap
+COMFORT_BANDS = (
+    (0.0, 0.315, "not uncomfortable"),
+    (0.315, 0.63, "a little uncomfortable"),
+    (0.5, 1.0, "fairly uncomfortable"),
+    (0.8, 1.6, "uncomfortable"),
+    (1.25, 2.5, "very uncomfortable"),
+    (2.0, np.inf, "extremely uncomfortable"),
+)
+PAPER_CA_RANGE = (3e-10, 6.19e-10)  # m^3/Pa, the paper's design range for C_a (Section 4)
 
 
 def _colour(name: str, i: int = 0) -> str:
-    return COLOURS.get(name, f"C{(i + 4) % 10}")
+    return COLOURS.get(name, EXTRA_COLOURS[i % len(EXTRA_COLOURS)])
 
 
 def _caption(fig: Figure, text: str) -> None:
-    fig.text(0.5, 0.01, text, ha="center", va="bottom", fontsize=8, wrap=True)
+    fig.text(0.5, 0.012, text, ha="center", va="bottom", fontsize=8, wrap=True)
 
 
-def summary_figure(manifest: dict, summary: pd.DataFrame, parameters: pd.DataFrame) -> Figure:
-    """First page: what was run, and the selected designs' parameters and indexes next to the paper's."""
-    fig = Figure(figsize=(8.27, 11.69))
-    fig.text(0.06, 0.965, f"Campaign {manifest['campaign']!r} ({manifest['kind']})", fontsize=15, weight="bold")
-    v = manifest.get("versions", {})
-    lines = [
-        f"file {manifest['campaign_file']}   seed {manifest['seed']}   status {manifest['status']}",
-        f"started {manifest['started']}   ended {manifest.get('ended')}   host {manifest['host']}",
-        f"evaluations computed {manifest['evaluations_computed']}, from cache {manifest['evaluations_cached']}   "
-        f"model {manifest['model_version']}   namespace {manifest['namespace']}",
-        "versions: " + ", ".join(f"{k} {val}" for k, val in v.items()),
-        f"variables {', '.join(manifest['variables'])}   objectives {', '.join(manifest['objectives']) or '-'}",
-        "constraints: "
-        + (
-            "; ".join(
-                f"{c['index']} {'<=' if c['side'] == 'upper' else '>='} {c['bound']:.4g}"
-                for c in manifest["constraints"]
+def _layout(fig: Figure, bottom: float, top: float) -> None:
+    """Fixed margins (much faster than tight_layout, and the same on every page)."""
+    fig.subplots_adjust(left=0.12, right=0.9, bottom=bottom, top=top, hspace=0.32, wspace=0.38)
+
+
+def _page() -> Figure:
+    return Figure(figsize=PAGE)
+
+
+def _fmt(value: float) -> str:
+    if not np.isfinite(value):
+        return "-"
+    return f"{value:.4g}"
+
+
+def _log_ticks(axis) -> None:
+    """1-2-5 ticks with plain labels on a log axis (``ax.xaxis`` or ``ax.yaxis``)."""
+    axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=30))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
+def _comfort_bands(ax, axis: str = "y") -> None:
+    """Shade the ISO 2631-1 Annex C bands that the current R_I axis range crosses and name them."""
+    lo, hi = ax.get_ylim() if axis == "y" else ax.get_xlim()
+    shades = ("#e8f5e9", "#fffde7", "#fff3e0", "#ffebee", "#fce4ec", "#f3e5f5")
+    for k, (a, b, name) in enumerate(COMFORT_BANDS):
+        if b < lo or a > hi:
+            continue
+        span = ax.axhspan if axis == "y" else ax.axvspan
+        span(max(a, lo), min(b, hi), color=shades[k], zorder=0, lw=0)
+        mid = (max(a, lo) + min(b, hi)) / 2
+        text = f"ISO 2631-1: {name}"
+        if axis == "y":
+            ax.text(
+                0.99,
+                mid,
+                text,
+                transform=ax.get_yaxis_transform(),
+                ha="right",
+                va="center",
+                fontsize=6,
+                color="#555555",
+                zorder=1,
             )
-            or "-"
-        ),
-    ]
-    versions = lines.pop(3)
-    lines[3:3] = [
-        versions[: len(versions) // 2].rsplit(", ", 1)[0] + ",",
-        "          " + versions[len(versions[: len(versions) // 2].rsplit(", ", 1)[0]) + 2 :],
-    ]
-    for i, line in enumerate(lines):
-        fig.text(0.06, 0.935 - 0.017 * i, line, fontsize=7, family="monospace")
-    y = 0.80
-    if len(parameters):
-        ax = fig.add_axes([0.06, y - 0.02 - 0.022 * len(parameters), 0.88, 0.022 * (len(parameters) + 1)])
-        ax.axis("off")
-        cells = [
-            [row["label"]] + [f"{row[c]:.4g}" for c in parameters.columns if c != "label"]
-            for _, row in parameters.iterrows()
-        ]
-        ax.table(
-            cellText=cells,
-            colLabels=["design"] + [c for c in parameters.columns if c != "label"],
-            loc="upper left",
-            cellLoc="left",
-        ).auto_set_font_size(False)
-        ax.set_title("Selected designs (SI units)", fontsize=9, loc="left")
-        y -= 0.05 + 0.022 * len(parameters)
-    shown = summary[~summary.quantity.str.startswith(("f_", "zeta_", "a_w_"))]
-    ax = fig.add_axes([0.06, 0.05, 0.88, y - 0.07])
+        else:
+            ax.text(
+                mid,
+                0.99,
+                text,
+                transform=ax.get_xaxis_transform(),
+                ha="center",
+                va="top",
+                fontsize=6,
+                color="#555555",
+                rotation=90,
+                zorder=1,
+            )
+    (ax.set_ylim if axis == "y" else ax.set_xlim)(lo, hi)
+
+
+def _table(ax, frame: pd.DataFrame, fontsize: float = 7, col_labels=None) -> None:
+    """``frame`` as an aligned monospace table at the top of ``ax`` (axis off): one text object per table, which
+    draws about a hundred times faster than matplotlib's cell tables."""
     ax.axis("off")
-    cols = [c for c in shown.columns if c not in ("quantity", "unit")]
-    cells = [[row["quantity"], row["unit"]] + [f"{row[c]:.4g}" for c in cols] for _, row in shown.iterrows()]
-    table = ax.table(
-        cellText=cells, colLabels=["index", "unit"] + [SHORT.get(c, c) for c in cols], loc="upper left", cellLoc="left"
+    if frame.empty:
+        ax.text(0, 1, "(none)", fontsize=fontsize, va="top", transform=ax.transAxes)
+        return
+    labels = [str(c) for c in (col_labels or list(frame.columns))]
+    cells = [[v if isinstance(v, str) else _fmt(float(v)) for v in row] for row in frame.itertuples(index=False)]
+    widths = [max(len(labels[k]), *(len(r[k]) for r in cells)) for k in range(len(labels))]
+    line = "  ".join(label.ljust(w) for label, w in zip(labels, widths, strict=True))
+    rows = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in cells]
+    ax.text(
+        0,
+        1,
+        line + "\n" + "\n".join(rows),
+        transform=ax.transAxes,
+        va="top",
+        ha="left",
+        fontsize=fontsize,
+        family="monospace",
+        linespacing=1.45,
     )
-    table.auto_set_font_size(False)
-    table.set_fontsize(6)
-    ax.set_title(
-        "Indexes: the paper's configurations (ACS, original = App. 2, Table 1; evaluated under this\n"
-        "campaign's base) and the selected designs",
-        fontsize=9,
-        loc="left",
+    ax.text(
+        0,
+        1,
+        line,
+        transform=ax.transAxes,
+        va="top",
+        ha="left",
+        fontsize=fontsize,
+        family="monospace",
+        weight="bold",
+        linespacing=1.45,
     )
+
+
+def _rows_height(n: int, fontsize: float) -> float:
+    """Figure-height share of a monospace table of ``n`` rows and a header at ``fontsize``."""
+    return (n + 1) * fontsize * 1.45 / 72 / PAGE[1] + 0.004
+
+
+def _text_block(fig: Figure, y: float, title: str, lines: list[str], width: int = 120, size: float = 7.5) -> float:
+    """Write a titled block of wrapped lines from height ``y`` (figure fraction) down; returns the next y."""
+    import textwrap
+
+    fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
+    y -= 0.022
+    for line in lines:
+        for k, part in enumerate(textwrap.wrap(line, width) or [""]):
+            fig.text(0.06 if k == 0 else 0.08, y, part, fontsize=size, va="top")
+            y -= 0.0145
+    return y - 0.008
+
+
+def verdict_figure(
+    title: str,
+    info: pd.DataFrame,
+    recommended: pd.DataFrame | None,
+    changes: pd.DataFrame | None,
+    warnings: pd.DataFrame,
+) -> Figure:
+    """First page of an optimisation report: what was run, the recommended design in engineering units, its
+    percent change against the ACS and the paper's two designs, and the plain warnings."""
+    fig = _page()
+    fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
+    y = _text_block(fig, 0.945, "What was run", [f"{r.item}: {r.value}" for r in info.itertuples()], width=125, size=7)
+    if recommended is not None and len(recommended):
+        shown = pd.DataFrame(
+            {
+                "quantity": recommended.quantity,
+                "value": [f"{v:.4g} {u}" for v, u in zip(recommended.value_eng, recommended.unit_eng, strict=True)],
+                "SI": [f"{v:.4g} {u}" for v, u in zip(recommended.value, recommended.unit, strict=True)],
+                "": recommended.note,
+            }
+        )
+        fig.text(0.06, y, "Recommended design (the best compromise of the front)", fontsize=10, weight="bold", va="top")
+        h = _rows_height(len(shown), 7.5)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
+        y -= 0.04 + h
+    if changes is not None and len(changes):
+        refs = [c[len("change_vs_") : -len(" [%]")] for c in changes.columns if c.startswith("change_vs_")]
+        shown = pd.DataFrame(
+            {
+                "index": [LABELS.get(i, i) for i in changes["index"]],
+                "compromise": [f"{v:.4g} {u}" for v, u in zip(changes.compromise, changes.unit, strict=True)],
+            }
+            | {f"vs {SHORT.get(r, r)}": [f"{v:+.1f} %" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
+            | {"better": changes.better}
+        )
+        fig.text(0.06, y, "Change of the recommended design (negative: lower)", fontsize=10, weight="bold", va="top")
+        h = _rows_height(len(shown), 7.5)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
+        y -= 0.04 + h
+    lines = list(warnings["warning"]) if len(warnings) else ["none"]
+    _text_block(fig, y, f"Warnings ({len(warnings)})", [f"- {w}" for w in lines], width=118, size=7.5)
     return fig
 
 
-def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame) -> Figure:
-    """Fig. 14: indexes normalised as chi = (x - min) / (max - min) over the run's feasible designs.
+def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.DataFrame) -> Figure:
+    """Second page: how each constraint bears on the front, where each variable sits in its box, and the modal
+    table (natural frequency and damping ratio of every mode)."""
+    fig = _page()
+    y = 0.965
+    if len(constraints):
+        shown = pd.DataFrame(
+            {
+                "constraint": [
+                    f"{c.index} {'<=' if c.side == 'upper' else '>='} {c.bound:.4g}" for c in constraints.itertuples()
+                ],
+                "compromise": [_fmt(v) for v in constraints.compromise],
+                "margin": [f"{v:.2f} %" for v in constraints["margin [%]"]],
+                "active on front": [
+                    f"{a} of {n}" for a, n in zip(constraints.active_on_front, constraints.front_size, strict=True)
+                ],
+                "violated by": [f"{100 * v:.1f} % of evaluations" for v in constraints.violated_share],
+                "status": constraints.status,
+            }
+        )
+        fig.text(0.06, y, "Constraints (active: within 1 % of the bound)", fontsize=10, weight="bold", va="top")
+        h = _rows_height(len(shown), 7)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
+        y -= 0.05 + h
+    if len(bounds):
+        shown = pd.DataFrame(
+            {
+                "variable": bounds.variable,
+                "bounds": [
+                    f"[{lo:.3g}, {hi:.3g}] {s}" for lo, hi, s in zip(bounds.low, bounds.high, bounds.scale, strict=True)
+                ],
+                "front range": [f"{a:.4g} to {b:.4g}" for a, b in zip(bounds.front_min, bounds.front_max, strict=True)],
+                "share of range": [f"{100 * v:.1f} %" for v in bounds.front_spread],
+                "compromise": [_fmt(v) for v in bounds.compromise],
+                "at bound": [a or "-" for a in bounds.at_bound],
+                "front pinned": [p or "-" for p in bounds.pinned],
+            }
+        )
+        fig.text(
+            0.06,
+            y,
+            "Design variables (SI units; at a bound: within 1 % of the range)",
+            fontsize=10,
+            weight="bold",
+            va="top",
+        )
+        h = _rows_height(len(shown), 7)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
+        y -= 0.05 + h
+    if len(modes):
+        configs = [c[2:-5] for c in modes.columns if c.startswith("f_")]
+        shown = pd.DataFrame(
+            {"mode": [m.replace("_", " ") for m in modes["mode"]]}
+            | {
+                SHORT.get(c, c): [
+                    f"{f:.3f} Hz, ζ {z:.3f}" for f, z in zip(modes[f"f_{c} [Hz]"], modes[f"zeta_{c}"], strict=True)
+                ]
+                for c in configs
+            }
+        )
+        fig.text(0.06, y, "Modes: undamped natural frequency and damping ratio", fontsize=10, weight="bold", va="top")
+        h = _rows_height(len(shown), 7)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
+    return fig
 
-    The radius shows chi clipped to [-0.25, 1.5]; clipped values are marked with a cross at the limit.
-    """
-    lo_r, hi_r = -0.25, 1.5
-    fig = Figure(figsize=(8, 8.5))
-    ax = fig.add_axes([0.12, 0.25, 0.76, 0.66], projection="polar")
+
+ROWS_PER_PAGE = 48
+
+
+def table_page_count(frame: pd.DataFrame, rows_per_page: int = ROWS_PER_PAGE) -> int:
+    """How many pages :func:`table_page` needs for ``frame``."""
+    return max(1, int(np.ceil(len(frame) / rows_per_page)))
+
+
+def table_page(frame: pd.DataFrame, title: str, page: int, rows_per_page: int = ROWS_PER_PAGE) -> Figure:
+    """Page ``page`` (from 0) of a long table split into pages of ``rows_per_page`` rows, numbers to 4 digits."""
+    n = table_page_count(frame, rows_per_page)
+    part = frame.iloc[page * rows_per_page : (page + 1) * rows_per_page]
+    fig = _page()
+    fig.text(0.06, 0.975, f"{title}" + (f" ({page + 1}/{n})" if n > 1 else ""), fontsize=11, weight="bold", va="top")
+    h = min(0.9, _rows_height(len(part), 6.5))
+    _table(fig.add_axes([0.04, 0.95 - h, 0.92, h]), part, fontsize=6.5)
+    return fig
+
+
+def table_pages(frame: pd.DataFrame, title: str, rows_per_page: int = ROWS_PER_PAGE) -> list[Figure]:
+    """Every page of a long table (:func:`table_page`)."""
+    return [table_page(frame, title, k, rows_per_page) for k in range(table_page_count(frame, rows_per_page))]
+
+
+def sweep_summary_figure(
+    title: str, info: pd.DataFrame, summary: pd.DataFrame, workable_share: float, warnings: pd.DataFrame
+) -> Figure:
+    """First page of a sweep report: range, fixed values, the best point in each index and the workable share."""
+    fig = _page()
+    fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
+    y = _text_block(fig, 0.945, "What was run", [f"{r.item}: {r.value}" for r in info.itertuples()], width=125, size=7)
+    y = _text_block(
+        fig,
+        y,
+        "Workable region",
+        [
+            f"{100 * workable_share:.1f} % of the grid is workable (feasible under the campaign's constraints, or, "
+            "without constraints, R_I no worse than the ACS's)."
+        ],
+    )
+    shown = pd.DataFrame(
+        {
+            "index": [LABELS.get(i, i) for i in summary["index"]],
+            "best": [_fmt(v) for v in summary.best],
+            "at": summary["at"],
+            "ACS": [_fmt(v) for v in summary.acs],
+            "change vs ACS": [f"{v:+.1f} %" for v in summary["change_vs_acs [%]"]],
+            "worst": [_fmt(v) for v in summary.worst],
+        }
+    )
+    fig.text(
+        0.06, y, "Best point of the sweep in each index (roll moment: largest)", fontsize=10, weight="bold", va="top"
+    )
+    h = _rows_height(len(shown), 7.5)
+    _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
+    y -= 0.05 + h
+    if len(warnings):
+        _text_block(fig, y, "Warnings", [f"- {w}" for w in warnings["warning"]])
+    return fig
+
+
+def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame, scope: str = "the run's feasible designs") -> Figure:
+    """Fig. 14: indexes normalised as chi = (x - min) / (max - min), min and max over ``ranges`` (which should
+    cover every design drawn, so that nothing leaves the chart)."""
+    fig = _page()
+    ax = fig.add_axes([0.14, 0.36, 0.72, 0.52], projection="polar")
     names = list(ranges["index"])
     lo, hi = ranges["min"].to_numpy(float), ranges["max"].to_numpy(float)
     span = np.where(hi > lo, hi - lo, 1.0)
     angles = np.linspace(0, 2 * np.pi, len(names), endpoint=False)
-    for i, (_, row) in enumerate(radar.iterrows()):
+    extra = 0
+    for _, row in radar.iterrows():
+        design = row["design"]
         chi = (row[names].to_numpy(float) - lo) / span
-        shown = np.clip(chi, lo_r, hi_r)
-        colour = _colour(row["design"], i)
+        if design in COLOURS:
+            colour, style, width = COLOURS[design], "-", 2.0
+        else:
+            colour, style, width = EXTRA_COLOURS[extra % len(EXTRA_COLOURS)], "--", 1.2
+            extra += 1
         ax.plot(
             np.append(angles, angles[0]),
-            np.append(shown, shown[0]),
-            label=NAMES.get(row["design"], row["design"]),
+            np.append(chi, chi[0]),
+            style,
+            label=NAMES.get(design, design),
             color=colour,
-            lw=1.8 if row["design"] in COLOURS else 1.0,
+            lw=width,
+            marker=MARKERS.get(design, "."),
+            ms=4,
         )
-        clipped = shown != chi
-        ax.scatter(angles[clipped], shown[clipped], marker="x", color=colour, s=40)
-    ax.set_rlim(lo_r, hi_r)
-    ax.set_rticks([0, 0.5, 1.0, 1.5])
+    top = max(1.0, float(np.nanmax([(radar[n].max() - lo[k]) / span[k] for k, n in enumerate(names)])))
+    ax.set_rlim(0, top * 1.02)
+    ax.set_rticks([0, 0.25, 0.5, 0.75, 1.0])
     ax.tick_params(axis="y", labelsize=7)
     ax.set_xticks(angles)
     ax.set_xticklabels([LABELS.get(n, n) for n in names], fontsize=8)
-    ax.set_title("Normalised indexes χ (0: best, 1: worst of the run's feasible designs)", fontsize=10, pad=18)
-    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8, bbox_to_anchor=(0.5, 0.07))
+    ax.tick_params(axis="x", pad=12)
+    ax.set_title("Normalised indexes χ (0: lowest, 1: highest)", fontsize=11, pad=28)
+    fig.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=2, fontsize=8, bbox_to_anchor=(0.5, 0.30))
+    rows = [f"{LABELS.get(n, n)}: {lo[k]:.4g} to {hi[k]:.4g}" for k, n in enumerate(names)]
+    fig.text(0.08, 0.20, "χ = 0 and 1 are:\n" + "\n".join(rows), fontsize=7, va="top", family="monospace")
+    _caption(fig, f"Fig. 14 (paper): χ(•) = (• − min)/(max − min), min and max over {scope} and every design drawn.")
+    return fig
+
+
+def _limits(values: np.ndarray, margin: float = 0.08) -> tuple[float, float]:
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    pad = (hi - lo) * margin or abs(hi) * 0.01 or 1.0
+    return lo - pad, hi + pad
+
+
+def pareto_figure(
+    evaluations: pd.DataFrame,
+    objectives: list[str],
+    units: dict[str, str],
+    references: pd.DataFrame,
+    pareto: pd.DataFrame,
+    compromise: pd.Series | None = None,
+) -> Figure:
+    """Pareto front on the feasible region, with the paper's designs drawn (off-axis ones as arrows on the
+    border, with their value) and the ISO 2631-1 comfort bands behind R_I axes."""
+    n = len(objectives)
+    fig = _page()
+    front = pareto.rename(columns=lambda c: c.split(" [")[0])
+    feas = evaluations[evaluations.feasible]
+    infeas = evaluations[~evaluations.feasible]
+    pairs = [(i, j) for i in range(n) for j in range(n) if i < j]
+    rows = len(pairs)
+    for k, (i, j) in enumerate(pairs):
+        ax = fig.add_subplot(rows, 1, k + 1) if rows <= 3 else fig.add_subplot((rows + 1) // 2, 2, k + 1)
+        xi, yj = objectives[i], objectives[j]
+        region = feas if len(feas) else evaluations
+        xlim, ylim = _limits(region[xi].to_numpy(float)), _limits(region[yj].to_numpy(float))
+        ax.scatter(infeas[xi], infeas[yj], s=4, c="#c8c8c8", label="infeasible", rasterized=True)
+        ax.scatter(feas[xi], feas[yj], s=5, c="#9ecae1", label="feasible", rasterized=True)
+        ax.scatter(front[xi], front[yj], s=10, c="#08519c", label="Pareto front", zorder=3)
+        if compromise is not None:
+            ax.scatter(
+                [compromise[xi]],
+                [compromise[yj]],
+                marker="D",
+                s=60,
+                c=COLOURS["compromise"],
+                edgecolors="k",
+                label="best compromise",
+                zorder=5,
+            )
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        for _, ref in references.iterrows():
+            name = ref["configuration"]
+            x, y = float(ref[xi]), float(ref[yj])
+            inside = xlim[0] <= x <= xlim[1] and ylim[0] <= y <= ylim[1]
+            label = SHORT.get(name, name)
+            if inside:
+                ax.scatter(
+                    [x],
+                    [y],
+                    marker=MARKERS.get(name, "o"),
+                    s=120 if name == "acs" else 60,
+                    c=_colour(name),
+                    edgecolors="k",
+                    label=label,
+                    zorder=4,
+                )
+            else:
+                cx, cy = float(np.clip(x, *xlim)), float(np.clip(y, *ylim))
+                ax.annotate(
+                    f"{label} ({x:.3g}, {y:.3g})",
+                    xy=(cx, cy),
+                    xytext=(0.5 * (cx + np.mean(xlim)), 0.5 * (cy + np.mean(ylim))),
+                    fontsize=6.5,
+                    color=_colour(name),
+                    arrowprops={"arrowstyle": "->", "color": _colour(name), "lw": 0.8},
+                    zorder=4,
+                )
+        if xi == "R_I":
+            _comfort_bands(ax, "x")
+        if yj == "R_I":
+            _comfort_bands(ax, "y")
+        ax.set_xlabel(f"{xi} [{units.get(xi, '')}]", fontsize=8)
+        ax.set_ylabel(f"{yj} [{units.get(yj, '')}]", fontsize=8)
+        ax.tick_params(labelsize=7)
+    handles = {}
+    for ax in fig.axes:
+        for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, handle)
+    fig.legend(list(handles.values()), list(handles), loc="upper center", ncol=4, fontsize=7)
+    _layout(fig, bottom=0.07, top=0.92)
     _caption(
         fig,
-        "Fig. 14 (paper): χ(•) = (• − min)/(max − min) over the run's workable (feasible) designs; "
-        "crosses: values beyond the axis range [−0.25, 1.5], drawn at its limit.",
+        "Pareto front (objectives minimised), axes on the feasible designs; grey: infeasible, light blue: "
+        "feasible, dark blue: non-dominated feasible; the paper's designs as markers, or as arrows with their "
+        "values when off the axes.",
     )
     return fig
 
 
-def pareto_figure(
-    evaluations: pd.DataFrame, objectives: list[str], units: dict[str, str], acs: dict[str, float], pareto: pd.DataFrame
+def parallel_figure(
+    front: pd.DataFrame,
+    objectives: list[str],
+    units: dict[str, str],
+    references: pd.DataFrame,
+    compromise: pd.Series | None,
 ) -> Figure:
-    """Pareto front: feasible and infeasible evaluations, the front and the ACS baseline."""
-    n = len(objectives)
-    fig = Figure(figsize=(8, 7) if n > 2 else (7.5, 5.5))
-    front = pareto.rename(columns=lambda c: c.split(" [")[0])
-    feas = evaluations[evaluations.feasible]
-    infeas = evaluations[~evaluations.feasible]
-    pairs = [(0, 1)] if n == 2 else [(i, j) for i in range(n) for j in range(n) if i < j]
-    cols = 1 if n == 2 else n - 1
-    for k, (i, j) in enumerate(pairs):
-        ax = fig.add_subplot(cols, cols, (i * cols + j) if n > 2 else 1)
-        xi, yj = objectives[i], objectives[j]
-        ax.scatter(infeas[xi], infeas[yj], s=4, c="#bbbbbb", label="infeasible", rasterized=True)
-        ax.scatter(feas[xi], feas[yj], s=5, c="#7fa7d9", label="feasible", rasterized=True)
-        ax.scatter(front[xi], front[yj], s=12, c="#d62728", label="Pareto front")
-        if xi in acs and yj in acs:
-            ax.scatter([acs[xi]], [acs[yj]], marker="*", s=160, c="k", label="ACS")
-        ax.set_xlabel(f"{xi} [{units.get(xi, '')}]", fontsize=8)
-        ax.set_ylabel(f"{yj} [{units.get(yj, '')}]", fontsize=8)
-        ax.tick_params(labelsize=7)
-        if k == 0:
-            ax.legend(fontsize=7)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _caption(
-        fig,
-        "Pareto front of all evaluations (objectives minimised); grey: infeasible, blue: feasible, red: "
-        "non-dominated feasible, star: ACS baseline under the same road and comfort definition.",
+    """Parallel coordinates of the front (three or more objectives): each design a line, each objective an axis
+    scaled to the front's range (its ends labelled with the values), the reference designs' values listed."""
+    fig = _page()
+    ax = fig.add_axes([0.1, 0.35, 0.8, 0.55])
+    f = front[objectives].to_numpy(float)
+    lo, hi = f.min(axis=0), f.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    order = np.argsort(f[:, 0])
+    colours = np.linspace(0.15, 0.85, len(f))
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
+    x = np.arange(len(objectives))
+    for rank, k in enumerate(order):
+        ax.plot(x, (f[k] - lo) / span, color=cmap(colours[rank]), lw=0.6, alpha=0.6)
+    if compromise is not None:
+        ax.plot(
+            x,
+            (compromise[objectives].to_numpy(float) - lo) / span,
+            color=COLOURS["compromise"],
+            lw=2.5,
+            marker="D",
+            label="best compromise",
+        )
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{o}\n[{units.get(o, '')}]" for o in objectives], fontsize=8)
+    ax.set_yticks([0, 1])
+    ax.set_yticklabels(["front min", "front max"], fontsize=8)
+    for k in x:
+        ax.axvline(k, color="k", lw=0.8)
+        ax.text(k, -0.04, f"{lo[k]:.4g}", ha="center", va="top", fontsize=7)
+        ax.text(k, 1.03, f"{hi[k]:.4g}", ha="center", va="bottom", fontsize=7)
+    ax.set_ylim(-0.12, 1.12)
+    ax.set_title(
+        f"Pareto front, {len(f)} designs: parallel coordinates (colour: rank in {objectives[0]})", fontsize=10, pad=18
     )
+    rows = [
+        f"{SHORT.get(r['configuration'], r['configuration']):<11}" + "  ".join(f"{o} {r[o]:.4g}" for o in objectives)
+        for _, r in references.iterrows()
+    ]
+    fig.text(
+        0.1,
+        0.27,
+        "The paper's designs on the same objectives:\n" + "\n".join(rows),
+        fontsize=8,
+        va="top",
+        family="monospace",
+    )
+    _caption(fig, "Each line is one front design; lines that cross between two axes trade those objectives.")
     return fig
 
 
 def convergence_figure(history: pd.DataFrame) -> Figure:
     """Hypervolume and feasible share per generation."""
-    fig = Figure(figsize=(7.5, 5))
-    ax = fig.add_subplot(2, 1, 1)
+    fig = _page()
+    ax = fig.add_subplot(3, 1, 1)
     ax.plot(history.generation, history.hypervolume, marker=".", color="#d62728")
     ax.set_ylabel("hypervolume [1]\n(objectives / ACS, ref. 2)", fontsize=8)
-    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
+    ax2 = fig.add_subplot(3, 1, 2, sharex=ax)
     ax2.plot(history.generation, 100 * history.feasible_share, marker=".", color="#1f77b4")
     ax2.set_ylabel("feasible share [%]", fontsize=8)
     ax2.set_xlabel("generation", fontsize=8)
     ax2.set_ylim(-5, 105)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig, bottom=0.39, top=0.97)
     _caption(
         fig,
         "Convergence: hypervolume of the feasible population and the feasible share of the population per generation.",
@@ -208,37 +586,91 @@ def convergence_figure(history: pd.DataFrame) -> Figure:
     return fig
 
 
-def _stacked_spectra(spectra: pd.DataFrame, panels: list[tuple[str, str]], caption: str) -> Figure:
-    """One semilog panel per ``(column, y label)``, a line per configuration."""
-    fig = Figure(figsize=(7.5, 8))
+def _mark_modes(ax, modes: pd.DataFrame | None, configuration: str, f_range: tuple[float, float]) -> None:
+    """Vertical dotted lines at ``configuration``'s natural frequencies, labelled at the top of ``ax``."""
+    if modes is None or f"f_{configuration} [Hz]" not in modes:
+        return
+    colour = _colour(configuration)
+    last = -np.inf
+    for _, row in modes.sort_values(f"f_{configuration} [Hz]").iterrows():
+        f = float(row[f"f_{configuration} [Hz]"])
+        if not f_range[0] <= f <= f_range[1]:
+            continue
+        ax.axvline(f, color=colour, lw=0.7, ls=":", zorder=1)
+        if np.log10(f) - last > 0.035:
+            ax.text(
+                f,
+                1.0,
+                " " + row["mode"].replace("_", " "),
+                transform=ax.get_xaxis_transform(),
+                rotation=90,
+                fontsize=5.5,
+                va="top",
+                ha="right",
+                color=colour,
+            )
+            last = np.log10(f)
+
+
+def _stacked_spectra(
+    spectra: pd.DataFrame,
+    panels: list[tuple[str, str]],
+    caption: str,
+    modes: pd.DataFrame | None = None,
+    weighting: bool = False,
+) -> Figure:
+    """One log-log panel per ``(column, y label)``, a line per configuration, mode frequencies marked."""
+    fig = _page()
+    f = spectra.frequency_hz
+    marked = "compromise" if "compromise" in set(spectra.configuration) else "acs"
     for k, (column, label) in enumerate(panels):
         ax = fig.add_subplot(len(panels), 1, k + 1)
         for i, (name, g) in enumerate(spectra.groupby("configuration", sort=False)):
-            ax.semilogx(g.frequency_hz, g[column], label=NAMES.get(name, name), color=_colour(name, i))
+            ax.loglog(g.frequency_hz, g[column], label=NAMES.get(name, name), color=_colour(name, i), lw=1.3)
+        peak = float(spectra[column].max())
+        ax.set_ylim(peak * 1e-5, peak * 3)
+        ax.set_xlim(float(f.min()), float(f.max()))
+        _log_ticks(ax.xaxis)
+        ax.grid(True, which="major", lw=0.3, color="#cccccc")
+        _mark_modes(ax, modes, marked, (float(f.min()), float(f.max())))
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
+        if weighting and k == 0 and "wk" in spectra:
+            w = spectra[spectra.configuration == spectra.configuration.iloc[0]]
+            tw = ax.twinx()
+            tw.semilogx(w.frequency_hz, w.wk, color="#7f7f7f", ls="--", lw=1.0, label="|Wk| (ISO 2631-1)")
+            tw.set_ylim(0, 1.2)
+            tw.set_ylabel("|Wk| [1]", fontsize=7, color="#7f7f7f")
+            tw.tick_params(labelsize=6, colors="#7f7f7f")
+            tw.legend(fontsize=7, loc="lower left")
+            _log_ticks(ax.xaxis)
         if k == 0:
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=7, loc="lower center")
     ax.set_xlabel("frequency [Hz]", fontsize=8)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    _caption(fig, caption)
+    _layout(fig, bottom=0.07, top=0.97)
+    _caption(fig, caption + f" Dotted: the natural frequencies of the {SHORT.get(marked, marked)}.")
     return fig
 
 
-def acceleration_psd_figure(spectra: pd.DataFrame) -> Figure:
-    """Fig. 4: bounce, pitch and roll acceleration PSDs."""
+def acceleration_psd_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = None) -> Figure:
+    """Fig. 4: bounce, pitch and roll acceleration PSDs (log-log), with the Wk weighting on the bounce panel."""
     panels = [
         ("bounce_acc_psd", "bounce [(m/s²)²/Hz]"),
         ("pitch_acc_psd", "pitch [(rad/s²)²/Hz]"),
         ("roll_acc_psd", "roll [(rad/s²)²/Hz]"),
     ]
     return _stacked_spectra(
-        spectra, panels, "Fig. 4 (paper): acceleration PSDs of the body (bounce, pitch, roll) on the campaign's road."
+        spectra,
+        panels,
+        "Fig. 4 (paper): acceleration PSDs of the body on the campaign's road (unweighted); dashed grey: the Wk "
+        "weighting that R_I applies to the vertical acceleration.",
+        modes,
+        weighting=True,
     )
 
 
-def mesd_spectra_figure(spectra: pd.DataFrame) -> Figure:
-    """Fig. 5: MESD spectra of the body modes."""
+def mesd_spectra_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = None) -> Figure:
+    """Fig. 5: MESD spectra of the body modes (log-log)."""
     panels = [
         (f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in ("body_bounce", "body_pitch", "body_roll")
     ]
@@ -246,13 +678,14 @@ def mesd_spectra_figure(spectra: pd.DataFrame) -> Figure:
         spectra,
         panels,
         "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes.",
+        modes,
     )
 
 
 def mode_energy_figure(energy: pd.DataFrame) -> Figure:
     """Figs. 6 and 15: MESD integral of every mode."""
-    fig = Figure(figsize=(8, 4.8))
-    ax = fig.add_subplot()
+    fig = _page()
+    ax = fig.add_subplot(2, 1, 1)
     width = 0.8 / len(energy)
     x = np.arange(len(MODE_LABELS))
     for i, (_, row) in enumerate(energy.iterrows()):
@@ -268,26 +701,31 @@ def mode_energy_figure(energy: pd.DataFrame) -> Figure:
     ax.set_xticklabels([m.replace("_", "\n") for m in MODE_LABELS], fontsize=7)
     ax.set_ylabel("motion-mode energy D_j [J]", fontsize=8)
     ax.legend(fontsize=7)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig, bottom=0.48, top=0.97)
     _caption(fig, "Figs. 6 and 15 (paper): MESD integrals over the band for all seven modes.")
     return fig
 
 
 def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
-    """Fig. 16: PSD of the dynamic cylinder force per corner."""
-    fig = Figure(figsize=(7.5, 6))
+    """Fig. 16: PSD of the dynamic cylinder force per corner (log-log)."""
+    fig = _page()
     for k, corner in enumerate(("fl", "rl")):
-        ax = fig.add_subplot(2, 1, k + 1)
-        for i, (name, g) in enumerate(forces[forces.corner == corner].groupby("configuration", sort=False)):
+        ax = fig.add_subplot(3, 1, k + 1)
+        data = forces[forces.corner == corner]
+        for i, (name, g) in enumerate(data.groupby("configuration", sort=False)):
             rms = np.sqrt(np.trapezoid(g.force_psd, g.frequency_hz))
-            ax.semilogx(
+            ax.loglog(
                 g.frequency_hz, g.force_psd, color=_colour(name, i), label=f"{NAMES.get(name, name)} (RMS {rms:.0f} N)"
             )
+        peak = float(data.force_psd.max())
+        ax.set_ylim(peak * 1e-5, peak * 3)
+        _log_ticks(ax.xaxis)
+        ax.grid(True, which="major", lw=0.3, color="#cccccc")
         ax.set_ylabel(f"{corner} cylinder force PSD [N²/Hz]", fontsize=8)
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
     ax.set_xlabel("frequency [Hz]", fontsize=8)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _layout(fig, bottom=0.39, top=0.97)
     _caption(
         fig,
         "Fig. 16 (paper): dynamic hydraulic cylinder forces (front-left and rear-left; the right side is symmetric).",
@@ -297,8 +735,8 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
 
 def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -> Figure:
     """Fig. 9: static roll moment against roll angle."""
-    fig = Figure(figsize=(7.5, 5))
-    ax = fig.add_subplot()
+    fig = _page()
+    ax = fig.add_subplot(2, 1, 1)
     for i, (name, g) in enumerate(moments.groupby("configuration", sort=False)):
         style = "--" if g.element.iloc[0] == "anti-roll bars" else "-"
         ax.plot(
@@ -313,7 +751,7 @@ def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -
     ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
     ax.set_ylabel("restoring roll moment [N m]", fontsize=8)
     ax.legend(fontsize=7)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    _layout(fig, bottom=0.48, top=0.97)
     _caption(
         fig,
         f"Fig. 9 (paper): static roll moment of the PR-IHPS (polytropic gas law) and of the anti-roll bars; "
@@ -322,31 +760,149 @@ def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -
     return fig
 
 
-def sweep_figure(evaluations: pd.DataFrame, variable: str, unit: str, acs: dict[str, float], figure: str) -> Figure:
-    """Figs. 10 and 11: relative MESD change against ACS and the MESDs along a one-variable sweep."""
-    ev = evaluations.sort_values(variable)
-    fig = Figure(figsize=(7.5, 8))
+def roll_moment_family_figure(family: pd.DataFrame, limit: float, acs_moment: float, handling_ca: float) -> Figure:
+    """Fig. 9 as a family over a swept C_a: the PR-IHPS static roll moment curve at several capacities."""
+    fig = _page()
     ax = fig.add_subplot(2, 1, 1)
-    for mode in ("bounce", "pitch", "roll"):
-        kappa = (acs[f"D_{mode}"] - ev[f"D_{mode}"]) / acs[f"D_{mode}"]
-        ax.plot(ev[variable], 100 * kappa, marker=".", label=f"κ(D_{mode})")
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set_ylabel("κ(D_j) = (D_ACS − D)/D_ACS [%]", fontsize=8)
+    from matplotlib import colormaps
+
+    values = sorted(set(family.C_a))
+    cmap = colormaps["viridis"]
+    for k, c_a in enumerate(values):
+        g = family[family.C_a == c_a]
+        ax.plot(
+            np.degrees(g.roll_angle_rad),
+            g.moment_nm,
+            color=cmap(k / max(len(values) - 1, 1)),
+            label=f"C_a = {c_a:.3g} m³/Pa ({c_a * 1e9:.3g} L/MPa)",
+        )
+    ax.axvline(np.degrees(limit), color="k", lw=0.8, ls=":")
+    ax.axhline(acs_moment, color="k", lw=0.8, ls=":")
+    ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
+    ax.set_ylabel("PR-IHPS restoring roll moment [N m]", fontsize=8)
     ax.legend(fontsize=7)
-    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
-    for mode in ("bounce", "pitch", "roll"):
-        ax2.plot(ev[variable], ev[f"D_{mode}"], marker=".", label=f"D_{mode}")
-        ax2.axhline(acs[f"D_{mode}"], lw=0.8, ls=":", color=ax2.lines[-1].get_color())
-    ax2.set_ylabel("motion-mode energy [J]", fontsize=8)
-    ax2.set_xlabel(f"{variable} [{unit}]", fontsize=8)
-    ax2.legend(fontsize=7)
-    if ev[variable].min() > 0 and ev[variable].max() / ev[variable].min() > 20:
-        ax.set_xscale("log")
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    _layout(fig, bottom=0.48, top=0.97)
+    limit_text = (
+        f"the handling limit (the bars' {acs_moment:.0f} N m at {np.degrees(limit):.2f} deg) needs C_a <= "
+        f"{handling_ca:.3g} m³/Pa"
+        if np.isfinite(handling_ca)
+        else "no swept C_a meets the handling limit"
+    )
     _caption(
         fig,
-        f"{figure}: relative change of the body-mode energies against the ACS (top) and the energies "
-        "(bottom; dotted: ACS) along the sweep.",
+        f"Fig. 9 (paper) over the swept C_a (gas law); dotted: the limit angle and moment; {limit_text}. "
+        "A curve that ends early: the accumulator bottoms out.",
+    )
+    return fig
+
+
+def crossing(x: np.ndarray, y: np.ndarray, level: float, log: bool = True) -> float:
+    """First ``x`` where ``y`` crosses ``level`` (interpolated in log x if ``log``); NaN if it never does."""
+    x, y = np.asarray(x, float), np.asarray(y, float) - level
+    for k in range(len(x) - 1):
+        if np.isfinite(y[k]) and np.isfinite(y[k + 1]) and y[k] * y[k + 1] <= 0 and y[k] != y[k + 1]:
+            t = y[k] / (y[k] - y[k + 1])
+            if log and x[k] > 0:
+                return float(np.exp(np.log(x[k]) + t * (np.log(x[k + 1]) - np.log(x[k]))))
+            return float(x[k] + t * (x[k + 1] - x[k]))
+    return float("nan")
+
+
+def sweep_figure(
+    evaluations: pd.DataFrame,
+    variable: str,
+    unit: str,
+    acs: dict[str, float],
+    figure: str,
+    scale: str = "linear",
+    paper_values: pd.DataFrame | None = None,
+) -> Figure:
+    """Figs. 10 and 11: the body-mode energies' change against the ACS along a one-variable sweep, R_I with the
+    ISO 2631-1 bands, the roll moment with the handling limit, and (Fig. 11) the energies' gradients."""
+    ev = evaluations.sort_values(variable)
+    x = ev[variable].to_numpy(float)
+    log = scale == "log"
+    gradients = variable == "Z_A"
+    n = 4 if gradients else 3
+    fig = _page()
+    axes = [fig.add_subplot(n, 1, 1)]
+    axes += [fig.add_subplot(n, 1, k + 1, sharex=axes[0]) for k in range(1, n)]
+    modes = ("bounce", "pitch", "roll")
+    colours = dict(zip(modes, ("#1f77b4", "#d62728", "#2ca02c"), strict=True))
+    for mode in modes:
+        kappa = (acs[f"D_{mode}"] - ev[f"D_{mode}"]) / acs[f"D_{mode}"]
+        axes[0].plot(x, 100 * kappa, marker=".", color=colours[mode], label=f"κ(D_{mode})")
+    axes[0].axhline(0, color="k", lw=0.8)
+    axes[0].set_ylabel("κ(D_j) = (D_ACS − D)/D_ACS [%]", fontsize=8)
+    axes[0].legend(fontsize=7)
+    axes[1].plot(x, ev.R_I, marker=".", color="#444444", label="R_I")
+    axes[1].axhline(acs["R_I"], color="k", ls=":", lw=0.8, label=f"ACS {acs['R_I']:.4g}")
+    axes[1].set_ylim(*_limits(np.append(ev.R_I.to_numpy(float), acs["R_I"])))
+    _comfort_bands(axes[1], "y")
+    axes[1].set_ylabel("R_I [m/s²]", fontsize=8)
+    axes[1].legend(fontsize=7, loc="upper left")
+    axes[2].plot(x, ev.M_roll_limit, marker=".", color="#8c564b", label="roll moment at the limit angle")
+    axes[2].axhline(acs["M_roll_limit"], color="k", ls=":", lw=0.8, label=f"ACS bars {acs['M_roll_limit']:.0f} N m")
+    axes[2].set_ylabel("roll moment [N m]", fontsize=8)
+    limit = crossing(x, ev.M_roll_limit.to_numpy(float), acs["M_roll_limit"], log=log)
+    if np.isfinite(limit):
+        for ax in axes:
+            ax.axvline(limit, color="#8c564b", lw=1.2, ls="--")
+        axes[2].text(
+            limit,
+            0.95,
+            f" handling limit {limit:.3g}",
+            transform=axes[2].get_xaxis_transform(),
+            fontsize=7,
+            va="top",
+            color="#8c564b",
+        )
+    axes[2].legend(fontsize=7, loc="lower left")
+    marks = []
+    if variable == "C_a":
+        marks += [(v, f"paper's range {v:.3g}") for v in PAPER_CA_RANGE]
+    if paper_values is not None and variable in paper_values:
+        for _, r in paper_values.iterrows():
+            if np.isfinite(r[variable]) and x.min() <= r[variable] <= x.max():
+                marks.append((float(r[variable]), SHORT.get(r["configuration"], r["configuration"])))
+    for value, text in marks:
+        for ax in axes:
+            ax.axvline(value, color="#7f7f7f", lw=0.8, ls="-.")
+        axes[0].text(
+            value,
+            0.02,
+            f" {text}",
+            transform=axes[0].get_xaxis_transform(),
+            rotation=90,
+            fontsize=6,
+            va="bottom",
+            color="#555555",
+        )
+    if gradients:
+        lx = np.log10(x)
+        for mode in modes:
+            axes[3].plot(
+                x,
+                np.gradient(ev[f"D_{mode}"].to_numpy(float), lx),
+                marker=".",
+                color=colours[mode],
+                label=f"dD_{mode}/dlog10 {variable}",
+            )
+        axes[3].axhline(0, color="k", lw=0.8)
+        axes[3].set_ylabel("gradient [J per decade]", fontsize=8)
+        axes[3].legend(fontsize=7)
+    if log:
+        axes[0].set_xscale("log")
+    axes[-1].set_xlabel(f"{variable} [{unit}]", fontsize=8)
+    for ax in axes:
+        ax.tick_params(labelsize=7)
+    _layout(fig, bottom=0.07, top=0.97)
+    _caption(
+        fig,
+        f"{figure}: body-mode energies against the ACS, R_I (ISO 2631-1 bands shaded), the roll moment at the limit "
+        "angle (dashed: where it meets the ACS's, the handling limit)"
+        + ("; bottom: the energies' gradients (Fig. 11's arrows)" if gradients else "")
+        + "; dash-dot: the paper's values.",
     )
     return fig
 
@@ -359,25 +915,56 @@ def contour_figure(
     indexes: list[str],
     acs: dict[str, float],
     figure: str,
+    paper_values: pd.DataFrame | None = None,
+    workable: np.ndarray | None = None,
 ) -> Figure:
-    """Figs. 12 and 13: contour maps over two swept variables, with the ACS level drawn."""
-    fig = Figure(figsize=(8.27, 8))
-    xs, ys = np.unique(evaluations[x]), np.unique(evaluations[y])
-    table = evaluations.set_index([x, y])
+    """Figs. 12 and 13: contour maps over two swept variables, with the ACS level, the workable region (hatched
+    where not workable) and the paper's designs marked."""
+    fig = _page()
+    frame = evaluations.assign(_workable=workable if workable is not None else True)
+    grid = frame.pivot_table(index=y, columns=x, values=[*indexes, "_workable"], aggfunc="first")
+    xs, ys = grid[indexes[0]].columns.to_numpy(float), grid.index.to_numpy(float)
+    ok = grid["_workable"].to_numpy(bool)
     for k, index in enumerate(indexes):
         ax = fig.add_subplot(2, 2, k + 1)
-        z = np.array([[table.loc[(xv, yv), index] for xv in xs] for yv in ys])
+        z = grid[index].to_numpy(float)
         cs = ax.contourf(xs, ys, z, levels=14, cmap="viridis")
         fig.colorbar(cs, ax=ax).ax.tick_params(labelsize=6)
-        if index in acs and np.nanmin(z) < acs[index] < np.nanmax(z):
-            ax.contour(xs, ys, z, levels=[acs[index]], colors="r", linestyles=":", linewidths=1.5)
-        ax.set_title(f"{LABELS.get(index, index)}" + (f"  (ACS {acs[index]:.4g})" if index in acs else ""), fontsize=8)
+        note = ""
+        if index in acs:
+            ref = acs[index]
+            if np.nanmin(z) < ref < np.nanmax(z):
+                ax.contour(xs, ys, z, levels=[ref], colors="r", linestyles="--", linewidths=1.5)
+            else:
+                note = " - all below the ACS" if np.nanmax(z) <= ref else " - all above the ACS"
+        if workable is not None and not ok.all():
+            ax.contourf(xs, ys, (~ok).astype(float), levels=[0.5, 1.5], colors="none", hatches=[".."])
+        if paper_values is not None:
+            for _, r in paper_values.iterrows():
+                if np.isfinite(r[x]) and np.isfinite(r[y]):
+                    ax.scatter(
+                        [r[x]],
+                        [r[y]],
+                        marker=MARKERS.get(r["configuration"], "o"),
+                        s=70,
+                        c=_colour(r["configuration"]),
+                        edgecolors="w",
+                        zorder=5,
+                        label=SHORT.get(r["configuration"], r["configuration"]),
+                    )
+        ax.set_title(
+            f"{LABELS.get(index, index)}" + (f"  (ACS {acs[index]:.4g}{note})" if index in acs else ""), fontsize=8
+        )
         ax.set_xlabel(f"{x} [{units.get(x, '')}]", fontsize=7)
         ax.set_ylabel(f"{y} [{units.get(y, '')}]", fontsize=7)
         ax.tick_params(labelsize=6)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
+        if k == 0 and paper_values is not None:
+            ax.legend(fontsize=6, loc="upper right")
+    fig.subplots_adjust(left=0.1, right=0.92, bottom=0.3, top=0.95, hspace=0.35, wspace=0.35)
     _caption(
-        fig, f"{figure}: contour maps over {x} × {y}; red dotted line: the ACS level (below it is the workable region)."
+        fig,
+        f"{figure}: contour maps over {x} × {y}; red dashed: the ACS level; hatched: outside the workable region "
+        "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs.",
     )
     return fig
 

@@ -1,85 +1,199 @@
-"""``report/`` of a run: a multi-page PDF and one PNG per figure, headless (matplotlib's Agg canvas).
+"""``report/`` of a run: a multi-page PDF (bookmarked, numbered, A4 portrait) and one PNG per page, headless.
 
 :func:`build_report` computes the tables (:mod:`study.report_data`, written to ``report/data/``), draws every
-figure from them (:mod:`study.figures`) and writes the files atomically. ``python -m study report RUN_DIR``
+page from them (:mod:`study.figures`) and writes the files atomically. ``python -m study report RUN_DIR``
 rebuilds it; every finished run writes it.
+
+The PDF is written by matplotlib's ``PdfPages``; its outline (bookmarks) is added with pypdf, because
+matplotlib's PDF backend cannot write one and pypdf is a small, pure-Python, well-kept library for exactly that.
 """
 
 from __future__ import annotations
 
+import io
 import os
+import sys
 import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.backends.backend_pdf import PdfPages
 from matplotlib.figure import Figure
 
 from . import figures
 from .report_data import compute_report_data
 
-__all__ = ["build_report", "report_figures"]
+__all__ = ["Page", "build_report", "render_pages", "report_figures", "report_pages", "write_pages", "write_pdf"]
+
+Page = tuple[str, str, Callable[[], Figure]]  # (file stem, bookmark title, figure factory)
 
 
-def report_figures(data) -> list[tuple[str, Figure]]:
-    """The report's figures, in page order, as (file stem, figure)."""
+def _nsga2_pages(data) -> list[Page]:
     run, campaign, t = data.run, data.campaign, data.tables
     units = {v.name: v.unit for v in campaign.variables} | _output_units(t["summary"])
-    refs = t["references"].set_index("configuration")
-    acs = refs.loc["acs"].to_dict()
-    out = [("01-summary", figures.summary_figure(run.manifest, t["summary"], t["selected_parameters"]))]
-    if campaign.kind == "nsga2":
-        out.append(("02-radar", figures.radar_figure(t["radar"], t["radar_range"])))
-        out.append(
-            ("03-pareto", figures.pareto_figure(run.evaluations, list(campaign.objectives), units, acs, run.pareto))
-        )
-        out.append(("04-convergence", figures.convergence_figure(run.history)))
-    else:
-        names = list(campaign.variable_names)
-        if len(names) == 1:
-            fig_no = {"C_a": "Fig. 10 (paper)", "Z_A": "Fig. 11 (paper)"}.get(names[0], "Sweep")
-            out.append(("02-sweep", figures.sweep_figure(run.evaluations, names[0], units[names[0]], acs, fig_no)))
-        else:
-            x, y = names
-            out.append(
-                (
-                    "02-contours-comfort",
-                    figures.contour_figure(
-                        run.evaluations, x, y, units, ["R_I", "D_bounce", "D_pitch", "D_roll"], acs, "Fig. 12 (paper)"
-                    ),
-                )
-            )
-            out.append(
-                (
-                    "03-contours-sws-tdf",
-                    figures.contour_figure(
-                        run.evaluations,
-                        x,
-                        y,
-                        units,
-                        ["gamma_SWS_front", "gamma_SWS_rear", "gamma_TDF_front", "gamma_TDF_rear"],
-                        acs,
-                        "Fig. 13 (paper)",
-                    ),
-                )
-            )
-    n = len(out) + 1
-    out.append((f"{n:02d}-acceleration-psd", figures.acceleration_psd_figure(t["spectra"])))
-    out.append((f"{n + 1:02d}-mesd-spectra", figures.mesd_spectra_figure(t["spectra"])))
-    out.append((f"{n + 2:02d}-mode-energy", figures.mode_energy_figure(t["mode_energy"])))
-    if len(t["hydraulic_forces"]):
-        out.append((f"{n + 3:02d}-hydraulic-forces", figures.hydraulic_force_figure(t["hydraulic_forces"])))
-    out.append(
+    refs = t["references"]
+    compromise = t["selected"].iloc[0] if len(t["selected"]) else None
+    objectives = list(campaign.objectives)
+    title = f"Verdict: {campaign.name}"
+    pages = [
         (
-            f"{n + 4:02d}-roll-moment",
-            figures.roll_moment_figure(t["roll_moment"], campaign.base.limit_roll_angle, float(acs["M_roll_limit"])),
+            "verdict",
+            "Verdict",
+            lambda: figures.verdict_figure(title, t["run_info"], t.get("recommended"), t.get("changes"), t["warnings"]),
+        ),
+        (
+            "constraints-variables-modes",
+            "Constraints, variables and modes",
+            lambda: figures.detail_figure(t["constraints"], t["bounds"], t["modes"]),
+        ),
+        ("radar", "Radar of the indexes (Fig. 14)", lambda: figures.radar_figure(t["radar"], t["radar_range"])),
+        (
+            "pareto",
+            "Pareto front",
+            lambda: figures.pareto_figure(run.evaluations, objectives, units, refs, run.pareto, compromise),
+        ),
+    ]
+    if len(objectives) >= 3 and len(run.pareto):
+        front = run.pareto.rename(columns=lambda c: c.split(" [")[0])
+        pages.append(
+            (
+                "parallel",
+                "Front in parallel coordinates",
+                lambda: figures.parallel_figure(front, objectives, units, refs, compromise),
+            )
+        )
+    pages.append(("convergence", "Convergence", lambda: figures.convergence_figure(run.history)))
+    modes = t["modes"]
+    pages += [
+        (
+            "acceleration-psd",
+            "Acceleration PSDs (Fig. 4)",
+            lambda: figures.acceleration_psd_figure(t["spectra"], modes),
+        ),
+        ("mesd-spectra", "MESD spectra (Fig. 5)", lambda: figures.mesd_spectra_figure(t["spectra"], modes)),
+        ("mode-energy", "Mode energies (Figs. 6, 15)", lambda: figures.mode_energy_figure(t["mode_energy"])),
+    ]
+    if len(t["hydraulic_forces"]):
+        pages.append(
+            (
+                "hydraulic-forces",
+                "Cylinder forces (Fig. 16)",
+                lambda: figures.hydraulic_force_figure(t["hydraulic_forces"]),
+            )
+        )
+    acs = refs.set_index("configuration").loc["acs"]
+    pages.append(
+        (
+            "roll-moment",
+            "Static roll moment (Fig. 9)",
+            lambda: figures.roll_moment_figure(
+                t["roll_moment"], campaign.base.limit_roll_angle, float(acs["M_roll_limit"])
+            ),
         )
     )
     histories = t["manoeuvres"]
     if len(histories):
-        for k, name in enumerate(dict.fromkeys(histories.manoeuvre)):
-            out.append((f"{n + 5 + k:02d}-manoeuvre-{name}", figures.manoeuvre_figure(histories, name)))
-    return out
+        for name in dict.fromkeys(histories.manoeuvre):
+            pages.append(
+                (f"manoeuvre-{name}", f"Manoeuvre {name}", lambda name=name: figures.manoeuvre_figure(histories, name))
+            )
+    summary = t["summary"].rename(columns=figures.SHORT)
+    table_title = "All indexes: the paper's designs and the selected ones"
+    for k in range(figures.table_page_count(summary)):
+        pages.append(
+            (
+                f"indexes-{k + 1}",
+                "All indexes" + (f" ({k + 1})" if k else ""),
+                lambda k=k: figures.table_page(summary, table_title, k),
+            )
+        )
+    return pages
+
+
+def _grid_pages(data) -> list[Page]:
+    run, campaign, t = data.run, data.campaign, data.tables
+    units = {v.name: v.unit for v in campaign.variables} | _output_units(t["summary"])
+    acs = t["references"].set_index("configuration").loc["acs"].to_dict()
+    workable = t["workable"]["workable"].to_numpy(bool)
+    names = list(campaign.variable_names)
+    pages = [
+        (
+            "sweep-summary",
+            "Sweep summary",
+            lambda: figures.sweep_summary_figure(
+                f"Sweep: {campaign.name}",
+                t["run_info"],
+                t["sweep_summary"],
+                float(workable.mean()) if len(workable) else float("nan"),
+                t["warnings"],
+            ),
+        ),
+    ]
+    ev = run.evaluations
+    if len(names) == 1:
+        (v,) = campaign.variables
+        fig_no = {"C_a": "Fig. 10 (paper)", "Z_A": "Fig. 11 (paper)"}.get(v.name, "Sweep")
+        pages.append(
+            (
+                "sweep",
+                fig_no.replace(" (paper)", "") + " sweep",
+                lambda: figures.sweep_figure(ev, v.name, units[v.name], acs, fig_no, v.scale, t["paper_values"]),
+            )
+        )
+        if "roll_moment_family" in t:
+            x = ev.sort_values(v.name)
+            limit = figures.crossing(
+                x[v.name].to_numpy(float), x.M_roll_limit.to_numpy(float), acs["M_roll_limit"], log=v.scale == "log"
+            )
+            pages.append(
+                (
+                    "roll-moment-family",
+                    "Static roll moment over C_a (Fig. 9)",
+                    lambda: figures.roll_moment_family_figure(
+                        t["roll_moment_family"], campaign.base.limit_roll_angle, acs["M_roll_limit"], limit
+                    ),
+                )
+            )
+    elif len(names) == 2:
+        x, y = names
+        for stem, title, indexes, fig_no in (
+            (
+                "contours-comfort",
+                "Comfort and energies (Fig. 12)",
+                ["R_I", "D_bounce", "D_pitch", "D_roll"],
+                "Fig. 12 (paper)",
+            ),
+            (
+                "contours-sws-tdf",
+                "Working space and tyre load (Fig. 13)",
+                ["gamma_SWS_front", "gamma_SWS_rear", "gamma_TDF_front", "gamma_TDF_rear"],
+                "Fig. 13 (paper)",
+            ),
+        ):
+            pages.append(
+                (
+                    stem,
+                    title,
+                    lambda indexes=indexes, fig_no=fig_no: figures.contour_figure(
+                        ev, x, y, units, indexes, acs, fig_no, t["paper_values"], workable
+                    ),
+                )
+            )
+    return pages
+
+
+def report_pages(data) -> list[Page]:
+    """The report's pages, in order, as (file stem, bookmark title, figure factory); stems numbered from 01.
+    Figures are built only when drawn, so that each drawing process builds only its own."""
+    pages = _nsga2_pages(data) if data.campaign.kind == "nsga2" else _grid_pages(data)
+    return [(f"{k + 1:02d}-{stem}", title, fig) for k, (stem, title, fig) in enumerate(pages)]
+
+
+def report_figures(data) -> list[tuple[str, Figure]]:
+    """The report's figures, in page order, as (file stem, figure)."""
+    return [(stem, factory()) for stem, _, factory in report_pages(data)]
 
 
 def _output_units(summary) -> dict[str, str]:
@@ -97,28 +211,104 @@ def _atomic_save(path: Path, save) -> None:
         raise
 
 
-def build_report(run_directory: str | os.PathLike[str]) -> list[Path]:
-    """Write ``RUN/report/report.pdf``, one PNG per figure and ``report/data/*.csv``; returns the PNG paths
-    and the PDF path (last)."""
+def _stderr_line(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+PNG_DPI = 100
+
+
+def render_pages(pages: list[Page], indices: list[int], target: Path, footer: str) -> dict[int, bytes]:
+    """Build pages ``indices`` of ``pages``, number them (``footer``, page k of n), write each one's PNG into
+    ``target`` and return each as a one-page PDF (bytes), by page index."""
+    n = len(pages)
+    target.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for k in indices:
+        stem, _, factory = pages[k]
+        fig = factory()
+        if tuple(np.round(fig.get_size_inches(), 2)) != figures.PAGE:
+            fig.set_size_inches(*figures.PAGE)  # a figure drawn elsewhere: one page size throughout the PDF
+        fig.text(0.97, 0.004, f"{footer}   page {k + 1} of {n}", ha="right", va="bottom", fontsize=6.5, color="#555555")
+        FigureCanvasAgg(fig)
+        _atomic_save(target / f"{stem}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=PNG_DPI, format="png"))
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="pdf")
+        out[k] = buffer.getvalue()
+    return out
+
+
+def write_pdf(path: Path, titles: list[str], pdfs: list[bytes]) -> None:
+    """Join one-page PDFs into ``path`` (atomically) with one bookmark per page, shown when the file opens."""
+    from pypdf import PdfReader, PdfWriter
+
+    def write(tmp: str) -> None:
+        writer = PdfWriter()
+        for k, (title, data) in enumerate(zip(titles, pdfs, strict=True)):
+            writer.append(PdfReader(io.BytesIO(data)))
+            writer.add_outline_item(title, k)
+        writer.page_mode = "/UseOutlines"
+        with open(tmp, "wb") as handle:
+            writer.write(handle)
+
+    _atomic_save(path, write)
+
+
+def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
+    """Draw ``pages`` (stem, bookmark title, figure factory) into ``target``: one PNG per page and
+    ``report.pdf``; returns the PNG paths and the PDF path (last)."""
+    pdfs = render_pages(pages, list(range(len(pages))), target, footer)
+    write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
+    return [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
+
+
+def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
+    """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
+    data = compute_report_data(run_directory)
+    pages = report_pages(data)
+    footer = f"{data.campaign.name} ({run_directory.name})"
+    return render_pages(pages, list(range(share, len(pages), n_jobs)), run_directory / "report", footer)
+
+
+def _stderr_line(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def build_report(
+    run_directory: str | os.PathLike[str],
+    progress: Callable[[str], None] | None = _stderr_line,
+    n_jobs: int = 2,
+) -> list[Path]:
+    """Write ``RUN/report/report.pdf``, one PNG per page and ``report/data/*.csv``; returns the PNG paths and
+    the PDF path (last).
+
+    ``progress`` receives one line when the report starts and one when it is written (None: silent).
+    ``n_jobs`` processes draw the pages: this one and ``n_jobs - 1`` loky workers, each computing the tables
+    itself (cheaper than sending figures) and drawing every ``n_jobs``-th page.
+    """
+    t0 = time.perf_counter()
     run_directory = Path(run_directory)
+    futures = []
+    if n_jobs > 1:
+        from joblib.externals.loky import get_reusable_executor
+
+        pool = get_reusable_executor(max_workers=n_jobs - 1)
+        futures = [pool.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
     data = compute_report_data(run_directory)
     target = run_directory / "report"
     (target / "data").mkdir(parents=True, exist_ok=True)
     data.save(target / "data")
-    pages = report_figures(data)
-    paths = []
-    for stem, fig in pages:
-        FigureCanvasAgg(fig)
-        path = target / f"{stem}.png"
-        _atomic_save(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png"))
-        paths.append(path)
-
-    def write_pdf(tmp: str) -> None:
-        with PdfPages(tmp) as pdf:
-            for _, fig in pages:
-                pdf.savefig(fig)
-
-    pdf_path = target / "report.pdf"
-    _atomic_save(pdf_path, write_pdf)
-    paths.append(pdf_path)
+    pages = report_pages(data)
+    if progress is not None:
+        progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({n_jobs} processes) ...")
+    footer = f"{data.campaign.name} ({run_directory.name})"
+    pdfs = render_pages(pages, list(range(0, len(pages), max(n_jobs, 1))), target, footer)
+    for future in futures:
+        pdfs |= future.result()
+    write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
+    paths = [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
+    for stale in set(target.glob("*.png")) - set(paths):  # pages of an earlier build that no longer exist
+        stale.unlink()
+    if progress is not None:
+        progress(f"report {data.campaign.name}: {len(pages)} pages in {time.perf_counter() - t0:.1f} s -> {paths[-1]}")
     return paths

@@ -17,16 +17,21 @@ import pandas as pd
 
 from model.hydraulics import corner_forces
 from model.indexes import Evaluator
+from model.iso2631 import weighting
 from model.modal import MODE_LABELS
 from model.response import direct_response
 from model.statics import arb_roll_moment, prihps_roll_moment
 from model.system import LinearModel
 
+from . import verdict
 from .campaign import Campaign, parse_campaign
-from .design import DesignContext
+from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
+from .design import VARIABLES as _VARIABLES
 from .results import RunResults, load_run
 
-__all__ = ["RADAR_INDEXES", "ReportData", "compute_report_data", "select_designs"]
+VARIABLE_UNITS = {name: v.unit for name, v in _VARIABLES.items()}
+
+__all__ = ["CHANGE_INDEXES", "PAPER_DESIGNS", "RADAR_INDEXES", "ReportData", "compute_report_data", "select_designs"]
 
 RADAR_INDEXES = (
     "R_I",
@@ -41,6 +46,7 @@ RADAR_INDEXES = (
     "gamma_TDF_rear",
 )
 PAPER_DESIGNS = ("acs", "apr_ihps_original", "apr_ihps_optimized")
+CHANGE_INDEXES = (*RADAR_INDEXES, "M_roll_limit", "phi_static")
 
 
 def select_designs(pareto: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
@@ -85,6 +91,7 @@ def _spectra(ctx: DesignContext, models: dict[str, LinearModel]) -> tuple[pd.Dat
                 "bounce_acc_psd": sp.body_acceleration[:, 0],
                 "pitch_acc_psd": sp.body_acceleration[:, 1],
                 "roll_acc_psd": sp.body_acceleration[:, 2],
+                "wk": np.abs(weighting("Wk", sp.frequency)),
             }
         )
         for j, label in enumerate(MODE_LABELS):
@@ -163,6 +170,149 @@ def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> pd.DataFra
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
+def variable_value(model: LinearModel, name: str) -> float:
+    """The value a model has for design variable ``name`` (NaN where it does not apply, e.g. C_a of an ACS)."""
+    if name in VEHICLE_FIELDS:
+        return float(getattr(model.vehicle, VEHICLE_FIELDS[name]))
+    p = model.prihps
+    if p is None:
+        return float("nan")
+    if name == "C_a":
+        return float(p.accumulator.capacity)
+    if name in ACCUMULATOR_FIELDS:
+        return float(getattr(p.accumulator, ACCUMULATOR_FIELDS[name]))
+    if name in VALVE_FIELDS:
+        return float(getattr(p, VALVE_FIELDS[name]))
+    return float(p.area_ratios[name])
+
+
+def _recommended(ctx: DesignContext, campaign: Campaign, compromise: pd.Series) -> pd.DataFrame:
+    """The compromise's design variables and, for a PR-IHPS, its accumulator charge, in SI and engineering
+    units."""
+    units = {v.name: v.unit for v in campaign.variables}
+    rows = [(v, float(compromise[v]), units[v], "design variable") for v in campaign.variable_names]
+    model = ctx.model(np.array([compromise[v] for v in campaign.variable_names], dtype=float))
+    if model.prihps is not None:
+        acc = model.prihps.accumulator
+        rows += [
+            ("V_p", acc.precharge_volume, "m^3", "accumulator gas volume at pre-charge"),
+            ("P_p", acc.precharge_pressure, "Pa", "pre-charge pressure"),
+            ("P_bar", acc.mean_pressure, "Pa", "mean circuit pressure"),
+        ]
+    out = []
+    for name, value, unit, note in rows:
+        eng, eng_unit = verdict.engineering(value, unit)
+        out.append(
+            {"quantity": name, "value": value, "unit": unit, "value_eng": eng, "unit_eng": eng_unit, "note": note}
+        )
+    return pd.DataFrame(out)
+
+
+def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
+    """What was run, one ``item, value`` row per line of the verdict page's header."""
+    b, m, ev = campaign.base, run.manifest, run.evaluations
+    road = f"ISO 8608 class {b.road_class}" if b.roughness is None else f"G_d(n0) = {b.roughness:.3g} m^3"
+    grid = b.frequency_grid()
+    comfort = ", ".join(f"{k} = {v}" for k, v in b.comfort.items())
+    bounds = "; ".join(
+        f"{v.name} in [{v.low:.3g}, {v.high:.3g}] {VARIABLE_UNITS.get(v.name, '')} ({v.scale}"
+        + (f", {v.points} points)" if v.points else ")")
+        for v in campaign.variables
+    )
+    constraints = "; ".join(
+        f"{c['index']} {'<=' if c['side'] == 'upper' else '>='} {c['bound']:.4g}" for c in m.get("constraints", [])
+    )
+    if campaign.kind == "nsga2":
+        algorithm = (
+            f"NSGA-II, population {campaign.population}, {campaign.generations} generations, seed {campaign.seed}"
+        )
+    else:
+        algorithm = f"full grid, {len(ev)} points"
+    rows = [
+        ("campaign", f"{campaign.name} ({campaign.kind}), file {m.get('campaign_file')}, status {m.get('status')}"),
+        ("suspension", f"{b.suspension}, starting from {b.start}; ARB convention {b.arb_convention}"),
+        ("road", f"{road}, waviness {b.waviness:g}, {b.speed_kmh:g} km/h, {b.coherence} tracks"),
+        ("comfort point", f"{comfort}; band {grid.f_min:g}-{grid.f_max:g} Hz, {grid.n_points} points"),
+        (
+            "handling",
+            f"{b.lateral_acceleration:g} m/s^2 steady turn; roll moment at {np.degrees(b.limit_roll_angle):.2f} deg",
+        ),
+        ("fixed", ", ".join(f"{k} = {v:.4g}" for k, v in b.fixed.items()) or "-"),
+        ("variables", bounds),
+        ("objectives", ", ".join(campaign.objectives) or "- (grid: every index recorded)"),
+        ("constraints", constraints or "-"),
+        ("algorithm", algorithm),
+        (
+            "evaluations",
+            f"{len(ev)} ({m.get('evaluations_computed')} computed, {m.get('evaluations_cached')} from cache); "
+            f"{int(ev.feasible.sum())} feasible ({ev.feasible.mean():.0%}); {len(run.pareto)} on the front",
+        ),
+        ("model", f"MODEL_VERSION {m.get('model_version')}, namespace {m.get('namespace')}"),
+    ]
+    return pd.DataFrame(rows, columns=["item", "value"])
+
+
+def workable(evaluations: pd.DataFrame, acs: pd.Series, constraints: list) -> pd.Series:
+    """The workable designs of a sweep: feasible under the campaign's constraints if it has any, else those
+    with R_I no worse than the ACS (the paper's Fig. 12 definition)."""
+    if constraints:
+        return evaluations.feasible.astype(bool)
+    return evaluations.R_I <= float(acs["R_I"])
+
+
+SWEEP_INDEXES = (
+    "R_I",
+    "D_bounce",
+    "D_pitch",
+    "D_roll",
+    "gamma_SWS_front",
+    "gamma_SWS_rear",
+    "gamma_TDF_front",
+    "gamma_TDF_rear",
+    "M_roll_limit",
+)
+
+
+def _sweep_summary(run: RunResults, campaign: Campaign, acs: pd.Series) -> pd.DataFrame:
+    """A grid run's best point in each index (the roll moment: its largest), where it lies, and its change
+    against the ACS."""
+    ev = run.evaluations[np.isfinite(run.evaluations.R_I)]
+    rows = []
+    for index in SWEEP_INDEXES:
+        if index not in ev or not len(ev):
+            continue
+        k = ev[index].idxmax() if index == "M_roll_limit" else ev[index].idxmin()
+        best = float(ev.loc[k, index])
+        ref = float(acs[index])
+        rows.append(
+            {
+                "index": index,
+                "best": best,
+                "at": ", ".join(f"{v} = {ev.loc[k, v]:.3g}" for v in campaign.variable_names),
+                "acs": ref,
+                "change_vs_acs [%]": 100 * (best - ref) / abs(ref) if ref else np.nan,
+                "worst": float(ev[index].min() if index == "M_roll_limit" else ev[index].max()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def _roll_moment_family(ctx: DesignContext, campaign: Campaign, limit: float, n: int = 6) -> pd.DataFrame:
+    """Fig. 9 as a family: the static roll moment curve at ``n`` values spread over a swept C_a."""
+    v = next(v for v in campaign.variables if v.name == "C_a")
+    values = np.geomspace(v.low, v.high, n) if v.scale == "log" else np.linspace(v.low, v.high, n)
+    angles = np.linspace(0.0, 1.5 * limit, 61)
+    rows = []
+    for c_a in values:
+        model = ctx.model(np.array([c_a]))
+        try:
+            moment = prihps_roll_moment(model.vehicle, model.prihps, angles)
+        except ValueError:  # the accumulator bottoms out: the curve ends there
+            moment = np.full_like(angles, np.nan)
+        rows.append(pd.DataFrame({"C_a": c_a, "roll_angle_rad": angles, "moment_nm": moment}))
+    return pd.concat(rows, ignore_index=True)
+
+
 def compute_report_data(directory: str | Path) -> ReportData:
     """Load a run and compute every table its report shows."""
     run = load_run(directory)
@@ -192,26 +342,59 @@ def compute_report_data(directory: str | Path) -> ReportData:
         {"label": row["label"]} | {v: row[v] for v in campaign.variable_names} for _, row in selected.iterrows()
     ]
     tables["selected_parameters"] = pd.DataFrame(design_rows)
-    feasible = run.evaluations[run.evaluations.feasible]
-    tables["radar_range"] = pd.DataFrame(
-        {
-            "index": RADAR_INDEXES,
-            "min": [feasible[i].min() for i in RADAR_INDEXES],
-            "max": [feasible[i].max() for i in RADAR_INDEXES],
-        }
+    models = {name: campaign.base.paper_model(name) for name in PAPER_DESIGNS}
+    tables["paper_values"] = pd.DataFrame(
+        [{"configuration": n} | {v: variable_value(m, v) for v in campaign.variable_names} for n, m in models.items()]
     )
+    tables["run_info"] = _run_info(run, campaign)
+    front = run.pareto.rename(columns=lambda c: c.split(" [")[0])
+    compromise = selected.iloc[0] if len(selected) else None
+    constraints = run.manifest.get("constraints", [])
+    tables["constraints"] = verdict.constraint_status(constraints, front, compromise, run.evaluations)
+    tables["bounds"] = verdict.variable_bounds(list(campaign.variables), front, compromise)
+    tables["spans"] = (
+        verdict.front_spans(front, list(campaign.objectives))
+        if len(front)
+        else verdict.front_spans(front.iloc[0:0], [])
+    )
+    shown = [c for c in PAPER_DESIGNS if c in summary.columns] + (["compromise"] if compromise is not None else [])
+    tables["modes"] = verdict.modal_table(tables["summary"], shown)
+    if compromise is not None:
+        tables["recommended"] = _recommended(ctx, campaign, compromise)
+        tables["changes"] = verdict.percent_changes(
+            tables["summary"], "compromise", list(CHANGE_INDEXES), list(PAPER_DESIGNS)
+        )
+    if campaign.kind == "grid":
+        tables["sweep_summary"] = _sweep_summary(run, campaign, refs.loc["acs"])
+        tables["workable"] = pd.DataFrame(
+            {"workable": workable(run.evaluations, refs.loc["acs"], constraints).to_numpy()}
+        )
+        if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
+            tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
+    tables["warnings"] = pd.DataFrame(
+        {"warning": verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])}
+    )
+    feasible = run.evaluations[run.evaluations.feasible]
     radar = []
     for name in PAPER_DESIGNS:
         radar.append({"design": name} | {i: refs.loc[name, i] for i in RADAR_INDEXES})
     for _, row in selected.iterrows():
         radar.append({"design": row["label"]} | {i: row[i] for i in RADAR_INDEXES})
     tables["radar"] = pd.DataFrame(radar)
-    models = {name: campaign.base.paper_model(name) for name in PAPER_DESIGNS}
-    if len(selected):
-        compromise = selected.iloc[0]
+    # chi's range: the run's feasible designs and every design drawn, so that no line leaves the chart
+    drawn = tables["radar"]
+    tables["radar_range"] = pd.DataFrame(
+        {
+            "index": RADAR_INDEXES,
+            "min": [np.nanmin([feasible[i].min(), drawn[i].min()]) for i in RADAR_INDEXES],
+            "max": [np.nanmax([feasible[i].max(), drawn[i].max()]) for i in RADAR_INDEXES],
+        }
+    )
+    if compromise is not None:
         models["compromise"] = ctx.model(np.array([compromise[v] for v in campaign.variable_names], dtype=float))
-    tables["spectra"], tables["mode_energy"] = _spectra(ctx, models)
-    tables["hydraulic_forces"] = _forces(ctx, models)
+    if campaign.kind == "nsga2":
+        tables["spectra"], tables["mode_energy"] = _spectra(ctx, models)
+        tables["hydraulic_forces"] = _forces(ctx, models)
     tables["roll_moment"] = _roll_moments(models, campaign.base.limit_roll_angle)
     tables["manoeuvres"] = _histories(ctx, models)
     tables["references"] = refs.reset_index()

@@ -1,5 +1,5 @@
-"""Reports: every figure renders from a small saved run, the PDF has one page per figure, and the summary
-table's numbers are the run's."""
+"""Reports: every page renders from a small saved run; the PDF has one bookmarked A4 page per PNG; the verdict's
+numbers are the run's tables; the warnings fire on a degenerate front."""
 
 import subprocess
 import sys
@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study import load_run, parse_campaign
+from study import load_run, parse_campaign, verdict
 from study.report_data import select_designs
 
 from .test_engine import run_cli
@@ -18,10 +18,13 @@ CAMPAIGNS = Path(__file__).resolve().parents[2] / "campaigns"
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def pdf_pages(path: Path) -> int:
-    data = path.read_bytes()
-    assert data.startswith(b"%PDF")
-    return data.count(b"/Type /Page\n") + data.count(b"/Type /Page ") + data.count(b"/Type /Page>>")
+def pdf_outline(path: Path) -> tuple[int, list[str], set[tuple[float, float]]]:
+    """Page count, bookmark titles and the set of page sizes (points) of a PDF."""
+    from pypdf import PdfReader
+
+    reader = PdfReader(path)
+    sizes = {(round(float(p.mediabox.width)), round(float(p.mediabox.height))) for p in reader.pages}
+    return len(reader.pages), [item.title for item in reader.outline], sizes
 
 
 @pytest.fixture(scope="module")
@@ -49,37 +52,50 @@ def grid_run(tmp_path_factory):
     return tmp / "run"
 
 
-def check_report(directory: Path, expected_figures: int) -> list[Path]:
+A4_POINTS = (595, 842)
+
+
+def check_report(directory: Path, parts: list[str]) -> list[Path]:
+    """Every page is a PNG and a bookmarked page of one A4 PDF; the stems contain ``parts`` in that order."""
     report = directory / "report"
     pngs = sorted(report.glob("*.png"))
-    assert len(pngs) == expected_figures
     for png in pngs:
         data = png.read_bytes()
         assert data.startswith(PNG) and len(data) > 10_000, png
-    assert pdf_pages(report / "report.pdf") == expected_figures
+    pages, titles, sizes = pdf_outline(report / "report.pdf")
+    assert pages == len(pngs) == len(titles)
+    assert sizes == {A4_POINTS}
+    stems = [p.stem for p in pngs]
+    found = [next(k for k, s in enumerate(stems) if part in s) for part in parts]
+    assert found == sorted(found), stems
     return pngs
 
 
-def test_nsga2_report_has_every_figure(nsga2_run):
-    pngs = check_report(nsga2_run, 9)
-    stems = [p.stem for p in pngs]
-    for part in (
-        "summary",
-        "radar",
-        "pareto",
-        "convergence",
-        "acceleration-psd",
-        "mesd-spectra",
-        "mode-energy",
-        "hydraulic-forces",
-        "roll-moment",
-    ):
-        assert any(part in s for s in stems), part
+def test_nsga2_report_has_every_page(nsga2_run):
+    pngs = check_report(
+        nsga2_run,
+        [
+            "verdict",
+            "constraints-variables-modes",
+            "radar",
+            "pareto",
+            "convergence",
+            "acceleration-psd",
+            "mesd-spectra",
+            "mode-energy",
+            "hydraulic-forces",
+            "roll-moment",
+            "indexes",
+        ],
+    )
+    assert pngs[0].stem == "01-verdict"
+    _, titles, _ = pdf_outline(nsga2_run / "report" / "report.pdf")
+    assert titles[:2] == ["Verdict", "Constraints, variables and modes"]
 
 
 def test_grid_report_has_the_contour_maps(grid_run):
-    pngs = check_report(grid_run, 8)
-    assert any("contours-comfort" in p.stem for p in pngs) and any("contours-sws-tdf" in p.stem for p in pngs)
+    pngs = check_report(grid_run, ["sweep-summary", "contours-comfort", "contours-sws-tdf"])
+    assert len(pngs) == 3  # no repeated pages of the paper's fixed configurations
 
 
 def test_summary_table_equals_the_runs_csvs(nsga2_run):
@@ -103,7 +119,7 @@ def test_report_command_rebuilds_from_the_saved_run(nsga2_run):
         [sys.executable, "-m", "study", "report", str(nsga2_run)], capture_output=True, text=True, check=False
     )
     assert proc.returncode == 0, proc.stderr
-    check_report(nsga2_run, 9)
+    check_report(nsga2_run, ["verdict", "radar", "pareto"])
 
 
 def test_manoeuvre_campaign_reports_its_time_histories(tmp_path):
@@ -125,7 +141,7 @@ def test_manoeuvre_campaign_reports_its_time_histories(tmp_path):
     run = load_run(tmp_path / "run")
     assert run.evaluations["stop.pitch_peak"].between(0.005, 0.2).all()
     assert run.evaluations["bump.pelvis_vertical_vdv"].gt(0).all()
-    pngs = check_report(tmp_path / "run", 11)
+    pngs = check_report(tmp_path / "run", ["verdict", "roll-moment", "manoeuvre"])
     assert any("manoeuvre-stop" in p.stem for p in pngs) and any("manoeuvre-bump" in p.stem for p in pngs)
     histories = pd.read_csv(tmp_path / "run" / "report" / "data" / "manoeuvres.csv")
     assert set(histories.configuration) == {"acs", "compromise"} and set(histories.manoeuvre) == {"stop", "bump"}
@@ -156,3 +172,84 @@ index = "D_pitch"
     chosen = select_designs(front, campaign)
     assert list(chosen.label) == ["compromise", "best R_I", "best D_pitch"]
     assert list(chosen.Z_A) == [2, 1, 3]
+
+
+def test_verdict_numbers_are_the_runs_tables(nsga2_run):
+    run = load_run(nsga2_run)
+    data = nsga2_run / "report" / "data"
+    changes = pd.read_csv(data / "changes.csv").set_index("index")
+    recommended = pd.read_csv(data / "recommended.csv").set_index("quantity")
+    selected = pd.read_csv(data / "selected_parameters.csv").set_index("label")
+    refs = run.references.set_index("configuration")
+    compromise = selected.loc["compromise"]
+    ev = run.evaluations
+    row = ev[np.isclose(ev.Z_A, compromise.Z_A, rtol=1e-15) & np.isclose(ev.C_a, compromise.C_a, rtol=1e-15)].iloc[0]
+    for index in ("R_I", "D_pitch", "D_roll", "gamma_TDF_front", "M_roll_limit"):
+        assert changes.loc[index, "compromise"] == pytest.approx(row[index], rel=1e-12)
+        acs = refs.loc["acs", index]
+        assert changes.loc[index, "acs"] == pytest.approx(acs, rel=1e-12)
+        assert changes.loc[index, "change_vs_acs [%]"] == pytest.approx(100 * (row[index] - acs) / acs, rel=1e-9)
+    for name in ("C_a", "Z_A", "Z_H", "Z_R"):
+        assert recommended.loc[name, "value"] == pytest.approx(compromise[name], rel=1e-12)
+    # engineering units: C_a in L/MPa, V_p in litres, P_p in MPa
+    assert recommended.loc["C_a", "value_eng"] == pytest.approx(compromise.C_a * 1e9, rel=1e-12)
+    assert recommended.loc["V_p", "unit_eng"] == "L" and recommended.loc["P_p", "unit_eng"] == "MPa"
+    assert recommended.loc["V_p", "value_eng"] == pytest.approx(1e3 * recommended.loc["V_p", "value"], rel=1e-12)
+    modes = pd.read_csv(data / "modes.csv").set_index("mode")
+    assert modes.loc["body_bounce", "f_compromise [Hz]"] == pytest.approx(row["f_body_bounce"], rel=1e-12)
+    constraints = pd.read_csv(data / "constraints.csv")
+    assert list(constraints["index"]) == [c["index"] for c in run.manifest["constraints"]]
+    assert (constraints["margin [%]"] >= -1e-9).all()  # the compromise is feasible
+
+
+def _variable(name, low, high, scale="log"):
+    from study.campaign import DesignVariable
+
+    return DesignVariable(name=name, low=low, high=high, scale=scale)
+
+
+def test_warnings_fire_on_a_degenerate_front():
+    # a front that spans 1 % in R_I, with Z_H pinned at its lower bound and an SWS constraint far from binding
+    front = pd.DataFrame(
+        {
+            "Z_H": [1.0e7, 1.0e7 * 1.01, 1.0e7],
+            "Z_A": [1e8, 3e8, 9e8],
+            "R_I": [0.200, 0.201, 0.202],
+            "D_pitch": [6.0, 4.0, 2.0],
+            "gamma_SWS_front": [0.03, 0.031, 0.032],
+            "M_roll_limit": [4578.0, 4700.0, 4578.5],
+        }
+    )
+    variables = [_variable("Z_H", 1e7, 2e9), _variable("Z_A", 1e7, 2e9)]
+    constraints = [
+        {"index": "gamma_SWS_front", "side": "upper", "bound": 0.0775},
+        {"index": "M_roll_limit", "side": "lower", "bound": 4578.0},
+    ]
+    evaluations = front.assign(g_gamma_SWS_front_upper=-0.5, g_M_roll_limit_lower=[0.0, -0.1, 0.2])
+    compromise = front.iloc[1]
+    spans = verdict.front_spans(front, ["R_I", "D_pitch"])
+    assert spans.span.iloc[0] == pytest.approx(0.002 / 0.201)
+    bounds = verdict.variable_bounds(variables, front, compromise)
+    assert list(bounds.pinned) == ["low", ""]
+    status = verdict.constraint_status(constraints, front, compromise, evaluations).set_index("index")
+    assert status.loc["gamma_SWS_front", "status"] == "never active"
+    assert status.loc["M_roll_limit", "active_on_front"] == 2
+    assert status.loc["M_roll_limit", "violated_share"] == pytest.approx(1 / 3)
+    text = " | ".join(verdict.verdict_warnings(spans, bounds, status.reset_index()))
+    assert "spans only 1 % in R_I" in text
+    assert "D_pitch" not in text.split("spans only")[1].split("|")[0]  # D_pitch spans 100 %: no warning
+    assert "Z_H is pinned at its lower bound" in text
+    assert "Z_A" not in text
+    assert "gamma_SWS_front <= 0.0775 is never active" in text
+
+
+def test_no_warnings_on_a_healthy_front():
+    front = pd.DataFrame({"Z_A": [1e8, 3e8, 9e8], "R_I": [0.15, 0.2, 0.25], "D_pitch": [6.0, 4.0, 2.0]})
+    front["M_roll_limit"] = [4578.0, 5000.0, 6000.0]
+    constraints = [{"index": "M_roll_limit", "side": "lower", "bound": 4578.0}]
+    compromise = front.iloc[1]
+    spans = verdict.front_spans(front, ["R_I", "D_pitch"])
+    bounds = verdict.variable_bounds([_variable("Z_A", 1e7, 2e9)], front, compromise)
+    status = verdict.constraint_status(constraints, front, compromise, front.assign(g_M_roll_limit_lower=-0.1))
+    assert status.status.iloc[0] == "inactive"  # active on one front design, not on the compromise
+    assert verdict.verdict_warnings(spans, bounds, status) == []

@@ -1,0 +1,284 @@
+"""The verdict of a run, as DataFrames: what was run, the recommended design in engineering units, its change
+against the paper's configurations, which constraints shape the front, which variables sit at a bound, the
+modal table, and plain warnings.
+
+Thresholds (module constants): a front **spans too little** in an objective when ``(max - min) / |median|``
+over the front is below :data:`SPAN_WARNING` (5 %); a variable is **at a bound** when it lies within
+:data:`BOUND_TOLERANCE` (1 %) of the bound, measured on the variable's own scale (log or linear) as a share of
+its range, and **pinned** when every front design is; a constraint is **active** on a design when its
+normalised value ``g = (value - bound) / |bound|`` (upper) or ``(bound - value) / |bound|`` (lower) is within
+:data:`ACTIVE_TOLERANCE` (1 %) of zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "ACTIVE_TOLERANCE",
+    "BOUND_TOLERANCE",
+    "ENGINEERING_UNITS",
+    "SPAN_WARNING",
+    "constraint_status",
+    "engineering",
+    "modal_table",
+    "percent_changes",
+    "variable_bounds",
+    "verdict_warnings",
+]
+
+SPAN_WARNING = 0.05
+BOUND_TOLERANCE = 0.01
+ACTIVE_TOLERANCE = 0.01
+
+# SI unit -> (engineering unit, factor); value_eng = factor * value_SI
+ENGINEERING_UNITS = {
+    "Pa": ("MPa", 1e-6),
+    "m^3": ("L", 1e3),
+    "m^3/Pa": ("L/MPa", 1e9),
+    "kg/(s m^4)": ("MPa/(L/s)", 1e-9),
+    "N/m": ("kN/m", 1e-3),
+    "N s/m": ("kN s/m", 1e-3),
+    "N m/rad": ("kN m/rad", 1e-3),
+    "rad": ("deg", 180.0 / np.pi),
+}
+
+
+def engineering(value: float, unit: str) -> tuple[float, str]:
+    """``value`` (SI, in ``unit``) in the engineering unit a suspension engineer reads (litres, MPa, kN/m ...);
+    units without a listed engineering form come back unchanged."""
+    eng, factor = ENGINEERING_UNITS.get(unit, (unit, 1.0))
+    return float(value) * factor, eng
+
+
+def percent_changes(summary: pd.DataFrame, design: str, indexes: list[str], references: list[str]) -> pd.DataFrame:
+    """Percent change of ``design`` against each reference column of the report's ``summary`` table.
+
+    Parameters
+    ----------
+    summary : DataFrame with columns ``quantity``, ``unit`` and one column per configuration
+    design : the summary column of the design judged (e.g. ``"compromise"``)
+    indexes : quantities to tabulate, in order (missing ones are skipped)
+    references : summary columns to compare against (e.g. ``["acs", "apr_ihps_original", ...]``)
+
+    Returns
+    -------
+    DataFrame: ``index, unit, <design>, <ref>..., change_vs_<ref> [%]...``; a change is
+    ``100 (design - ref) / |ref|`` (negative: the design is lower; every index here is better lower except the
+    roll moment, which the ``better`` column flags).
+    """
+    table = summary.set_index("quantity")
+    rows = []
+    for index in indexes:
+        if index not in table.index:
+            continue
+        value = float(table.loc[index, design])
+        row = {"index": index, "unit": table.loc[index, "unit"], design: value}
+        for ref in references:
+            r = float(table.loc[index, ref])
+            row[ref] = r
+            row[f"change_vs_{ref} [%]"] = 100.0 * (value - r) / abs(r) if r != 0 and np.isfinite(r) else np.nan
+        row["better"] = "higher" if index.startswith("M_roll") else "lower"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def constraint_status(
+    constraints: list[dict], front: pd.DataFrame, compromise: pd.Series | None, evaluations: pd.DataFrame
+) -> pd.DataFrame:
+    """How each constraint bears on the run.
+
+    Parameters
+    ----------
+    constraints : the manifest's ``constraints`` (``index``, ``side`` "upper"/"lower", ``bound`` resolved)
+    front : Pareto designs, plain column names
+    compromise : the compromise design's outputs (or None for a run without one)
+    evaluations : every evaluation, with the ``g_<index>_<side>`` columns
+
+    Returns
+    -------
+    DataFrame: ``index, side, bound, compromise, margin [%]`` (the compromise's distance to the bound, in %
+    of the bound; 0 = on it), ``active_on_front`` (designs within :data:`ACTIVE_TOLERANCE`), ``front_size``,
+    ``violated_share`` (share of all evaluations violating it) and ``status`` ("active", "inactive",
+    "never active", "violated").
+    """
+    rows = []
+    for c in constraints:
+        index, side, bound = c["index"], c["side"], float(c["bound"])
+        scale = abs(bound) if bound != 0 else 1.0
+
+        def g(values, side=side, bound=bound, scale=scale):
+            values = np.asarray(values, dtype=float)
+            return ((values - bound) if side == "upper" else (bound - values)) / scale
+
+        g_front = g(front[index]) if index in front and len(front) else np.array([])
+        g_design = float(g(compromise[index])) if compromise is not None else np.nan
+        column = f"g_{index}_{side}"
+        violated = float((evaluations[column] > 0).mean()) if column in evaluations and len(evaluations) else np.nan
+        active = int(np.sum(np.abs(g_front) <= ACTIVE_TOLERANCE))
+        if np.isfinite(g_design) and g_design > 0:
+            status = "violated"
+        elif np.isfinite(g_design) and abs(g_design) <= ACTIVE_TOLERANCE:
+            status = "active"
+        elif len(g_front) and active == 0:
+            status = "never active"
+        else:
+            status = "inactive"
+        rows.append(
+            {
+                "index": index,
+                "side": side,
+                "bound": bound,
+                "compromise": float(compromise[index]) if compromise is not None else np.nan,
+                "margin [%]": -100.0 * g_design,
+                "active_on_front": active,
+                "front_size": len(g_front),
+                "violated_share": violated,
+                "status": status,
+            }
+        )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "index",
+            "side",
+            "bound",
+            "compromise",
+            "margin [%]",
+            "active_on_front",
+            "front_size",
+            "violated_share",
+            "status",
+        ],
+    )
+
+
+def _position(values: np.ndarray, low: float, high: float, scale: str) -> np.ndarray:
+    """Where ``values`` lie in [low, high] on the variable's scale: 0 at the lower bound, 1 at the upper."""
+    values = np.asarray(values, dtype=float)
+    if scale == "log" and low > 0:
+        return (np.log(values) - np.log(low)) / (np.log(high) - np.log(low))
+    return (values - low) / (high - low) if high > low else np.zeros_like(values)
+
+
+def variable_bounds(variables: list, front: pd.DataFrame, compromise: pd.Series | None) -> pd.DataFrame:
+    """Each design variable's bounds, the front's range and whether the front sits at a bound.
+
+    Parameters
+    ----------
+    variables : the campaign's :class:`~study.campaign.DesignVariable` objects (``name, low, high, scale``)
+    front : Pareto designs, plain column names
+    compromise : the compromise design (or None)
+
+    Returns
+    -------
+    DataFrame: ``variable, scale, low, high, front_min, front_max, compromise, at_bound`` ("low", "high" or "")
+    for the compromise, ``pinned`` ("low"/"high" when every front design is at that bound, else "") and
+    ``front_spread``, the share of the range (on the variable's scale) the front covers.
+    """
+    rows = []
+    for v in variables:
+        values = front[v.name].to_numpy(float) if v.name in front and len(front) else np.array([])
+        pos = _position(values, v.low, v.high, v.scale)
+        pinned = ""
+        if len(pos) and np.all(pos <= BOUND_TOLERANCE):
+            pinned = "low"
+        elif len(pos) and np.all(pos >= 1 - BOUND_TOLERANCE):
+            pinned = "high"
+        at = ""
+        if compromise is not None:
+            p = float(_position(np.array([compromise[v.name]]), v.low, v.high, v.scale)[0])
+            at = "low" if p <= BOUND_TOLERANCE else "high" if p >= 1 - BOUND_TOLERANCE else ""
+        rows.append(
+            {
+                "variable": v.name,
+                "scale": v.scale,
+                "low": v.low,
+                "high": v.high,
+                "front_min": float(values.min()) if len(values) else np.nan,
+                "front_max": float(values.max()) if len(values) else np.nan,
+                "compromise": float(compromise[v.name]) if compromise is not None else np.nan,
+                "at_bound": at,
+                "pinned": pinned,
+                "front_spread": float(np.ptp(pos)) if len(pos) else np.nan,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def front_spans(front: pd.DataFrame, objectives: list[str]) -> pd.DataFrame:
+    """Relative span ``(max - min) / |median|`` of the front in each objective (columns ``objective, min, max,
+    span``)."""
+    rows = []
+    for o in objectives:
+        values = front[o].to_numpy(float) if len(front) else np.array([np.nan])
+        median = float(np.median(values))
+        span = float(np.ptp(values) / abs(median)) if median != 0 and np.isfinite(median) else np.nan
+        rows.append({"objective": o, "min": float(np.min(values)), "max": float(np.max(values)), "span": span})
+    return pd.DataFrame(rows, columns=["objective", "min", "max", "span"])
+
+
+def verdict_warnings(spans: pd.DataFrame, bounds: pd.DataFrame, constraints: pd.DataFrame) -> list[str]:
+    """Plain warnings an engineer must read before trusting the front (module docstring for the thresholds)."""
+    out = []
+    binding = [c["index"] for _, c in constraints.iterrows() if c["front_size"] and c["active_on_front"]]
+    for _, s in spans.iterrows():
+        if np.isfinite(s["span"]) and s["span"] < SPAN_WARNING:
+            out.append(
+                f"The front spans only {100 * s['span']:.2g} % in {s['objective']} "
+                f"({s['min']:.4g} to {s['max']:.4g}): it is degenerate there; the variables barely move it."
+            )
+    for _, b in bounds.iterrows():
+        if b["pinned"]:
+            value = b["low"] if b["pinned"] == "low" else b["high"]
+            out.append(
+                f"{b['variable']} is pinned at its {'lower' if b['pinned'] == 'low' else 'upper'} bound "
+                f"({value:.4g}) on the whole front: the optimum lies beyond the box; widen the bound or say why "
+                "it is a hard limit."
+            )
+        elif b["at_bound"]:
+            value = b["low"] if b["at_bound"] == "low" else b["high"]
+            out.append(
+                f"The recommended design has {b['variable']} at its {'lower' if b['at_bound'] == 'low' else 'upper'}"
+                f" bound ({value:.4g})."
+            )
+        if not b["pinned"] and np.isfinite(b["front_spread"]) and b["front_spread"] < BOUND_TOLERANCE:
+            out.append(
+                f"{b['variable']} hardly varies over the front ({b['front_min']:.4g} to {b['front_max']:.4g}, "
+                f"{100 * b['front_spread']:.2g} % of its range)"
+                + (f": the active constraint(s) {', '.join(binding)} fix it." if binding else ".")
+            )
+    for _, c in constraints.iterrows():
+        if c["status"] == "never active":
+            out.append(
+                f"Constraint {c['index']} {'<=' if c['side'] == 'upper' else '>='} {c['bound']:.4g} is never "
+                "active on the front: it does not shape the result (it only rejects designs elsewhere)."
+            )
+        elif c["status"] == "violated":
+            out.append(
+                f"The recommended design violates {c['index']} ({c['compromise']:.4g} against {c['bound']:.4g})."
+            )
+    active = constraints[constraints.front_size > 0]
+    for _, c in active.iterrows():
+        if c["front_size"] and c["active_on_front"] == c["front_size"]:
+            out.append(
+                f"Constraint {c['index']} is active on every front design: the front sits on it, so the "
+                "requirement, not the objectives, sets the design there."
+            )
+    return out
+
+
+def modal_table(summary: pd.DataFrame, configurations: list[str]) -> pd.DataFrame:
+    """Natural frequency and damping ratio of every mode (rows ``f_<mode>``, ``zeta_<mode>`` of the summary)
+    for each configuration: columns ``mode, f_<config> [Hz], zeta_<config>``."""
+    table = summary.set_index("quantity")
+    modes = [q[2:] for q in table.index if q.startswith("f_")]
+    rows = []
+    for mode in modes:
+        row = {"mode": mode}
+        for c in configurations:
+            row[f"f_{c} [Hz]"] = float(table.loc[f"f_{mode}", c])
+            row[f"zeta_{c}"] = float(table.loc[f"zeta_{mode}", c]) if f"zeta_{mode}" in table.index else np.nan
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -7,6 +7,7 @@ naming the file and the key and exits with status 2 before anything is written.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -41,6 +42,9 @@ def _parser() -> argparse.ArgumentParser:
     execution(batch)
     report = commands.add_parser("report", help="(re)build RUN_DIR/report from a saved run")
     report.add_argument("run_dirs", type=Path, nargs="+")
+    cmp = commands.add_parser("compare", help="compare finished runs: fronts, radar and changes against the ACS")
+    cmp.add_argument("run_dirs", type=Path, nargs="+")
+    cmp.add_argument("--out", type=Path, required=True, help="output directory (report.pdf, PNGs, data/*.csv)")
     val = commands.add_parser("validate", help="check campaign files without running them")
     val.add_argument("campaigns", type=Path, nargs="+")
     rep = commands.add_parser(
@@ -100,7 +104,21 @@ def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_camp
             cache.close()
     finally:
         executor.__exit__(None, None, None)
+    if per_campaign_out and len(dirs) > 1 and not args.no_report:
+        _compare_batch(campaigns, dirs, out)
     return 0
+
+
+def _compare_batch(campaigns, dirs: list[Path], out: Path | None) -> None:
+    """After a batch: compare its optimisation runs into OUT/compare (or next to the runs)."""
+    from .compare import build_comparison
+
+    runs = [d for c, d in zip(campaigns, dirs, strict=True) if c.kind == "nsga2"]
+    if len(runs) < 2:
+        return
+    target = (out if out is not None else Path(os.path.commonpath([d.resolve() for d in runs]))) / "compare"
+    paths = build_comparison(runs, target)
+    print(f"comparison of {len(runs)} runs: wrote {paths[-1]}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,6 +154,16 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return EXIT_BAD_INPUT
             print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
+        return 0
+    if args.command == "compare":
+        from .compare import CompareError, build_comparison
+
+        try:
+            paths = build_comparison(args.run_dirs, args.out)
+        except CompareError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"compared {len(args.run_dirs)} runs: wrote {paths[-1]} and {len(paths) - 1} figures")
         return 0
     if args.command == "reproduce":
         from .reproduce import reproduce

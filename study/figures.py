@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
 from model.modal import MODE_LABELS
 
@@ -20,9 +20,11 @@ __all__ = [
     "COMFORT_BANDS",
     "PAGE",
     "acceleration_psd_figure",
+    "comparison_figure",
     "contour_figure",
     "convergence_figure",
     "detail_figure",
+    "fronts_figure",
     "hydraulic_force_figure",
     "mesd_spectra_figure",
     "mode_energy_figure",
@@ -100,10 +102,20 @@ def _fmt(value: float) -> str:
 
 
 def _log_ticks(axis) -> None:
-    """1-2-5 ticks with plain labels on a log axis (``ax.xaxis`` or ``ax.yaxis``)."""
+    """1-2-5 ticks with plain labels on a log axis (``ax.xaxis`` or ``ax.yaxis``), no minor ticks."""
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=30))
-    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-    axis.set_minor_formatter(NullFormatter())
+    axis.set_major_formatter(FuncFormatter(_plain))
+    axis.set_minor_locator(NullLocator())
+
+
+def _plain(value: float, _position=None) -> str:
+    return f"{value:g}"
+
+
+def _decades(axis) -> None:
+    """Major ticks at the decades of a log axis, no minor ticks (log-scaled PSD axes span 5 decades)."""
+    axis.set_major_locator(LogLocator(base=10, numticks=8))
+    axis.set_minor_locator(NullLocator())
 
 
 def _comfort_bands(ax, axis: str = "y") -> None:
@@ -527,8 +539,10 @@ def parallel_figure(
 
     cmap = colormaps["viridis"]
     x = np.arange(len(objectives))
-    for rank, k in enumerate(order):
-        ax.plot(x, (f[k] - lo) / span, color=cmap(colours[rank]), lw=0.6, alpha=0.6)
+    from matplotlib.collections import LineCollection
+
+    lines = [np.column_stack([x, (f[k] - lo) / span]) for k in order]
+    ax.add_collection(LineCollection(lines, colors=cmap(colours), linewidths=0.6, alpha=0.6))
     if compromise is not None:
         ax.plot(
             x,
@@ -631,6 +645,7 @@ def _stacked_spectra(
         ax.set_ylim(peak * 1e-5, peak * 3)
         ax.set_xlim(float(f.min()), float(f.max()))
         _log_ticks(ax.xaxis)
+        _decades(ax.yaxis)
         ax.grid(True, which="major", lw=0.3, color="#cccccc")
         _mark_modes(ax, modes, marked, (float(f.min()), float(f.max())))
         ax.set_ylabel(label, fontsize=8)
@@ -720,6 +735,7 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
         peak = float(data.force_psd.max())
         ax.set_ylim(peak * 1e-5, peak * 3)
         _log_ticks(ax.xaxis)
+        _decades(ax.yaxis)
         ax.grid(True, which="major", lw=0.3, color="#cccccc")
         ax.set_ylabel(f"{corner} cylinder force PSD [N²/Hz]", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -965,6 +981,84 @@ def contour_figure(
         fig,
         f"{figure}: contour maps over {x} × {y}; red dashed: the ACS level; hatched: outside the workable region "
         "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs.",
+    )
+    return fig
+
+
+def _versus_table(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
+    """Rows of ``index, acs, <label>, <label> vs ACS [%]...`` as text: value and change per run."""
+    return pd.DataFrame(
+        {"index": [LABELS.get(i, i) for i in frame["index"]], "ACS": [_fmt(v) for v in frame["acs"]]}
+        | {
+            label: [f"{_fmt(v)} ({c:+.1f} %)" for v, c in zip(frame[label], frame[f"{label} vs ACS [%]"], strict=True)]
+            for label in labels
+        }
+    )
+
+
+def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:
+    """First page of a comparison: the runs, how they differ, and each run's compromise and best reached value
+    in every shared index against the ACS."""
+    fig = _page()
+    fig.text(0.06, 0.975, "Comparison: " + " vs ".join(labels), fontsize=14, weight="bold", va="top")
+    runs = tables["runs"]
+    lines = [
+        f"{r.run}: {r.suspension}, variables {r.variables}; objectives {r.objectives}; {r.evaluations} evaluations, "
+        f"{r.feasible} feasible, {r.front} on the front ({r.directory})"
+        for r in runs.itertuples()
+    ]
+    y = _text_block(fig, 0.945, "Runs", lines, width=125, size=7)
+    notes = list(tables["differences"]["note"]) or ["The runs share variables, objectives and constraints."]
+    notes.append("Compared indexes (every run has them): " + ", ".join(tables["shared"]["index"]) + ".")
+    y = _text_block(fig, y, "What differs", notes, width=125, size=7)
+    for key, title in (
+        ("changes", "Each run's best compromise (change against the ACS)"),
+        ("best", "Best value each run reached among its feasible designs (roll moment: largest)"),
+    ):
+        shown = _versus_table(tables[key], labels)
+        fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
+        h = _rows_height(len(shown), 7)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
+        y -= 0.045 + h
+    verdict = []
+    changes = tables["changes"]
+    for row in changes.to_dict("records"):
+        index = row["index"]
+        values = {label: row[label] for label in labels}
+        better = max if index.startswith("M_roll") else min
+        winner = better(values, key=values.get)
+        others = [f"{label} {values[label]:.4g}" for label in labels if label != winner]
+        verdict.append(f"{index}: {winner} best ({values[winner]:.4g}; {', '.join(others)})")
+    _text_block(fig, y, "Compromise against compromise", verdict, width=125, size=7)
+    return fig
+
+
+def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]) -> Figure:
+    """The runs' fronts overlaid in every pair of objectives, each index divided by its run's ACS value (the ACS
+    is at 1, 1), ISO 2631-1 bands noted on R_I axes."""
+    fig = _page()
+    pairs = [(i, j) for i in range(len(objectives)) for j in range(len(objectives)) if i < j]
+    rows = len(pairs)
+    for k, (i, j) in enumerate(pairs):
+        ax = fig.add_subplot(rows, 1, k + 1) if rows <= 3 else fig.add_subplot((rows + 1) // 2, 2, k + 1)
+        xi, yj = f"{objectives[i]} / ACS", f"{objectives[j]} / ACS"
+        for n, label in enumerate(labels):
+            g = fronts[fronts.run == label]
+            ax.scatter(g[xi], g[yj], s=9, color=EXTRA_COLOURS[n % len(EXTRA_COLOURS)], label=f"{label} ({len(g)})")
+        ax.scatter([1.0], [1.0], marker="*", s=150, c=COLOURS["acs"], edgecolors="k", label="ACS (App. 2)", zorder=5)
+        ax.axvline(1.0, color="k", lw=0.6, ls=":")
+        ax.axhline(1.0, color="k", lw=0.6, ls=":")
+        ax.set_xlabel(f"{objectives[i]} / its ACS value", fontsize=8)
+        ax.set_ylabel(f"{objectives[j]} / its ACS value", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.grid(True, lw=0.3, color="#dddddd")
+        if k == 0:
+            ax.legend(fontsize=7, loc="best")
+    _layout(fig, bottom=0.07, top=0.97)
+    _caption(
+        fig,
+        "Pareto fronts of every run, each index divided by the ACS's (1 = the conventional ambulance, below 1 = "
+        "better); a run's front is non-dominated in its own objectives, which may not be the ones drawn.",
     )
     return fig
 

@@ -246,7 +246,7 @@ def write_pdf(path: Path, titles: list[str], pdfs: list[bytes]) -> None:
         writer = PdfWriter()
         for k, (title, data) in enumerate(zip(titles, pdfs, strict=True)):
             writer.append(PdfReader(io.BytesIO(data)))
-            writer.add_outline_item(title, k)
+            writer.add_outline_item(title=title, page_number=k)
         writer.page_mode = "/UseOutlines"
         with open(tmp, "wb") as handle:
             writer.write(handle)

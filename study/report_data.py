@@ -371,9 +371,8 @@ def compute_report_data(directory: str | Path) -> ReportData:
         )
         if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
             tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
-    tables["warnings"] = pd.DataFrame(
-        {"warning": verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])}
-    )
+    warnings = verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])
+    tables["warnings"] = pd.DataFrame({"warning": warnings + verdict.mode_warnings(front)})
     feasible = run.evaluations[run.evaluations.feasible]
     radar = []
     for name in PAPER_DESIGNS:

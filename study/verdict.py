@@ -23,12 +23,14 @@ __all__ = [
     "constraint_status",
     "engineering",
     "modal_table",
+    "mode_warnings",
     "percent_changes",
     "variable_bounds",
     "verdict_warnings",
 ]
 
 SPAN_WARNING = 0.05
+BODY_MODE_MAX_HZ = 5.0  # a "body" mode above this, or overdamped, is not a body mode: its label (and D_j) is doubtful
 BOUND_TOLERANCE = 0.01
 ACTIVE_TOLERANCE = 0.01
 
@@ -265,6 +267,25 @@ def verdict_warnings(spans: pd.DataFrame, bounds: pd.DataFrame, constraints: pd.
             out.append(
                 f"Constraint {c['index']} is active on every front design: the front sits on it, so the "
                 "requirement, not the objectives, sets the design there."
+            )
+    return out
+
+
+def mode_warnings(front: pd.DataFrame) -> list[str]:
+    """Warnings for body modes (``f_body_*``, ``zeta_body_*`` columns) that do not look like body modes on the
+    front: above :data:`BODY_MODE_MAX_HZ` or overdamped (zeta > 1). There the modal labelling has probably
+    given the body label to another root, and that mode's energy index D_j cannot be trusted."""
+    out = []
+    for column in [c for c in front.columns if c.startswith("f_body_")]:
+        mode = column[2:]
+        f = front[column].to_numpy(float)
+        zeta = front[f"zeta_{mode}"].to_numpy(float) if f"zeta_{mode}" in front else np.zeros_like(f)
+        odd = (f > BODY_MODE_MAX_HZ) | (zeta > 1.0)
+        if odd.any():
+            out.append(
+                f"On {int(odd.sum())} of {len(f)} front designs the '{mode}' mode is at {np.nanmin(f[odd]):.3g}-"
+                f"{np.nanmax(f[odd]):.3g} Hz with damping ratio up to {np.nanmax(zeta[odd]):.2g}: not a body mode; "
+                f"the mode label and D_{mode.removeprefix('body_')} there are doubtful (check sigma_PAD/sigma_RAD)."
             )
     return out
 

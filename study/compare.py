@@ -112,7 +112,13 @@ def _differences(runs: list[ComparedRun], shared: list[str]) -> list[str]:
     for what, get in (
         ("variables", lambda r: tuple(r.campaign.variable_names)),
         ("objectives", lambda r: tuple(r.campaign.objectives)),
-        ("constraints", lambda r: tuple((c["index"], c["side"]) for c in r.run.manifest.get("constraints", []))),
+        (
+            "constraints",
+            lambda r: tuple(
+                f"{c['index']} {'<=' if c['side'] == 'upper' else '>='} {c['bound']:.4g}"
+                for c in r.run.manifest.get("constraints", [])
+            ),
+        ),
         ("suspension", lambda r: (r.campaign.base.suspension,)),
     ):
         values = {r.label: get(r) for r in runs}

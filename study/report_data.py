@@ -372,7 +372,11 @@ def compute_report_data(directory: str | Path) -> ReportData:
         if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
             tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
     warnings = verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])
-    tables["warnings"] = pd.DataFrame({"warning": warnings + verdict.mode_warnings(front)})
+    if campaign.kind == "grid":
+        warnings += verdict.mode_warnings(run.evaluations, "grid points")
+    else:
+        warnings += verdict.mode_warnings(front)
+    tables["warnings"] = pd.DataFrame({"warning": warnings})
     feasible = run.evaluations[run.evaluations.feasible]
     radar = []
     for name in PAPER_DESIGNS:

@@ -271,7 +271,7 @@ def verdict_warnings(spans: pd.DataFrame, bounds: pd.DataFrame, constraints: pd.
     return out
 
 
-def mode_warnings(front: pd.DataFrame) -> list[str]:
+def mode_warnings(front: pd.DataFrame, what: str = "front designs") -> list[str]:
     """Warnings for body modes (``f_body_*``, ``zeta_body_*`` columns) that do not look like body modes on the
     front: above :data:`BODY_MODE_MAX_HZ` or overdamped (zeta > 1). There the modal labelling has probably
     given the body label to another root, and that mode's energy index D_j cannot be trusted."""
@@ -283,7 +283,7 @@ def mode_warnings(front: pd.DataFrame) -> list[str]:
         odd = (f > BODY_MODE_MAX_HZ) | (zeta > 1.0)
         if odd.any():
             out.append(
-                f"On {int(odd.sum())} of {len(f)} front designs the '{mode}' mode is at {np.nanmin(f[odd]):.3g}-"
+                f"On {int(odd.sum())} of {len(f)} {what} the '{mode}' mode is at {np.nanmin(f[odd]):.3g}-"
                 f"{np.nanmax(f[odd]):.3g} Hz with damping ratio up to {np.nanmax(zeta[odd]):.2g}: not a body mode; "
                 f"the mode label and D_{mode.removeprefix('body_')} there are doubtful (check sigma_PAD/sigma_RAD)."
             )

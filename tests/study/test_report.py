@@ -253,3 +253,12 @@ def test_no_warnings_on_a_healthy_front():
     status = verdict.constraint_status(constraints, front, compromise, front.assign(g_M_roll_limit_lower=-0.1))
     assert status.status.iloc[0] == "inactive"  # active on one front design, not on the compromise
     assert verdict.verdict_warnings(spans, bounds, status) == []
+
+
+def test_a_body_mode_that_is_not_one_is_flagged():
+    # an overdamped root at 12 Hz carrying the body-pitch label (seen with a locked-out accumulator valve)
+    front = pd.DataFrame({"f_body_pitch": [2.2, 12.0, 2.3], "zeta_body_pitch": [0.2, 3.0, 0.25]})
+    front["f_body_roll"], front["zeta_body_roll"] = [1.6, 1.7, 1.65], [0.1, 0.2, 0.15]
+    (text,) = verdict.mode_warnings(front)
+    assert text.startswith("On 1 of 3 front designs the 'body_pitch' mode is at 12-12 Hz") and "D_pitch" in text
+    assert verdict.mode_warnings(front.iloc[[0, 2]]) == []

@@ -219,7 +219,7 @@ def _pages(runs: list[ComparedRun], tables: dict[str, pd.DataFrame]):
             "radar",
             "Radar of the compromises",
             lambda: figures.radar_figure(
-                tables["radar"], tables["radar_range"], scope="all runs' feasible designs and the ACS"
+                tables["radar"], tables["radar_range"], scope="all runs' feasible designs"
             ),
         )
     )

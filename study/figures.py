@@ -75,6 +75,7 @@ COMFORT_BANDS = (
     (1.25, 2.5, "very uncomfortable"),
     (2.0, np.inf, "extremely uncomfortable"),
 )
+MAX_LINES = 600  # parallel coordinates: at most about this many front designs drawn
 PAPER_CA_RANGE = (3e-10, 6.19e-10)  # m^3/Pa, the paper's design range for C_a (Section 4)
 
 
@@ -143,15 +144,14 @@ def _comfort_bands(ax, axis: str = "y") -> None:
             )
         else:
             ax.text(
-                mid,
-                0.99,
-                text,
+                max(a, lo),
+                0.01,
+                " " + text,
                 transform=ax.get_xaxis_transform(),
-                ha="center",
-                va="top",
+                ha="left",
+                va="bottom",
                 fontsize=6,
                 color="#555555",
-                rotation=90,
                 zorder=1,
             )
     (ax.set_ylim if axis == "y" else ax.set_xlim)(lo, hi)
@@ -454,9 +454,11 @@ def pareto_figure(
         xi, yj = objectives[i], objectives[j]
         region = feas if len(feas) else evaluations
         xlim, ylim = _limits(region[xi].to_numpy(float)), _limits(region[yj].to_numpy(float))
-        ax.scatter(infeas[xi], infeas[yj], s=4, c="#c8c8c8", label="infeasible", rasterized=True)
-        ax.scatter(feas[xi], feas[yj], s=5, c="#9ecae1", label="feasible", rasterized=True)
-        ax.scatter(front[xi], front[yj], s=10, c="#08519c", label="Pareto front", zorder=3)
+        # one marker line per set (much faster to draw than scatter collections), rasterised in the PDF
+        dots = {"ls": "", "marker": "o", "mew": 0, "rasterized": True}
+        ax.plot(infeas[xi], infeas[yj], ms=1.6, color="#c8c8c8", label="infeasible", **dots)
+        ax.plot(feas[xi], feas[yj], ms=1.8, color="#9ecae1", label="feasible", **dots)
+        ax.plot(front[xi], front[yj], ms=2.6, color="#08519c", label="Pareto front", zorder=3, **dots)
         if compromise is not None:
             ax.scatter(
                 [compromise[xi]],
@@ -541,8 +543,10 @@ def parallel_figure(
     x = np.arange(len(objectives))
     from matplotlib.collections import LineCollection
 
-    lines = [np.column_stack([x, (f[k] - lo) / span]) for k in order]
-    ax.add_collection(LineCollection(lines, colors=cmap(colours), linewidths=0.6, alpha=0.6))
+    step = max(1, len(order) // MAX_LINES)  # a large front: every step-th design (in the sort order) is drawn
+    lines = [np.column_stack([x, (f[k] - lo) / span]) for k in order[::step]]
+    collection = LineCollection(lines, colors=cmap(colours[::step]), linewidths=0.6, alpha=0.6, rasterized=True)
+    ax.add_collection(collection)
     if compromise is not None:
         ax.plot(
             x,
@@ -562,9 +566,8 @@ def parallel_figure(
         ax.text(k, -0.04, f"{lo[k]:.4g}", ha="center", va="top", fontsize=7)
         ax.text(k, 1.03, f"{hi[k]:.4g}", ha="center", va="bottom", fontsize=7)
     ax.set_ylim(-0.12, 1.12)
-    ax.set_title(
-        f"Pareto front, {len(f)} designs: parallel coordinates (colour: rank in {objectives[0]})", fontsize=10, pad=18
-    )
+    drawn = f"{len(f)} designs" + (f", every {step}th drawn" if step > 1 else "")
+    ax.set_title(f"Pareto front, {drawn}: parallel coordinates (colour: rank in {objectives[0]})", fontsize=10, pad=18)
     rows = [
         f"{SHORT.get(r['configuration'], r['configuration']):<11}" + "  ".join(f"{o} {r[o]:.4g}" for o in objectives)
         for _, r in references.iterrows()
@@ -584,15 +587,15 @@ def parallel_figure(
 def convergence_figure(history: pd.DataFrame) -> Figure:
     """Hypervolume and feasible share per generation."""
     fig = _page()
-    ax = fig.add_subplot(3, 1, 1)
+    ax = fig.add_subplot(2, 1, 1)
     ax.plot(history.generation, history.hypervolume, marker=".", color="#d62728")
     ax.set_ylabel("hypervolume [1]\n(objectives / ACS, ref. 2)", fontsize=8)
-    ax2 = fig.add_subplot(3, 1, 2, sharex=ax)
+    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
     ax2.plot(history.generation, 100 * history.feasible_share, marker=".", color="#1f77b4")
     ax2.set_ylabel("feasible share [%]", fontsize=8)
     ax2.set_xlabel("generation", fontsize=8)
     ax2.set_ylim(-5, 105)
-    _layout(fig, bottom=0.39, top=0.97)
+    _layout(fig, bottom=0.45, top=0.97)
     _caption(
         fig,
         "Convergence: hypervolume of the feasible population and the feasible share of the population per generation.",
@@ -700,7 +703,7 @@ def mesd_spectra_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = None
 def mode_energy_figure(energy: pd.DataFrame) -> Figure:
     """Figs. 6 and 15: MESD integral of every mode."""
     fig = _page()
-    ax = fig.add_subplot(2, 1, 1)
+    ax = fig.add_subplot(1, 1, 1)
     width = 0.8 / len(energy)
     x = np.arange(len(MODE_LABELS))
     for i, (_, row) in enumerate(energy.iterrows()):
@@ -716,7 +719,7 @@ def mode_energy_figure(energy: pd.DataFrame) -> Figure:
     ax.set_xticklabels([m.replace("_", "\n") for m in MODE_LABELS], fontsize=7)
     ax.set_ylabel("motion-mode energy D_j [J]", fontsize=8)
     ax.legend(fontsize=7)
-    _layout(fig, bottom=0.48, top=0.97)
+    _layout(fig, bottom=0.55, top=0.97)
     _caption(fig, "Figs. 6 and 15 (paper): MESD integrals over the band for all seven modes.")
     return fig
 
@@ -725,7 +728,7 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
     """Fig. 16: PSD of the dynamic cylinder force per corner (log-log)."""
     fig = _page()
     for k, corner in enumerate(("fl", "rl")):
-        ax = fig.add_subplot(3, 1, k + 1)
+        ax = fig.add_subplot(2, 1, k + 1)
         data = forces[forces.corner == corner]
         for i, (name, g) in enumerate(data.groupby("configuration", sort=False)):
             rms = np.sqrt(np.trapezoid(g.force_psd, g.frequency_hz))
@@ -741,7 +744,7 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
         ax.tick_params(labelsize=7)
         ax.legend(fontsize=7)
     ax.set_xlabel("frequency [Hz]", fontsize=8)
-    _layout(fig, bottom=0.39, top=0.97)
+    _layout(fig, bottom=0.3, top=0.97)
     _caption(
         fig,
         "Fig. 16 (paper): dynamic hydraulic cylinder forces (front-left and rear-left; the right side is symmetric).",
@@ -752,7 +755,7 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
 def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -> Figure:
     """Fig. 9: static roll moment against roll angle."""
     fig = _page()
-    ax = fig.add_subplot(2, 1, 1)
+    ax = fig.add_subplot(1, 1, 1)
     for i, (name, g) in enumerate(moments.groupby("configuration", sort=False)):
         style = "--" if g.element.iloc[0] == "anti-roll bars" else "-"
         ax.plot(
@@ -767,7 +770,7 @@ def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -
     ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
     ax.set_ylabel("restoring roll moment [N m]", fontsize=8)
     ax.legend(fontsize=7)
-    _layout(fig, bottom=0.48, top=0.97)
+    _layout(fig, bottom=0.52, top=0.97)
     _caption(
         fig,
         f"Fig. 9 (paper): static roll moment of the PR-IHPS (polytropic gas law) and of the anti-roll bars; "
@@ -779,7 +782,7 @@ def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -
 def roll_moment_family_figure(family: pd.DataFrame, limit: float, acs_moment: float, handling_ca: float) -> Figure:
     """Fig. 9 as a family over a swept C_a: the PR-IHPS static roll moment curve at several capacities."""
     fig = _page()
-    ax = fig.add_subplot(2, 1, 1)
+    ax = fig.add_subplot(1, 1, 1)
     from matplotlib import colormaps
 
     values = sorted(set(family.C_a))
@@ -797,7 +800,7 @@ def roll_moment_family_figure(family: pd.DataFrame, limit: float, acs_moment: fl
     ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
     ax.set_ylabel("PR-IHPS restoring roll moment [N m]", fontsize=8)
     ax.legend(fontsize=7)
-    _layout(fig, bottom=0.48, top=0.97)
+    _layout(fig, bottom=0.52, top=0.97)
     limit_text = (
         f"the handling limit (the bars' {acs_moment:.0f} N m at {np.degrees(limit):.2f} deg) needs C_a <= "
         f"{handling_ca:.3g} m³/Pa"
@@ -1044,7 +1047,16 @@ def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]
         xi, yj = f"{objectives[i]} / ACS", f"{objectives[j]} / ACS"
         for n, label in enumerate(labels):
             g = fronts[fronts.run == label]
-            ax.scatter(g[xi], g[yj], s=9, color=EXTRA_COLOURS[n % len(EXTRA_COLOURS)], label=f"{label} ({len(g)})")
+            ax.scatter(
+                g[xi],
+                g[yj],
+                s=5,
+                alpha=0.6,
+                lw=0,
+                color=EXTRA_COLOURS[n % len(EXTRA_COLOURS)],
+                label=f"{label} ({len(g)})",
+                rasterized=True,
+            )
         ax.scatter([1.0], [1.0], marker="*", s=150, c=COLOURS["acs"], edgecolors="k", label="ACS (App. 2)", zorder=5)
         ax.axvline(1.0, color="k", lw=0.6, ls=":")
         ax.axhline(1.0, color="k", lw=0.6, ls=":")

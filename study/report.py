@@ -99,7 +99,8 @@ def _nsga2_pages(data) -> list[Page]:
             pages.append(
                 (f"manoeuvre-{name}", f"Manoeuvre {name}", lambda name=name: figures.manoeuvre_figure(histories, name))
             )
-    summary = t["summary"].rename(columns=figures.SHORT)
+    modal = t["summary"].quantity.str.startswith(("f_", "zeta_"))  # on page 2 already, as the modal table
+    summary = t["summary"][~modal].rename(columns=figures.SHORT)
     table_title = "All indexes: the paper's designs and the selected ones"
     for k in range(figures.table_page_count(summary)):
         pages.append(

@@ -218,9 +218,7 @@ def _pages(runs: list[ComparedRun], tables: dict[str, pd.DataFrame]):
         (
             "radar",
             "Radar of the compromises",
-            lambda: figures.radar_figure(
-                tables["radar"], tables["radar_range"], scope="all runs' feasible designs"
-            ),
+            lambda: figures.radar_figure(tables["radar"], tables["radar_range"], scope="all runs' feasible designs"),
         )
     )
     return [(f"{k + 1:02d}-{stem}", title, factory) for k, (stem, title, factory) in enumerate(pages)]

@@ -347,7 +347,12 @@ def table_pages(frame: pd.DataFrame, title: str, rows_per_page: int = ROWS_PER_P
 
 
 def sweep_summary_figure(
-    title: str, info: pd.DataFrame, summary: pd.DataFrame, workable_share: float, warnings: pd.DataFrame
+    title: str,
+    info: pd.DataFrame,
+    summary: pd.DataFrame,
+    workable_share: float,
+    warnings: pd.DataFrame,
+    notes: list[str] = (),
 ) -> Figure:
     """First page of a sweep report: range, fixed values, the best point in each index and the workable share."""
     fig = _page()
@@ -359,7 +364,8 @@ def sweep_summary_figure(
         "Workable region",
         [
             f"{100 * workable_share:.1f} % of the grid is workable (feasible under the campaign's constraints, or, "
-            "without constraints, R_I no worse than the ACS's)."
+            "without constraints, R_I no worse than the ACS's).",
+            *notes,
         ],
     )
     shown = pd.DataFrame(

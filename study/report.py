@@ -119,6 +119,20 @@ def _grid_pages(data) -> list[Page]:
     acs = t["references"].set_index("configuration").loc["acs"].to_dict()
     workable = t["workable"]["workable"].to_numpy(bool)
     names = list(campaign.variable_names)
+    ev = run.evaluations
+    notes = []
+    if len(names) == 1:
+        (v,) = campaign.variables
+        x = ev.sort_values(v.name)
+        limit = figures.crossing(
+            x[v.name].to_numpy(float), x.M_roll_limit.to_numpy(float), acs["M_roll_limit"], log=v.scale == "log"
+        )
+        notes.append(
+            f"Handling limit: the roll moment at {np.degrees(campaign.base.limit_roll_angle):.2f} deg meets the ACS "
+            f"bars' {acs['M_roll_limit']:.0f} N m at {v.name} = {limit:.3g} {v.unit}."
+            if np.isfinite(limit)
+            else f"The roll moment never meets the ACS bars' {acs['M_roll_limit']:.0f} N m over the sweep."
+        )
     pages = [
         (
             "sweep-summary",
@@ -129,10 +143,10 @@ def _grid_pages(data) -> list[Page]:
                 t["sweep_summary"],
                 float(workable.mean()) if len(workable) else float("nan"),
                 t["warnings"],
+                notes,
             ),
         ),
     ]
-    ev = run.evaluations
     if len(names) == 1:
         (v,) = campaign.variables
         fig_no = {"C_a": "Fig. 10 (paper)", "Z_A": "Fig. 11 (paper)"}.get(v.name, "Sweep")

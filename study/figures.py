@@ -92,6 +92,11 @@ def _layout(fig: Figure, bottom: float, top: float) -> None:
     fig.subplots_adjust(left=0.12, right=0.9, bottom=bottom, top=top, hspace=0.32, wspace=0.38)
 
 
+def _engineering(value: float, unit: str) -> tuple[float, str]:
+    """Angles in degrees; everything else as given (the verdict's change table)."""
+    return (float(np.degrees(value)), "deg") if unit == "rad" else (float(value), unit)
+
+
 def _page() -> Figure:
     return Figure(figsize=PAGE)
 
@@ -242,7 +247,10 @@ def verdict_figure(
         shown = pd.DataFrame(
             {
                 "index": [LABELS.get(i, i) for i in changes["index"]],
-                "compromise": [f"{v:.4g} {u}" for v, u in zip(changes.compromise, changes.unit, strict=True)],
+                "compromise": [
+                    "{:.4g} {}".format(*_engineering(v, u))
+                    for v, u in zip(changes.compromise, changes.unit, strict=True)
+                ],
             }
             | {f"vs {SHORT.get(r, r)}": [f"{v:+.1f} %" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
             | {"better": changes.better}

@@ -231,6 +231,7 @@ def _stderr_line(text: str) -> None:
 
 
 PNG_DPI = 100
+PNG_OPTIONS = {"compress_level": 1}  # zlib level 1: about 4x faster to encode than the default 6, files ~30 % larger
 
 
 def render_pages(pages: list[Page], indices: list[int], target: Path, footer: str) -> dict[int, bytes]:
@@ -246,7 +247,10 @@ def render_pages(pages: list[Page], indices: list[int], target: Path, footer: st
             fig.set_size_inches(*figures.PAGE)  # a figure drawn elsewhere: one page size throughout the PDF
         fig.text(0.97, 0.004, f"{footer}   page {k + 1} of {n}", ha="right", va="bottom", fontsize=6.5, color="#555555")
         FigureCanvasAgg(fig)
-        _atomic_save(target / f"{stem}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=PNG_DPI, format="png"))
+        _atomic_save(
+            target / f"{stem}.png",
+            lambda tmp, fig=fig: fig.savefig(tmp, dpi=PNG_DPI, format="png", pil_kwargs=PNG_OPTIONS),
+        )
         buffer = io.BytesIO()
         fig.savefig(buffer, format="pdf")
         out[k] = buffer.getvalue()

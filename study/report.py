@@ -296,17 +296,19 @@ def _stderr_line(text: str) -> None:
 def build_report(
     run_directory: str | os.PathLike[str],
     progress: Callable[[str], None] | None = _stderr_line,
-    n_jobs: int = 2,
+    n_jobs: int | None = None,
 ) -> list[Path]:
     """Write ``RUN/report/report.pdf``, one PNG per page and ``report/data/*.csv``; returns the PNG paths and
     the PDF path (last).
 
     ``progress`` receives one line when the report starts and one when it is written (None: silent).
-    ``n_jobs`` processes draw the pages: this one and ``n_jobs - 1`` loky workers, each computing the tables
-    itself (cheaper than sending figures) and drawing every ``n_jobs``-th page.
+    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine): this one and ``n_jobs - 1``
+    loky workers, each computing the tables itself (cheaper than sending figures) and drawing every
+    ``n_jobs``-th page.
     """
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
+    n_jobs = n_jobs or min(2, os.cpu_count() or 1)
     futures = []
     if n_jobs > 1:
         from joblib.externals.loky import get_reusable_executor

@@ -262,3 +262,15 @@ def test_a_body_mode_that_is_not_one_is_flagged():
     (text,) = verdict.mode_warnings(front)
     assert text.startswith("On 1 of 3 front designs the 'body_pitch' mode is at 12-12 Hz") and "D_pitch" in text
     assert verdict.mode_warnings(front.iloc[[0, 2]]) == []
+
+
+def test_one_drawing_process_gives_the_same_report_and_a_progress_line(nsga2_run):
+    from study.report import build_report
+
+    report = nsga2_run / "report"
+    before = sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]
+    lines = []
+    paths = build_report(nsga2_run, progress=lines.append, n_jobs=1)
+    assert paths[-1] == report / "report.pdf"
+    assert (sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]) == before
+    assert len(lines) == 2 and "drawing" in lines[0] and f"{len(before[0])} pages in" in lines[1]

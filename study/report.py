@@ -11,6 +11,7 @@ matplotlib's PDF backend cannot write one and pypdf is a small, pure-Python, wel
 from __future__ import annotations
 
 import io
+import multiprocessing
 import os
 import sys
 import tempfile
@@ -226,6 +227,49 @@ def _atomic_save(path: Path, save) -> None:
         raise
 
 
+_FORKED: tuple | None = None  # (pages, target, footer), inherited by forked drawing processes
+
+
+def _render_forked(share: int, n_jobs: int) -> dict[int, bytes]:
+    """A forked process's share of the pages it inherited in :data:`_FORKED`."""
+    pages, target, footer = _FORKED
+    return render_pages(pages, list(range(share, len(pages), n_jobs)), target, footer)
+
+
+def _render_in_parallel(pages: list[Page], target: Path, footer: str, run_directory: Path, n_jobs: int):
+    """Draw every ``n_jobs``-th page here and the others in ``n_jobs - 1`` processes; the one-page PDFs by index.
+
+    Where the platform can fork, the drawing processes are forked: they inherit the tables, the imports and the
+    font caches, so they start in milliseconds (a fresh loky worker spends about a second importing and
+    recomputing the tables, a third of the whole job). Elsewhere loky workers recompute the tables themselves.
+    """
+    global _FORKED
+    if n_jobs <= 1:
+        return render_pages(pages, list(range(len(pages))), target, footer)
+    if "fork" in multiprocessing.get_all_start_methods():
+        _FORKED = (pages, target, footer)
+        pool = multiprocessing.get_context("fork").Pool(n_jobs - 1)
+        try:
+            results = [pool.apply_async(_render_forked, (j, n_jobs)) for j in range(1, n_jobs)]
+            pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
+            for result in results:
+                pdfs |= result.get(timeout=600)
+            pool.close()
+        finally:
+            pool.terminate()
+            pool.join()
+            _FORKED = None
+        return pdfs
+    from joblib.externals.loky import get_reusable_executor
+
+    executor = get_reusable_executor(max_workers=n_jobs - 1)
+    futures = [executor.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
+    pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
+    for future in futures:
+        pdfs |= future.result()
+    return pdfs
+
+
 def _stderr_line(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
@@ -289,6 +333,49 @@ def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, byt
     return render_pages(pages, list(range(share, len(pages), n_jobs)), run_directory / "report", footer)
 
 
+_FORKED: tuple | None = None  # (pages, target, footer), inherited by forked drawing processes
+
+
+def _render_forked(share: int, n_jobs: int) -> dict[int, bytes]:
+    """A forked process's share of the pages it inherited in :data:`_FORKED`."""
+    pages, target, footer = _FORKED
+    return render_pages(pages, list(range(share, len(pages), n_jobs)), target, footer)
+
+
+def _render_in_parallel(pages: list[Page], target: Path, footer: str, run_directory: Path, n_jobs: int):
+    """Draw every ``n_jobs``-th page here and the others in ``n_jobs - 1`` processes; the one-page PDFs by index.
+
+    Where the platform can fork, the drawing processes are forked: they inherit the tables, the imports and the
+    font caches, so they start in milliseconds (a fresh loky worker spends about a second importing and
+    recomputing the tables, a third of the whole job). Elsewhere loky workers recompute the tables themselves.
+    """
+    global _FORKED
+    if n_jobs <= 1:
+        return render_pages(pages, list(range(len(pages))), target, footer)
+    if "fork" in multiprocessing.get_all_start_methods():
+        _FORKED = (pages, target, footer)
+        pool = multiprocessing.get_context("fork").Pool(n_jobs - 1)
+        try:
+            results = [pool.apply_async(_render_forked, (j, n_jobs)) for j in range(1, n_jobs)]
+            pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
+            for result in results:
+                pdfs |= result.get(timeout=600)
+            pool.close()
+        finally:
+            pool.terminate()
+            pool.join()
+            _FORKED = None
+        return pdfs
+    from joblib.externals.loky import get_reusable_executor
+
+    executor = get_reusable_executor(max_workers=n_jobs - 1)
+    futures = [executor.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
+    pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
+    for future in futures:
+        pdfs |= future.result()
+    return pdfs
+
+
 def _stderr_line(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
@@ -302,19 +389,12 @@ def build_report(
     the PDF path (last).
 
     ``progress`` receives one line when the report starts and one when it is written (None: silent).
-    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine): this one and ``n_jobs - 1``
-    loky workers, each computing the tables itself (cheaper than sending figures) and drawing every
-    ``n_jobs``-th page.
+    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
+    (:func:`_render_in_parallel`).
     """
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
-    futures = []
-    if n_jobs > 1:
-        from joblib.externals.loky import get_reusable_executor
-
-        pool = get_reusable_executor(max_workers=n_jobs - 1)
-        futures = [pool.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
     data = compute_report_data(run_directory)
     target = run_directory / "report"
     (target / "data").mkdir(parents=True, exist_ok=True)
@@ -323,9 +403,7 @@ def build_report(
     if progress is not None:
         progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({n_jobs} processes) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
-    pdfs = render_pages(pages, list(range(0, len(pages), max(n_jobs, 1))), target, footer)
-    for future in futures:
-        pdfs |= future.result()
+    pdfs = _render_in_parallel(pages, target, footer, run_directory, n_jobs)
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
     paths = [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
     for stale in set(target.glob("*.png")) - set(paths):  # pages of an earlier build that no longer exist

@@ -111,13 +111,17 @@ def _run(args: argparse.Namespace, paths: list[Path], out: Path | None, per_camp
 
 def _compare_batch(campaigns, dirs: list[Path], out: Path | None) -> None:
     """After a batch: compare its optimisation runs into OUT/compare (or next to the runs)."""
-    from .compare import build_comparison
+    from .compare import CompareError, build_comparison
 
     runs = [d for c, d in zip(campaigns, dirs, strict=True) if c.kind == "nsga2"]
     if len(runs) < 2:
         return
     target = (out if out is not None else Path(os.path.commonpath([d.resolve() for d in runs]))) / "compare"
-    paths = build_comparison(runs, target)
+    try:
+        paths = build_comparison(runs, target)
+    except CompareError as error:  # e.g. a run without a feasible front: the runs themselves are done
+        print(f"comparison not written: {error}", file=sys.stderr)
+        return
     print(f"comparison of {len(runs)} runs: wrote {paths[-1]}", file=sys.stderr)
 
 

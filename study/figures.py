@@ -84,7 +84,7 @@ def _colour(name: str, i: int = 0) -> str:
 
 
 def _caption(fig: Figure, text: str) -> None:
-    fig.text(0.5, 0.012, text, ha="center", va="bottom", fontsize=8, wrap=True)
+    fig.text(0.5, 0.022, text, ha="center", va="bottom", fontsize=8, wrap=True)
 
 
 def _layout(fig: Figure, bottom: float, top: float) -> None:

@@ -157,7 +157,9 @@ class OptimisationDriver(Driver):
 
     def decode(self, genes: np.ndarray) -> np.ndarray:
         """Physical design vectors of genes, shape (n, n_var)."""
-        return np.where(self.log_scale, 10.0**genes, genes)
+        x = np.array(genes, dtype=float)
+        x[:, self.log_scale] = 10.0 ** x[:, self.log_scale]  # only the log-scaled genes: 10**P_bar overflows
+        return x
 
     @property
     def done(self) -> bool:

@@ -77,7 +77,7 @@ def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray)
         return evaluate_designs(ctx, xs)
     except Exception as error:
         designs = [dict(zip(variables, x.tolist(), strict=True)) for x in np.asarray(xs)]
-        error.add_note(f"while evaluating the chunk of designs {designs}")
+        error.add_note(f"while evaluating the design(s) {designs}")
         raise
 
 

@@ -25,7 +25,7 @@ index = "D_pitch"
 
 [[constraints]]
 index = "R_I"
-upper = "acs"
+upper = {{ relative_to = "acs", factor = 1.1 }}
 [[constraints]]
 index = "D_roll"
 upper = {{ relative_to = "acs", factor = 0.5 }}

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+import study.batch
 from model.errors import NoEquilibrium, UnstableSystem
 from study import load_campaign, load_run
 from study.cli import main
@@ -35,6 +36,7 @@ def patch_outputs(monkeypatch):
             return real(self, model)
 
         monkeypatch.setattr(DesignContext, "_outputs", outputs)
+        monkeypatch.setattr(study.batch, "batchable", lambda ctx: False)  # every design through _outputs
 
     return install
 

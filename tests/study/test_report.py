@@ -135,7 +135,6 @@ def test_manoeuvre_campaign_reports_its_time_histories(tmp_path):
         "duration = 2.0\n\n[algorithm]",
     )
     text = text.replace('index = "D_pitch"', 'index = "stop.pitch_peak"')
-    text = text.replace('upper = "acs"', 'upper = { relative_to = "acs", factor = 1.5 }')  # a feasible compromise
     path = tmp_path / "m.toml"
     path.write_text(text)
     run_cli("run", path, report=True)

@@ -17,7 +17,7 @@ MESD (eqs. 24-43, made consistent): the state response is split into the modes' 
 ``x_j = sum over the mode's eigenpair of V_k V^-1_k x``; the mode's energy spectral density is
 ``D_j(f) = 1/2 sum_sources G_s(f) (v_j^H M v_j + x_j^H K x_j)``, kinetic plus potential, J/Hz, with ``K`` the
 total stiffness: springs, bars, tyres (road held at rest) and the PR-IHPS accumulators, whose energy
-``1/2 sum_c V_c^2 / (C_a + C_p)`` equals ``1/2 x^T K_PR x``.
+``1/2 sum_c V_c^2 / (C_a / n_ride + C_p)`` equals ``1/2 x^T K_PR x``.
 """
 
 from __future__ import annotations

@@ -22,15 +22,15 @@ right) and warp ``+--+`` (in the order fl, fr, rl, rr). A real pair's shares are
 the largest shares of ``z_s``, ``theta`` and ``phi`` (``scipy.optimize.linear_sum_assignment`` on the shares,
 which is each body coordinate's largest-share mode whenever those differ). An overdamped body motion thus gets
 its overdamped mode. The four remaining modes get the wheel labels by the same assignment on the four-wheel
-shares: ``wheel_bounce`` = bounce ``++++``, ``wheel_pitch`` = pitch ``++--``, ``wheel_roll`` = roll ``+-+-``,
-``articulation`` = warp ``+--+``. In the APR-IHPS the diagonal circuits couple the axles and the wheel modes are
-these four-wheel patterns; the rear-right wheel is then the largest coordinate of ``wheel_bounce`` and
-``articulation``, as the paper's one printed APR-IHPS row (Appendix 3, ``Z_urr``) says. In the ACS each wheel
-mode is nearly confined to one axle, an almost even mix of two four-wheel patterns; the small body-borne
-coupling decides which, and for Appendix 3's ACS it reproduces the paper's per-axle names: ``wheel_bounce`` =
-front wheels in phase, ``wheel_pitch`` = rear in phase, ``articulation`` = front anti-phase, ``wheel_roll`` =
-rear anti-phase. Where front and rear wheel frequencies cross (veering) the labels follow the in-phase and
-anti-phase combinations continuously rather than the axle.
+shares. A wheel mode coupled across the axles (neither axle holds more than :data:`AXLE_CONFINED` of its wheel
+energy) is scored by the four-wheel patterns: ``wheel_bounce`` = bounce ``++++``, ``wheel_pitch`` = pitch
+``++--``, ``wheel_roll`` = roll ``+-+-``, ``articulation`` = warp ``+--+``. In the APR-IHPS the diagonal
+circuits couple the axles and the wheel modes are these patterns; the rear-right wheel is then the largest
+coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed APR-IHPS row (Appendix 3,
+``Z_urr``) says. A mode confined to one axle (as in the ACS, where an axle-confined mode is an almost even mix
+of two four-wheel patterns) is scored by the paper's per-axle patterns instead: ``wheel_bounce`` = front wheels
+in phase, ``articulation`` = front anti-phase, ``wheel_pitch`` = rear in phase, ``wheel_roll`` = rear
+anti-phase (Appendix 3). Where front and rear wheel frequencies cross (veering) per-axle names must jump.
 
 Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
 (mixed units, m and rad, as in the paper's Appendix 3).
@@ -78,6 +78,9 @@ _WHEEL = {"wheel_pitch": 4, "wheel_bounce": 3, "wheel_roll": 5, "articulation": 
 
 # orthonormal map of the mass-weighted wheel motion (fl, fr, rl, rr) onto the four-wheel patterns
 _FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, -1, -1, 1]], dtype=float)
+
+AXLE_CONFINED = 0.9
+"""Share of a wheel mode's wheel kinetic energy on one axle above which it takes the per-axle names."""
 
 ILL_CONDITIONED = 1e10
 """Eigenvector-matrix condition number above which modal superposition is not trusted."""
@@ -169,6 +172,23 @@ def energy_shares(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
     patterns = np.concatenate([u[:, :3], u[:, 3:] @ _FOUR_WHEEL.T], axis=1)
     power = patterns.real**2 + patterns.imag**2
     return power / np.maximum(power.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+
+
+def _wheel_scores(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """Score of each displacement shape for each wheel label (``_WHEEL`` order), shape (n, 4): the kinetic-energy
+    share of its four-wheel pattern, or of its per-axle pattern when the shape is confined to one axle."""
+    u = np.asarray(shapes) @ _mass_sqrt(np.asarray(mass, dtype=float)).T
+    total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=1), np.finfo(float).tiny)
+    w = u[:, 3:]
+    four = w @ _FOUR_WHEEL.T  # bounce, pitch, roll, warp
+    axle = np.stack([w[:, 0] + w[:, 1], w[:, 0] - w[:, 1], w[:, 2] + w[:, 3], w[:, 2] - w[:, 3]], axis=1) / np.sqrt(2)
+    wheel_power = np.abs(w) ** 2
+    front = wheel_power[:, :2].sum(axis=1) / np.maximum(wheel_power.sum(axis=1), np.finfo(float).tiny)
+    confined = np.maximum(front, 1.0 - front) > AXLE_CONFINED
+    # _WHEEL order: wheel_pitch, wheel_bounce, wheel_roll, articulation
+    by_pattern = np.abs(four[:, [1, 0, 2, 3]]) ** 2
+    by_axle = np.abs(axle[:, [2, 0, 3, 1]]) ** 2  # rear in phase, front in phase, rear anti, front anti
+    return np.where(confined[:, None], by_axle, by_pattern) / total[:, None]
 
 
 def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -282,9 +302,10 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
         left, condition = np.full_like(right, np.nan), float("inf")
     shapes = right[:N_DOF].T  # (14, 7)
     pairs = _group_roots(lam, shapes, mass)
-    root_shares = energy_shares(shapes, mass)
+    root_shares, root_wheel = energy_shares(shapes, mass), _wheel_scores(shapes, mass)
     shares = np.array([0.5 * (root_shares[i] + root_shares[j]) for i, j in pairs])  # (7 modes, 7 patterns)
-    order = _assign(shares)
+    wheel = np.array([0.5 * (root_wheel[i] + root_wheel[j]) for i, j in pairs])  # (7 modes, 4 wheel labels)
+    order = _assign(shares, wheel)
     groups = np.array([pairs[k] for k in order], dtype=int)
     modes = []
     for label, (i, j), k in zip(MODE_LABELS, groups, order, strict=True):
@@ -307,17 +328,17 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
     return ModalDecomposition(lam, right, left, groups, condition, tuple(modes))
 
 
-def _assign(shares: np.ndarray) -> list[int]:
+def _assign(shares: np.ndarray, wheel: np.ndarray) -> list[int]:
     """Index of the mode that gets each label, in :data:`MODE_LABELS` order: body labels first by their
-    coordinates' shares, then the wheel labels among the other modes by the four-wheel shares."""
+    coordinates' shares, then the wheel labels among the other modes by their wheel scores (``_WHEEL`` order)."""
     chosen: dict[str, int] = {}
     body = list(_BODY)
     rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
     chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
     rest = [k for k in range(len(shares)) if k not in chosen.values()]
-    wheel = list(_WHEEL)
-    rows, cols = linear_sum_assignment(-shares[np.ix_(rest, [_WHEEL[w] for w in wheel])])
-    chosen |= {wheel[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
+    labels = list(_WHEEL)
+    rows, cols = linear_sum_assignment(-wheel[rest])
+    chosen |= {labels[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
     return [chosen[label] for label in MODE_LABELS]
 
 

@@ -43,10 +43,13 @@ class Variable:
 _APR = ("apr_ihps",)
 _BOTH = ("acs", "apr_ihps")
 VARIABLES: dict[str, Variable] = {
-    "C_a": Variable("m^3/Pa", 1e-12, 1e-7, _APR, "accumulator capacity (sets V_p at the base pressures)"),
-    "Z_A": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "accumulator valve loss coefficient"),
-    "Z_H": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "T (head-side) chamber valve loss coefficient"),
-    "Z_R": Variable("kg/(s m^4)", 0.0, 1e12, _APR, "B (rod-side) chamber valve loss coefficient"),
+    "C_a": Variable("m^3/Pa", 1e-12, 1e-7, _APR, "accumulator capacity (sets V_p at the design's pressures)"),
+    # valves and dampers: up to where the mode labels are tested continuous (README, "Mode labels"); beyond
+    # (valves over about 7e9, dampers near 4e4 N s/m) the cylinders lock, slow overdamped body creep modes take
+    # the same energy shares as the oscillating body modes and a mode's identity is no longer defined
+    "Z_A": Variable("kg/(s m^4)", 0.0, 5e9, _APR, "accumulator valve loss coefficient"),
+    "Z_H": Variable("kg/(s m^4)", 0.0, 5e9, _APR, "T (head-side) chamber valve loss coefficient"),
+    "Z_R": Variable("kg/(s m^4)", 0.0, 5e9, _APR, "B (rod-side) chamber valve loss coefficient"),
     "P_p": Variable("Pa", 1e4, 1e8, _APR, "accumulator pre-charge pressure"),
     "V_p": Variable("m^3", 1e-6, 1e-1, _APR, "accumulator pre-charge gas volume"),
     "P_bar": Variable("Pa", 1e4, 1e8, _APR, "mean circuit pressure"),
@@ -55,8 +58,8 @@ VARIABLES: dict[str, Variable] = {
     "mu": Variable("1", 0.05, 20.0, _APR, "area ratio S_fT / S_rT"),
     "k_s_front": Variable("N/m", 1e3, 1e7, _BOTH, "front spring rate"),
     "k_s_rear": Variable("N/m", 1e3, 1e7, _BOTH, "rear spring rate"),
-    "c_s_front": Variable("N s/m", 0.0, 1e6, _BOTH, "front damping coefficient"),
-    "c_s_rear": Variable("N s/m", 0.0, 1e6, _BOTH, "rear damping coefficient"),
+    "c_s_front": Variable("N s/m", 0.0, 2e4, _BOTH, "front damping coefficient"),
+    "c_s_rear": Variable("N s/m", 0.0, 2e4, _BOTH, "rear damping coefficient"),
     "k_arb_front": Variable("N m/rad", 0.0, 1e7, ("acs",), "front anti-roll bar rate"),
     "k_arb_rear": Variable("N m/rad", 0.0, 1e7, ("acs",), "rear anti-roll bar rate"),
 }

@@ -30,10 +30,18 @@ def design(capacity=None, z_a=None, z_h=None, z_r=None, **accumulator):
     )
 
 
-def assert_body_labels_follow_the_energy(modal):
-    """Each body label sits on the mode where its coordinate holds the largest energy share, whenever those
-    modes are distinct (one to one is then no compromise)."""
-    shares = np.array([m.shares for m in modal.modes])  # (7 modes, 7 patterns), MODE_LABELS order
+def assert_body_labels_follow_the_energy(modal, mass):
+    """Each body label sits on the mode where its coordinate holds the largest kinetic-energy share, whenever
+    those modes are distinct (one to one is then no compromise). The shares are computed here from the
+    eigenvectors and the diagonal mass matrix, independently of ``model.modal.energy_shares``."""
+    m = np.diag(mass)
+    assert np.allclose(mass, np.diag(m))  # no pipes: a diagonal mass matrix
+
+    def share(k):
+        power = m * np.abs(modal.right[:7, k]) ** 2
+        return power / power.sum()
+
+    shares = np.array([0.5 * (share(i) + share(j)) for i, j in modal.groups])  # (7 modes, 7 dof)
     best = {label: int(np.argmax(shares[:, dof])) for label, dof in BODY_COORDINATE.items()}
     if len(set(best.values())) == len(best):
         for label, k in best.items():
@@ -47,8 +55,9 @@ ISSUE_DESIGNS = [dict(capacity=1.85e-10, z_h=3.78e7, z_r=7.16e8, z_a=z_a) for z_
 
 @pytest.mark.parametrize("values", ISSUE_DESIGNS)
 def test_issue_designs_have_physical_body_labels(values):
-    modal = modes_of(design(**values))
-    assert_body_labels_follow_the_energy(modal)
+    model = design(**values)
+    modal = modes_of(model)
+    assert_body_labels_follow_the_energy(modal, model.mass)
     pitch = modal.mode("body_pitch")
     assert pitch.shares[1] > 0.8  # the pitch label is on a mode that is mostly pitch
     assert 1.0 < pitch.frequency_hz < 5.0 and pitch.damping_ratio < 1.0
@@ -146,7 +155,7 @@ def test_decompose_equals_modal_decomposition_and_checks_its_inputs():
         decompose(np.abs(lam), right, model.mass)
 
 
-valve = st.floats(min_value=6.0, max_value=11.0).map(lambda e: 10.0**e)
+valve = st.floats(min_value=6.0, max_value=np.log10(5e9)).map(lambda e: 10.0**e)  # the valves' physical range
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -159,10 +168,11 @@ valve = st.floats(min_value=6.0, max_value=11.0).map(lambda e: 10.0**e)
 )
 def test_body_labels_are_where_the_body_energy_is(capacity, z_a, z_h, z_r, ride_index):
     """Random valid designs, heavy valves and overdamped modes included."""
-    modal = modes_of(design(capacity, z_a, z_h, z_r, ride_index=ride_index))
+    model = design(capacity, z_a, z_h, z_r, ride_index=ride_index)
+    modal = modes_of(model)
     assert sorted(m.label for m in modal.modes) == sorted(MODE_LABELS)
     assert np.unique(modal.groups).size == 14
-    assert_body_labels_follow_the_energy(modal)
+    assert_body_labels_follow_the_energy(modal, model.mass)
     for mode in modal.modes:
         assert mode.frequency_hz > 0 and mode.damping_ratio > 0
         if mode.overdamped:
@@ -209,3 +219,28 @@ def test_body_mode_outputs_are_continuous_along_each_variable(base, variable):
             f"{name} jumps by {np.expm1(step[worst, col]):+.1%} between {variable} = {SWEEPS[variable][worst]:.4g} "
             f"and {SWEEPS[variable][worst + 1]:.4g} ({base} base)"
         )
+
+
+def test_acs_wheel_names_do_not_swap_on_a_tie():
+    """An ACS whose axle-confined wheel modes split almost evenly between two four-wheel patterns (shares 0.494
+    and 0.493): the per-axle names hold, so the wheel outputs do not swap along a damper sweep whose wheel
+    frequencies never cross (found in review: f_wheel_bounce 17.87 -> 20.44 Hz between c_f 1838 and 1904)."""
+    from model.system import conventional_model
+
+    rows = []
+    for c_f in np.linspace(1500.0, 2500.0, 60):
+        vehicle = Vehicle(
+            spring_rate_front=195159.0,
+            spring_rate_rear=440984.0,
+            damping_front=c_f,
+            damping_rear=386.0,
+            arb_rate_front=60033.0,
+            arb_rate_rear=174711.0,
+        )
+        modal = modes_of(conventional_model(vehicle))
+        rows.append([modal.mode(label).frequency_hz for label in MODE_LABELS[3:]])
+        lead = {m.label: int(np.argmax(np.abs(m.shape))) for m in modal.modes}
+        assert lead["wheel_bounce"] in (3, 4) and lead["articulation"] in (3, 4)
+        assert lead["wheel_pitch"] in (5, 6) and lead["wheel_roll"] in (5, 6)
+    step = np.abs(np.diff(np.log(np.array(rows)), axis=0))
+    assert step.max() < 0.01, step.max()

@@ -37,7 +37,7 @@ IMPOSSIBLE = [
     ),
     # a numeric upper below a reference lower
     (
-        'upper = "acs"\n[[constraints]]',
+        'upper = {{ relative_to = "acs", factor = 1.1 }}\n[[constraints]]',
         'upper = 1e-3\nlower = "acs"\n[[constraints]]',
         ["[constraints.1.lower]", "above upper"],
     ),

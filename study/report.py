@@ -227,53 +227,6 @@ def _atomic_save(path: Path, save) -> None:
         raise
 
 
-_FORKED: tuple | None = None  # (pages, target, footer), inherited by forked drawing processes
-
-
-def _render_forked(share: int, n_jobs: int) -> dict[int, bytes]:
-    """A forked process's share of the pages it inherited in :data:`_FORKED`."""
-    pages, target, footer = _FORKED
-    return render_pages(pages, list(range(share, len(pages), n_jobs)), target, footer)
-
-
-def _render_in_parallel(pages: list[Page], target: Path, footer: str, run_directory: Path, n_jobs: int):
-    """Draw every ``n_jobs``-th page here and the others in ``n_jobs - 1`` processes; the one-page PDFs by index.
-
-    Where the platform can fork, the drawing processes are forked: they inherit the tables, the imports and the
-    font caches, so they start in milliseconds (a fresh loky worker spends about a second importing and
-    recomputing the tables, a third of the whole job). Elsewhere loky workers recompute the tables themselves.
-    """
-    global _FORKED
-    if n_jobs <= 1:
-        return render_pages(pages, list(range(len(pages))), target, footer)
-    if "fork" in multiprocessing.get_all_start_methods():
-        _FORKED = (pages, target, footer)
-        pool = multiprocessing.get_context("fork").Pool(n_jobs - 1)
-        try:
-            results = [pool.apply_async(_render_forked, (j, n_jobs)) for j in range(1, n_jobs)]
-            pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-            for result in results:
-                pdfs |= result.get(timeout=600)
-            pool.close()
-        finally:
-            pool.terminate()
-            pool.join()
-            _FORKED = None
-        return pdfs
-    from joblib.externals.loky import get_reusable_executor
-
-    executor = get_reusable_executor(max_workers=n_jobs - 1)
-    futures = [executor.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
-    pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-    for future in futures:
-        pdfs |= future.result()
-    return pdfs
-
-
-def _stderr_line(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
-
-
 PNG_DPI = 100
 PNG_OPTIONS = {"compress_level": 1}  # zlib level 1: about 4x faster to encode than the default 6, files ~30 % larger
 

@@ -246,7 +246,7 @@ def verdict_figure(
         refs = [c[len("change_vs_") : -len(" [%]")] for c in changes.columns if c.startswith("change_vs_")]
         shown = pd.DataFrame(
             {
-                "index": [LABELS.get(i, i) for i in changes["index"]],
+                "index": [LABELS.get(i, i).split(" [")[0] for i in changes["index"]],  # the unit is with the value
                 "compromise": [
                     "{:.4g} {}".format(*_engineering(v, u))
                     for v, u in zip(changes.compromise, changes.unit, strict=True)

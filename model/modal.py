@@ -74,7 +74,11 @@ PATTERNS = ("z_s", "theta", "phi", "bounce ++++", "pitch ++--", "roll +-+-", "wa
 
 # label -> pattern column it is scored by
 _BODY = {"body_bounce": 0, "body_roll": 2, "body_pitch": 1}
-_WHEEL = {"wheel_pitch": 4, "wheel_bounce": 3, "wheel_roll": 5, "articulation": 6}
+_WHEEL = ("wheel_pitch", "wheel_bounce", "wheel_roll", "articulation")
+# the columns of the four-wheel patterns (bounce, pitch, roll, warp) and of the per-axle patterns (front in
+# phase, front anti-phase, rear in phase, rear anti-phase) that score each of _WHEEL
+_WHEEL_PATTERN = [1, 0, 2, 3]
+_WHEEL_AXLE = [2, 0, 3, 1]
 
 # orthonormal map of the mass-weighted wheel motion (fl, fr, rl, rr) onto the four-wheel patterns
 _FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, -1, -1, 1]], dtype=float)
@@ -155,6 +159,11 @@ def _mass_sqrt(mass: np.ndarray) -> np.ndarray:
     return (v * np.sqrt(w)) @ v.T
 
 
+def _mass_weighted(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
+    """The shapes in mass-weighted coordinates ``M^(1/2) x``, shape (n, 7)."""
+    return np.asarray(shapes) @ _mass_sqrt(np.asarray(mass, dtype=float)).T
+
+
 def energy_shares(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
     """Kinetic-energy share of each motion pattern (:data:`PATTERNS`) in each displacement shape.
 
@@ -168,16 +177,19 @@ def energy_shares(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
     numpy.ndarray, shape (n, 7); non-negative, each row sums to 1. Columns: the body coordinates' shares of
     ``|M^(1/2) x|^2`` and the four-wheel patterns' shares of the wheels' part (module docstring).
     """
-    u = np.asarray(shapes) @ _mass_sqrt(np.asarray(mass, dtype=float)).T
+    return _shares(_mass_weighted(shapes, mass))
+
+
+def _shares(u: np.ndarray) -> np.ndarray:
+    """:func:`energy_shares` of mass-weighted shapes ``u``."""
     patterns = np.concatenate([u[:, :3], u[:, 3:] @ _FOUR_WHEEL.T], axis=1)
     power = patterns.real**2 + patterns.imag**2
     return power / np.maximum(power.sum(axis=1, keepdims=True), np.finfo(float).tiny)
 
 
-def _wheel_scores(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """Score of each displacement shape for each wheel label (``_WHEEL`` order), shape (n, 4): the kinetic-energy
-    share of its four-wheel pattern, or of its per-axle pattern when the shape is confined to one axle."""
-    u = np.asarray(shapes) @ _mass_sqrt(np.asarray(mass, dtype=float)).T
+def _wheel_scores(u: np.ndarray) -> np.ndarray:
+    """Score of each mass-weighted shape ``u`` (n, 7) for each wheel label (``_WHEEL`` order), shape (n, 4): the
+    kinetic-energy share of its four-wheel pattern, or of its per-axle pattern when it is confined to one axle."""
     total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=1), np.finfo(float).tiny)
     w = u[:, 3:]
     four = w @ _FOUR_WHEEL.T  # bounce, pitch, roll, warp
@@ -185,9 +197,8 @@ def _wheel_scores(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
     wheel_power = np.abs(w) ** 2
     front = wheel_power[:, :2].sum(axis=1) / np.maximum(wheel_power.sum(axis=1), np.finfo(float).tiny)
     confined = np.maximum(front, 1.0 - front) > AXLE_CONFINED
-    # _WHEEL order: wheel_pitch, wheel_bounce, wheel_roll, articulation
-    by_pattern = np.abs(four[:, [1, 0, 2, 3]]) ** 2
-    by_axle = np.abs(axle[:, [2, 0, 3, 1]]) ** 2  # rear in phase, front in phase, rear anti, front anti
+    by_pattern = np.abs(four[:, _WHEEL_PATTERN]) ** 2
+    by_axle = np.abs(axle[:, _WHEEL_AXLE]) ** 2
     return np.where(confined[:, None], by_axle, by_pattern) / total[:, None]
 
 
@@ -302,7 +313,8 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
         left, condition = np.full_like(right, np.nan), float("inf")
     shapes = right[:N_DOF].T  # (14, 7)
     pairs = _group_roots(lam, shapes, mass)
-    root_shares, root_wheel = energy_shares(shapes, mass), _wheel_scores(shapes, mass)
+    u = _mass_weighted(shapes, mass)
+    root_shares, root_wheel = _shares(u), _wheel_scores(u)
     shares = np.array([0.5 * (root_shares[i] + root_shares[j]) for i, j in pairs])  # (7 modes, 7 patterns)
     wheel = np.array([0.5 * (root_wheel[i] + root_wheel[j]) for i, j in pairs])  # (7 modes, 4 wheel labels)
     order = _assign(shares, wheel)
@@ -336,9 +348,8 @@ def _assign(shares: np.ndarray, wheel: np.ndarray) -> list[int]:
     rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
     chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
     rest = [k for k in range(len(shares)) if k not in chosen.values()]
-    labels = list(_WHEEL)
     rows, cols = linear_sum_assignment(-wheel[rest])
-    chosen |= {labels[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
+    chosen |= {_WHEEL[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
     return [chosen[label] for label in MODE_LABELS]
 
 

@@ -173,10 +173,10 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
     """
     vehicle = model.vehicle
     load, gravity = body_loads(vehicle, 0.0, lateral_acceleration)
-    x_lin = np.linalg.solve(handling_stiffness(model) + gravity, load)
+    k_base, g = gas_spring_split(model)
+    x_lin = np.linalg.solve(_handling_stiffness(model, k_base, g) + gravity, load)
     if model.prihps is None or not nonlinear:
         return _steady(vehicle, x_lin)
-    k_base, g = gas_spring_split(model)
     k_base = k_base + gravity
     acc = model.prihps.accumulator
     index = acc.handling_index
@@ -230,7 +230,11 @@ def gas_spring_force(model: LinearModel, g: np.ndarray, x: np.ndarray, index: fl
 def handling_stiffness(model: LinearModel) -> np.ndarray:
     """The model's stiffness with the accumulators linearised by their handling gas law instead of the
     ride law, shape (7, 7), N/m and N m/rad; ``model.stiffness`` for an ACS."""
-    k_base, g = gas_spring_split(model)
+    return _handling_stiffness(model, *gas_spring_split(model))
+
+
+def _handling_stiffness(model: LinearModel, k_base: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """:func:`handling_stiffness` from the model's :func:`gas_spring_split`."""
     if model.prihps is None:
         return k_base
     return k_base + g.T @ g / model.prihps.accumulator.handling_capacitance

@@ -766,6 +766,16 @@ def hydraulic_force_figure(forces: pd.DataFrame) -> Figure:
     return fig
 
 
+def _roll_moment_axes(fig: Figure, ax, limit: float, acs_moment: float, ylabel: str) -> None:
+    """Dress a Fig. 9 axes: the limit angle and the bars' moment dotted, labels, legend, page layout."""
+    ax.axvline(np.degrees(limit), color="k", lw=0.8, ls=":")
+    ax.axhline(acs_moment, color="k", lw=0.8, ls=":")
+    ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.legend(fontsize=7)
+    _layout(fig, bottom=0.52, top=0.97)
+
+
 def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -> Figure:
     """Fig. 9: static roll moment against roll angle."""
     fig = _page()
@@ -779,15 +789,10 @@ def roll_moment_figure(moments: pd.DataFrame, limit: float, acs_moment: float) -
             color=_colour(name, i),
             label=f"{NAMES.get(name, name)}: {g.element.iloc[0]}",
         )
-    ax.axvline(np.degrees(limit), color="k", lw=0.8, ls=":")
-    ax.axhline(acs_moment, color="k", lw=0.8, ls=":")
-    ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
-    ax.set_ylabel("restoring roll moment [N m]", fontsize=8)
-    ax.legend(fontsize=7)
-    _layout(fig, bottom=0.52, top=0.97)
+    _roll_moment_axes(fig, ax, limit, acs_moment, "restoring roll moment [N m]")
     _caption(
         fig,
-        f"Fig. 9 (paper): static roll moment of the PR-IHPS (polytropic gas law) and of the anti-roll bars; "
+        f"Fig. 9 (paper): static roll moment of the PR-IHPS (handling gas law) and of the anti-roll bars; "
         f"dotted: the limit angle {np.degrees(limit):.2f} deg and the bars' {acs_moment:.0f} N m there.",
     )
     return fig
@@ -809,12 +814,7 @@ def roll_moment_family_figure(family: pd.DataFrame, limit: float, acs_moment: fl
             color=cmap(k / max(len(values) - 1, 1)),
             label=f"C_a = {c_a:.3g} m³/Pa ({c_a * 1e9:.3g} L/MPa)",
         )
-    ax.axvline(np.degrees(limit), color="k", lw=0.8, ls=":")
-    ax.axhline(acs_moment, color="k", lw=0.8, ls=":")
-    ax.set_xlabel("body roll angle, wheels held [deg]", fontsize=8)
-    ax.set_ylabel("PR-IHPS restoring roll moment [N m]", fontsize=8)
-    ax.legend(fontsize=7)
-    _layout(fig, bottom=0.52, top=0.97)
+    _roll_moment_axes(fig, ax, limit, acs_moment, "PR-IHPS restoring roll moment [N m]")
     limit_text = (
         f"the handling limit (the bars' {acs_moment:.0f} N m at {np.degrees(limit):.2f} deg) needs C_a <= "
         f"{handling_ca:.3g} m³/Pa"
@@ -823,7 +823,7 @@ def roll_moment_family_figure(family: pd.DataFrame, limit: float, acs_moment: fl
     )
     _caption(
         fig,
-        f"Fig. 9 (paper) over the swept C_a (gas law); dotted: the limit angle and moment; {limit_text}. "
+        f"Fig. 9 (paper) over the swept C_a (handling gas law); dotted: the limit angle and moment; {limit_text}. "
         "A curve that ends early: the accumulator bottoms out.",
     )
     return fig

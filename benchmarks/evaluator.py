@@ -14,9 +14,10 @@ difference over the designs of
 Timing (models built beforehand; every evaluator includes its modal decomposition; process CPU time, the best
 of several runs, as the machine is shared): the grid path design by design, the adaptive evaluator design by
 design, and the adaptive evaluator on chunks of 80 designs (a quick-campaign population, what a study's
-worker gets) as a stack (:meth:`model.Evaluator.evaluate_stack`). The last line is the speed-up of the
-stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py`` (needs the ``bench``
-extra).
+worker gets) as a stack: one batched ``numpy.linalg.eig``, :func:`model.modal.decompose_stack` and
+:meth:`model.Evaluator.evaluate_stack`, as :func:`study.batch.evaluate_designs` does. The last line is the
+speed-up of the stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py``
+(needs the ``bench`` extra).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from _timing import best_cpu_time, best_time
 from model import PRIHPS, Accumulator, Evaluator, FrequencyGrid, RoadInput, Vehicle, modal_decomposition
 from model.constants import N_DOF
 from model.iso2631 import weighting
+from model.modal import decompose_stack
 from model.system import conventional_model, interconnected_model
 from model.vehicle import corner_deflection_matrix, static_suspension_deflection, static_tyre_load, wheel_selector
 
@@ -113,10 +115,15 @@ def _relative(a: dict[str, float], b: dict[str, float], keys) -> dict[str, float
 
 
 def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
+    """What a study's worker does with a chunk: one batched eigendecomposition, grouped and labelled as a stack
+    (:func:`model.modal.decompose_stack`), then the stacked evaluation."""
     ab = [m.state_space() for m in models]
-    modals = [modal_decomposition(a, m.mass) for (a, _), m in zip(ab, models, strict=True)]
-    stack = [np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")]
-    return evaluator.evaluate_stack(*stack, np.stack([b for _, b in ab]), modals)
+    mass, damping, stiffness = (
+        np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")
+    )
+    lam, right = np.linalg.eig(np.stack([a for a, _ in ab]))
+    modals = decompose_stack(lam, right, mass)
+    return evaluator.evaluate_stack(mass, damping, stiffness, np.stack([b for _, b in ab]), modals)
 
 
 def main() -> None:
@@ -171,10 +178,11 @@ def main() -> None:
     sample = models[:: max(1, len(models) // 60)]
     t_grid = sum(best_cpu_time(lambda m=m: grid(m), 10) for m in sample) / len(sample)
     t_adaptive = sum(best_cpu_time(lambda m=m: adaptive(m), 10) for m in sample) / len(sample)
-    t_modal = sum(best_cpu_time(lambda m=m: modal_decomposition(m.state_space()[0], m.mass), 10) for m in sample) / len(
-        sample
-    )
     chunks = [models[k : k + 80] for k in range(0, len(models), 80)]
+    states = [(np.stack([m.state_space()[0] for m in c]), np.stack([m.mass for m in c])) for c in chunks]
+    t_modal = sum(best_cpu_time(lambda a=a, m=m: decompose_stack(*np.linalg.eig(a), m), 5) for a, m in states) / len(
+        models
+    )
     t_stack = sum(best_cpu_time(lambda c=c: _stacked(adaptive, c), 5) for c in chunks) / len(models)
     t_control = best_time(lambda: reference_evaluation(models[0], road, grid.grid), 2)
     print(f"python-control reference: {t_control * 1e3:8.2f} ms per design")
@@ -182,7 +190,7 @@ def main() -> None:
     print(f"adaptive, per design:     {t_adaptive * 1e3:8.3f} ms per design ({t_grid / t_adaptive:.1f}x)")
     print(
         f"adaptive, stacked:        {t_stack * 1e3:8.3f} ms per design, of which {t_modal * 1e3:.3f} ms is the "
-        "per-design modal decomposition and labelling"
+        "batched eigendecomposition, grouping and labelling"
     )
     print(f"speed-up of the stacked adaptive evaluator over the grid path: {t_grid / t_stack:.1f}x")
 

@@ -38,8 +38,9 @@ Mode shapes are the displacement part of the eigenvector scaled so that its larg
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from functools import cache
+from dataclasses import dataclass, field
+from functools import cache, cached_property
+from itertools import permutations
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -53,6 +54,7 @@ __all__ = [
     "ModalDecomposition",
     "Mode",
     "decompose",
+    "decompose_stack",
     "energy_shares",
     "modal_decomposition",
     "mode_table",
@@ -127,36 +129,80 @@ class ModalDecomposition:
     right : numpy.ndarray, shape (14, 14), complex; columns are eigenvectors
     left : numpy.ndarray, shape (14, 14), complex; ``inv(right)`` (NaN if ``right`` is singular)
     groups : numpy.ndarray, shape (7, 2), int; eigenvalue indices of each mode, in :data:`MODE_LABELS` order
-    condition : float; 2-norm condition number of ``right``
-    modes : tuple of Mode, in :data:`MODE_LABELS` order
+    frequency_hz : numpy.ndarray, shape (7,), Hz; each mode's undamped natural frequency (module docstring)
+    damping_ratio : numpy.ndarray, shape (7,), 1
+    shares : numpy.ndarray, shape (7, 7); each mode's kinetic-energy share of each of :data:`PATTERNS`
+    condition : float; 2-norm condition number of ``right`` (computed when first asked for)
+    modes : tuple of Mode, in :data:`MODE_LABELS` order (built when first asked for)
     """
 
     eigenvalues: np.ndarray
     right: np.ndarray
     left: np.ndarray
     groups: np.ndarray
-    condition: float
-    modes: tuple[Mode, ...]
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+    shares: np.ndarray = field(repr=False)
 
-    @property
+    @cached_property
+    def condition(self) -> float:
+        """2-norm condition number of ``right`` (inf if it is singular)."""
+        if not np.all(np.isfinite(self.left)):
+            return float("inf")
+        return float(np.linalg.cond(self.right))
+
+    @cached_property
     def reliable(self) -> bool:
-        """Whether modal superposition can be trusted (condition below :data:`ILL_CONDITIONED`)."""
+        """Whether modal superposition can be trusted (condition below :data:`ILL_CONDITIONED`).
+
+        The Frobenius-norm condition ``|V|_F |V^-1|_F`` bounds the 2-norm one from above and costs two norms,
+        so the singular values are computed only when it does not settle the question."""
+        if not np.all(np.isfinite(self.left)):
+            return False
+        if np.linalg.norm(self.right) * np.linalg.norm(self.left) < ILL_CONDITIONED:
+            return True
         return bool(np.isfinite(self.condition) and self.condition < ILL_CONDITIONED)
+
+    @cached_property
+    def modes(self) -> tuple[Mode, ...]:
+        """The labelled modes, in :data:`MODE_LABELS` order."""
+        first = self.groups[:, 0]
+        shapes = self.right[:N_DOF, first].T  # (7 modes, 7 coordinates)
+        peak = np.argmax(np.abs(shapes), axis=1)
+        shapes = shapes / shapes[np.arange(len(first)), peak][:, None]
+        return tuple(
+            Mode(
+                label=label,
+                frequency_hz=float(self.frequency_hz[k]),
+                damping_ratio=float(self.damping_ratio[k]),
+                shape=shapes[k],
+                eigenvalues=self.eigenvalues[self.groups[k]],
+                shares=self.shares[k],
+            )
+            for k, label in enumerate(MODE_LABELS)
+        )
 
     def mode(self, label: str) -> Mode:
         """The mode called ``label``."""
         return self.modes[MODE_LABELS.index(label)]
 
 
-def _normalised_shape(vector: np.ndarray) -> np.ndarray:
-    k = int(np.argmax(np.abs(vector)))
-    return vector / vector[k]
-
-
 def _mass_sqrt(mass: np.ndarray) -> np.ndarray:
-    """Symmetric square root of the (symmetric positive definite) mass matrix."""
-    w, v = np.linalg.eigh(0.5 * (mass + mass.T))
-    return (v * np.sqrt(w)) @ v.T
+    """Symmetric square root of the (symmetric positive definite) mass matrix (read-only; the last few are
+    kept, as a study's designs mostly share one mass matrix)."""
+    key = np.ascontiguousarray(mass, dtype=float).tobytes()
+    root = _MASS_SQRT.get(key)
+    if root is None:
+        w, v = np.linalg.eigh(0.5 * (mass + mass.T))
+        root = (v * np.sqrt(w)) @ v.T
+        root.setflags(write=False)
+        if len(_MASS_SQRT) >= 64:
+            _MASS_SQRT.pop(next(iter(_MASS_SQRT)))
+        _MASS_SQRT[key] = root
+    return root
+
+
+_MASS_SQRT: dict[bytes, np.ndarray] = {}
 
 
 def _mass_weighted(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -181,25 +227,28 @@ def energy_shares(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
 
 
 def _shares(u: np.ndarray) -> np.ndarray:
-    """:func:`energy_shares` of mass-weighted shapes ``u``."""
-    patterns = np.concatenate([u[:, :3], u[:, 3:] @ _FOUR_WHEEL.T], axis=1)
+    """:func:`energy_shares` of mass-weighted shapes ``u`` (..., 7)."""
+    patterns = np.concatenate([u[..., :3], u[..., 3:] @ _FOUR_WHEEL.T], axis=-1)
     power = patterns.real**2 + patterns.imag**2
-    return power / np.maximum(power.sum(axis=1, keepdims=True), np.finfo(float).tiny)
+    return power / np.maximum(power.sum(axis=-1, keepdims=True), np.finfo(float).tiny)
 
 
 def _wheel_scores(u: np.ndarray) -> np.ndarray:
-    """Score of each mass-weighted shape ``u`` (n, 7) for each wheel label (``_WHEEL`` order), shape (n, 4): the
-    kinetic-energy share of its four-wheel pattern, or of its per-axle pattern when it is confined to one axle."""
-    total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=1), np.finfo(float).tiny)
-    w = u[:, 3:]
+    """Score of each mass-weighted shape ``u`` (..., 7) for each wheel label (``_WHEEL`` order), shape (..., 4):
+    the kinetic-energy share of its four-wheel pattern, or of its per-axle pattern when it is confined to one
+    axle."""
+    tiny = np.finfo(float).tiny
+    total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=-1), tiny)
+    w = u[..., 3:]
     four = w @ _FOUR_WHEEL.T  # bounce, pitch, roll, warp
-    axle = np.stack([w[:, 0] + w[:, 1], w[:, 0] - w[:, 1], w[:, 2] + w[:, 3], w[:, 2] - w[:, 3]], axis=1) / np.sqrt(2)
-    wheel_power = np.abs(w) ** 2
-    front = wheel_power[:, :2].sum(axis=1) / np.maximum(wheel_power.sum(axis=1), np.finfo(float).tiny)
+    fl, fr, rl, rr = (w[..., k] for k in range(4))
+    axle = np.stack([fl + fr, fl - fr, rl + rr, rl - rr], axis=-1) / np.sqrt(2)
+    wheel_power = w.real**2 + w.imag**2
+    front = wheel_power[..., :2].sum(axis=-1) / np.maximum(wheel_power.sum(axis=-1), tiny)
     confined = np.maximum(front, 1.0 - front) > AXLE_CONFINED
-    by_pattern = np.abs(four[:, _WHEEL_PATTERN]) ** 2
-    by_axle = np.abs(axle[:, _WHEEL_AXLE]) ** 2
-    return np.where(confined[:, None], by_axle, by_pattern) / total[:, None]
+    by_pattern = np.abs(four[..., _WHEEL_PATTERN]) ** 2
+    by_axle = np.abs(axle[..., _WHEEL_AXLE]) ** 2
+    return np.where(confined[..., None], by_axle, by_pattern) / total[..., None]
 
 
 def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -304,40 +353,134 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
         )
     if mass.shape != (N_DOF, N_DOF):
         raise ValueError(f"mass matrix has shape {mass.shape}; expected ({N_DOF}, {N_DOF})")
-    if not np.all(lam.real < 0):
+    (modal,) = decompose_stack(lam[None], right[None], mass[None])
+    if modal is None:
         raise UnstableSystem(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
-    condition = float(np.linalg.cond(right))
+    return modal
+
+
+def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> list[ModalDecomposition | None]:
+    """:func:`decompose` of a stack of designs at once; :func:`decompose` is this with a stack of one.
+
+    The common case - seven complex-conjugate pairs and labels that no near-tie decides - is grouped and
+    labelled as arrays: the one-to-one assignments of :func:`_assign` are then exhaustive maxima over the 210
+    body and 24 wheel assignments, which is what ``linear_sum_assignment`` finds. Designs with real roots or a
+    near-tie (the best assignment within 1e-9 of the next) take the per-design route.
+
+    Parameters
+    ----------
+    eigenvalues : numpy.ndarray, shape (n, 14), complex, rad/s
+    right : numpy.ndarray, shape (n, 14, 14), complex; eigenvectors as columns
+    mass : numpy.ndarray, shape (n, 7, 7), kg and kg m^2
+
+    Returns
+    -------
+    list of n ModalDecomposition, None where the design is not asymptotically stable
+    """
+    lam = np.asarray(eigenvalues, dtype=complex)
+    right = np.asarray(right, dtype=complex)
+    mass = np.asarray(mass, dtype=float)
+    n = lam.shape[0]
+    stable = np.all(lam.real < 0, axis=1)
     try:
         left = np.linalg.inv(right)
-    except np.linalg.LinAlgError:
-        left, condition = np.full_like(right, np.nan), float("inf")
-    shapes = right[:N_DOF].T  # (14, 7)
-    pairs = _group_roots(lam, shapes, mass)
-    u = _mass_weighted(shapes, mass)
+    except np.linalg.LinAlgError:  # one singular matrix in the stack: invert design by design
+        left = np.stack([_inverse(r) for r in right])
+    shapes = right[:, :N_DOF].transpose(0, 2, 1)  # (n, 14 roots, 7)
+    u = shapes @ _mass_sqrt_stack(mass).transpose(0, 2, 1)
     root_shares, root_wheel = _shares(u), _wheel_scores(u)
-    shares = np.array([0.5 * (root_shares[i] + root_shares[j]) for i, j in pairs])  # (7 modes, 7 patterns)
-    wheel = np.array([0.5 * (root_wheel[i] + root_wheel[j]) for i, j in pairs])  # (7 modes, 4 wheel labels)
-    order = _assign(shares, wheel)
-    groups = np.array([pairs[k] for k in order], dtype=int)
-    modes = []
-    for label, (i, j), k in zip(MODE_LABELS, groups, order, strict=True):
-        if abs(lam[i].imag) > 1e-9 * abs(lam[i]):
-            wn = abs(lam[i])
-            zeta = -lam[i].real / wn
-        else:
-            wn = float(np.sqrt(lam[i].real * lam[j].real))
-            zeta = float(-(lam[i].real + lam[j].real) / (2.0 * wn))
-        modes.append(
-            Mode(
-                label=label,
-                frequency_hz=float(wn / (2.0 * np.pi)),
-                damping_ratio=float(zeta),
-                shape=_normalised_shape(right[:N_DOF, i]),
-                eigenvalues=lam[[i, j]],
-                shares=shares[k],
-            )
-        )
-    return ModalDecomposition(lam, right, left, groups, condition, tuple(modes))
+
+    # complex pairs: each upper root with its nearest conjugate, taken in index order (as _group_roots does)
+    tol = 1e-9 * np.abs(lam)
+    upper, lower = lam.imag > tol, lam.imag < -tol
+    fast = stable & (upper.sum(axis=1) == N_DOF) & (lower.sum(axis=1) == N_DOF)
+    groups = np.zeros((n, N_DOF, 2), dtype=int)
+    shares = np.zeros((n, N_DOF, N_DOF))
+    rows = np.flatnonzero(fast)
+    if rows.size:
+        up = np.nonzero(upper[rows])[1].reshape(-1, N_DOF)  # ascending in each row
+        lo = np.nonzero(lower[rows])[1].reshape(-1, N_DOF)
+        lam_up = np.take_along_axis(lam[rows], up, axis=1)
+        lam_lo = np.take_along_axis(lam[rows], lo, axis=1)
+        match = np.argmin(np.abs(lam_lo[:, None, :] - np.conj(lam_up)[:, :, None]), axis=2)
+        distinct = np.all(np.diff(np.sort(match, axis=1), axis=1) > 0, axis=1)
+        pairs = np.stack([up, np.take_along_axis(lo, match, axis=1)], axis=2)  # (m, 7 modes, 2)
+        r = rows[:, None]
+        mode_shares = 0.5 * (root_shares[r, pairs[..., 0]] + root_shares[r, pairs[..., 1]])
+        mode_wheel = 0.5 * (root_wheel[r, pairs[..., 0]] + root_wheel[r, pairs[..., 1]])
+        order, decided = _assign_stack(mode_shares, mode_wheel)
+        groups[rows] = np.take_along_axis(pairs, order[:, :, None], axis=1)
+        shares[rows] = np.take_along_axis(mode_shares, order[:, :, None], axis=1)
+        fast[rows] = distinct & decided
+    for i in np.flatnonzero(stable & ~fast):  # real roots or a near-tie: the per-design route
+        pairs = _group_roots(lam[i], shapes[i], mass[i])
+        mode_shares = np.array([0.5 * (root_shares[i, a] + root_shares[i, b]) for a, b in pairs])
+        mode_wheel = np.array([0.5 * (root_wheel[i, a] + root_wheel[i, b]) for a, b in pairs])
+        order = _assign(mode_shares, mode_wheel)
+        groups[i] = [pairs[k] for k in order]
+        shares[i] = mode_shares[order]
+
+    first = np.take_along_axis(lam, groups[..., 0], axis=1)
+    second = np.take_along_axis(lam, groups[..., 1], axis=1)
+    oscillating = np.abs(first.imag) > 1e-9 * np.abs(first)
+    with np.errstate(invalid="ignore"):
+        product = np.sqrt(first.real * second.real)
+    wn = np.where(oscillating, np.abs(first), product)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(oscillating, -first.real / wn, -(first.real + second.real) / (2.0 * wn))
+    frequency = wn / (2.0 * np.pi)
+    return [
+        ModalDecomposition(lam[i], right[i], left[i], groups[i], frequency[i], zeta[i], shares[i])
+        if stable[i]
+        else None
+        for i in range(n)
+    ]
+
+
+def _inverse(matrix: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.inv(matrix)
+    except np.linalg.LinAlgError:
+        return np.full_like(matrix, np.nan)
+
+
+def _mass_sqrt_stack(mass: np.ndarray) -> np.ndarray:
+    """:func:`_mass_sqrt` of a stack (n, 7, 7); once when every design has the same mass matrix."""
+    if np.all(mass == mass[:1]):
+        return np.broadcast_to(_mass_sqrt(mass[0]), mass.shape)
+    return np.stack([_mass_sqrt(m) for m in mass])
+
+
+# exhaustive one-to-one assignments: the body labels' modes (ordered triples of 7) and the wheel labels'
+# permutations of the 4 modes left
+_BODY_CHOICES = np.array(list(permutations(range(N_DOF), len(_BODY))))
+_WHEEL_CHOICES = np.array(list(permutations(range(len(_WHEEL)))))
+_TIE = 1e-9
+
+
+def _assign_stack(shares: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_assign` of a stack: the mode index of each label (n, 7) in :data:`MODE_LABELS` order, and
+    whether each design's assignments are decided (the best beats the next by more than ``_TIE``)."""
+    n = shares.shape[0]
+    body = shares[:, :, list(_BODY.values())]  # (n, 7 modes, 3 body labels)
+    score = sum(body[:, _BODY_CHOICES[:, c], c] for c in range(len(_BODY)))  # (n, 210)
+    best = np.argmax(score, axis=1)
+    chosen = _BODY_CHOICES[best]  # (n, 3)
+    free = np.ones((n, N_DOF), dtype=bool)
+    free[np.arange(n)[:, None], chosen] = False
+    rest = np.nonzero(free)[1].reshape(n, len(_WHEEL))  # ascending, as _assign's
+    w = np.take_along_axis(wheel, rest[:, :, None], axis=1)  # (n, 4 modes, 4 wheel labels)
+    wheel_score = sum(w[:, _WHEEL_CHOICES[:, c], c] for c in range(len(_WHEEL)))  # (n, 24)
+    best_wheel = np.argmax(wheel_score, axis=1)
+    order = np.concatenate([chosen, np.take_along_axis(rest, _WHEEL_CHOICES[best_wheel], axis=1)], axis=1)
+    decided = (_margin(score) > _TIE) & (_margin(wheel_score) > _TIE)
+    return order, decided
+
+
+def _margin(score: np.ndarray) -> np.ndarray:
+    """Best score minus the next best, per row."""
+    top = np.partition(score, -2, axis=1)[:, -2:]
+    return top[:, 1] - top[:, 0]
 
 
 def _assign(shares: np.ndarray, wheel: np.ndarray) -> list[int]:

@@ -5,7 +5,7 @@ The vectors map to stacked matrices (:mod:`model.batch`) without building a data
 is checked once, vectorised, against the interval its dataclass field declares (and the cross-field rules:
 mean pressure above pre-charge, two different chamber areas, a cylinder that fits its declared bore). The
 state matrices are formed in one batched solve and eigen-decomposed in one batched ``numpy.linalg.eig``, each
-design is labelled (:func:`model.modal.decompose`),
+design is labelled (:func:`model.modal.decompose_stack`),
 the random-road indexes come from :meth:`model.Evaluator.evaluate_stack` and the static handling from a
 vectorised Newton iteration (:func:`model.batch.statics_stack`).
 
@@ -30,9 +30,8 @@ from model.batch import (
     state_space_stack,
     statics_stack,
 )
-from model.errors import ModelError
 from model.hydraulics import PRIHPS
-from model.modal import decompose
+from model.modal import decompose_stack
 
 from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
 
@@ -176,13 +175,10 @@ def _outputs(
     """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
     n = stack.mass.shape[0]
     a, b = state_space_stack(stack)
-    lam, right = np.linalg.eig(a)  # batched; each design is then grouped and labelled
-    modals, ok = [], np.ones(n, dtype=bool)
-    for i in range(n):
-        try:
-            modals.append(decompose(lam[i], right[i], stack.mass[i]))
-        except ModelError:  # e.g. unstable: the per-design path records the failure
-            ok[i] = False
+    lam, right = np.linalg.eig(a)  # batched, and so are the grouping and labelling
+    decomposed = decompose_stack(lam, right, stack.mass)
+    ok = np.array([m is not None for m in decomposed])  # unstable: the per-design path records the failure
+    modals = [m for m in decomposed if m is not None]
     rows = np.flatnonzero(ok)
     out = np.full((n, len(ctx.columns)), np.nan)
     if not rows.size:

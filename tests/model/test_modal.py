@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from model import Evaluator, FrequencyGrid, UnstableSystem, Vehicle, modal_decomposition
-from model.modal import BODY_MODES, MODE_LABELS, decompose, energy_shares
+from model.modal import BODY_MODES, MODE_LABELS, _assign, _assign_stack, decompose, decompose_stack, energy_shares
 from model.paper import configuration, original_prihps
 from model.system import LinearModel, interconnected_model
 
@@ -153,6 +153,47 @@ def test_decompose_equals_modal_decomposition_and_checks_its_inputs():
         decompose(lam, right, np.eye(3))
     with pytest.raises(UnstableSystem):
         decompose(np.abs(lam), right, model.mass)
+
+
+def test_decompose_stack_equals_decompose_design_by_design():
+    """A stack mixing designs with seven complex pairs, overdamped modes (real roots: the per-design route) and an
+    unstable design: the same groups, frequencies, damping ratios and shares as :func:`decompose` of each."""
+    models = [design(capacity=c, z_h=z, z_r=z, z_a=z) for c in (6.5e-11, 1.85e-10, 6e-10) for z in (1e6, 3e7, 5e9)]
+    models.append(configuration("acs"))
+    a = np.stack([m.state_space()[0] for m in models])
+    mass = np.stack([m.mass for m in models])
+    lam, right = np.linalg.eig(a)
+    lam[3] = np.abs(lam[3])  # unstable
+    stacked = decompose_stack(lam, right, mass)
+    overdamped = 0
+    for i, modal in enumerate(stacked):
+        if i == 3:
+            assert modal is None
+            with pytest.raises(UnstableSystem):
+                decompose(lam[i], right[i], mass[i])
+            continue
+        one = decompose(lam[i], right[i], mass[i])
+        np.testing.assert_array_equal(modal.groups, one.groups)
+        np.testing.assert_allclose(modal.frequency_hz, one.frequency_hz, rtol=1e-14)
+        np.testing.assert_allclose(modal.damping_ratio, one.damping_ratio, rtol=1e-14)
+        np.testing.assert_allclose(modal.shares, one.shares, rtol=1e-12, atol=1e-15)
+        assert [m.label for m in modal.modes] == list(MODE_LABELS)
+        overdamped += any(m.overdamped for m in modal.modes)
+    assert overdamped >= 2  # the stack did exercise the real-root route
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(min_value=0, max_value=2**32 - 1))
+def test_exhaustive_stack_assignment_is_linear_sum_assignment(seed):
+    """The stack's exhaustive one-to-one assignment gives each label the mode ``linear_sum_assignment`` gives it,
+    whenever it calls the assignment decided (no near-tie)."""
+    rng = np.random.default_rng(seed)
+    shares = rng.dirichlet(np.ones(7), size=(6, 7))  # (designs, modes, patterns)
+    wheel = rng.uniform(size=(6, 7, 4))
+    order, decided = _assign_stack(shares, wheel)
+    for k in range(6):
+        if decided[k]:
+            assert list(order[k]) == _assign(shares[k], wheel[k])
 
 
 valve = st.floats(min_value=6.0, max_value=np.log10(5e9)).map(lambda e: 10.0**e)  # the valves' physical range

@@ -28,7 +28,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .iso2631 import WEIGHTINGS, weighting
+from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import gauss_panels, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
@@ -208,7 +208,7 @@ class Evaluator:
         omega = 2.0 * np.pi * frequency
         sources = self.road.sources(frequency, self.vehicle.wheelbase)
         n_f, n_src = sources.psd.shape
-        weights_comfort = np.stack([np.abs(weighting(w, frequency)) ** 2 for _, w, _ in self._channels], axis=1)
+        weights_comfort = np.stack([weighting_power(w, frequency) for _, w, _ in self._channels], axis=1)
         gw = sources.psd * weights[:, None]
         w2 = (omega**2)[:, None, None] * weights_comfort[:, None, :]  # (n_f, 1, n_ch)
         return _Nodes(
@@ -385,9 +385,11 @@ class Evaluator:
         for short, label in BODY_MODES.items():
             out[f"D_{short}"] = out[f"D_{label}"]
         out["D_total"] = energies.sum(axis=1)
+        frequency = np.stack([m.frequency_hz for m in modals])
+        damping_ratio = np.stack([m.damping_ratio for m in modals])
         for j, label in enumerate(MODE_LABELS):
-            out[f"f_{label}"] = np.array([m.modes[j].frequency_hz for m in modals])
-            out[f"zeta_{label}"] = np.array([m.modes[j].damping_ratio for m in modals])
+            out[f"f_{label}"] = frequency[:, j]
+            out[f"zeta_{label}"] = damping_ratio[:, j]
         return out
 
     def _stack_variances(
@@ -414,7 +416,7 @@ class Evaluator:
         directions = sources.directions.reshape(n, n_f, 4, n_src).transpose(0, 2, 1, 3).reshape(n, 4, -1)
         gw = (sources.psd.reshape(n, n_f, n_src) * wq[:, :, None]).reshape(n, -1)
         omega = 2.0 * np.pi * f
-        w2 = np.stack([np.abs(weighting(w, f)) ** 2 for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
+        w2 = np.stack([weighting_power(w, f) for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
         weighted = np.repeat(w2, n_src, axis=2)  # (n, n_ch, n_f * n_src): w^2 |W|^2 of each comfort channel
 
         # 1 / (j w - lambda) once per frequency, for all sources
@@ -427,20 +429,20 @@ class Evaluator:
         forcing = ((left @ b) @ directions).reshape(n, 2 * N_DOF, n_f, n_src)
         q = (forcing * resolvent[..., None]).reshape(n, 2 * N_DOF, -1)  # (n, 14, n_f * n_src)
         x = (self._x_rows @ right[:, :N_DOF]) @ q
-        v = (self._a_rows @ right[:, N_DOF:]) @ q
+        n_ch = len(self._channels)
+        v = (self._a_rows[:n_ch] @ right[:, N_DOF:]) @ q  # the comfort channels only (the body rows are spectra's)
         reliable = np.array([m.reliable for m in modals])
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
             per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
             flat = direct_response(model, f[i], per_source).transpose(1, 0, 2).reshape(N_DOF, -1)
             x[i] = self._x_rows @ flat
-            v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows @ flat)
+            v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows[:n_ch] @ flat)
         x[:, 6:10] -= directions  # wheel minus road: tyre deflection
         # stacked matrix products only (no einsum over the stack): each design's sums as on its own
         column = gw[:, :, None]
         x_var = ((x.real**2 + x.imag**2) @ column)[..., 0]
-        n_ch = len(self._channels)
-        comfort_var = (((v[:, :n_ch].real ** 2 + v[:, :n_ch].imag ** 2) * weighted) @ column)[..., 0]
+        comfort_var = (((v.real**2 + v.imag**2) * weighted) @ column)[..., 0]
         energies = _energies_stack(right, mass, stiffness, q, column)
         energies[~reliable] = np.nan
         return x_var, comfort_var, energies

@@ -9,7 +9,8 @@
 ``w_i = 2 pi f_i``; a stage whose frequencies are not given is absent (infinite ``f``).
 
 :func:`weighting_stages` writes each stage as a pair of s-polynomials; everything else derives from them: the
-frequency response :func:`weighting` (``scipy.signal.freqs``) and the time-domain weighting
+frequency response :func:`weighting` (``scipy.signal.freqs``), its squared magnitude :func:`weighting_power`
+(real arithmetic on the same coefficients, for the random-road integrals) and the time-domain weighting
 :func:`weighted_history`. The latter is matched exactly to the analogue weighting: the record, padded with
 zeros until the weighting's impulse response has decayed (no wrap-around), is transformed with ``rfft``,
 multiplied by ``H(j 2 pi f_k)`` at every bin and transformed back. A sampled band-limited signal is thus
@@ -35,6 +36,7 @@ __all__ = [
     "WEIGHTINGS",
     "weighted_history",
     "weighting",
+    "weighting_power",
     "weighting_stages",
 ]
 
@@ -122,6 +124,32 @@ def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
     for b, a in weighting_stages(name):
         h *= freqs(b, a, worN=w)[1]
     return h.reshape(f.shape)
+
+
+def weighting_power(name: str, frequency: np.ndarray) -> np.ndarray:
+    """Squared magnitude ``|H(j 2 pi f)|^2`` of an ISO 2631-1 weighting, equal to ``abs(weighting(name, f))**2``
+    to rounding: each stage ``b(s) / a(s)`` (quadratics, :func:`weighting_stages`) at ``s = j w`` is
+    ``((b2 - b0 w^2)^2 + (b1 w)^2) / ((a2 - a0 w^2)^2 + (a1 w)^2)``, in real arithmetic.
+
+    Parameters
+    ----------
+    name : {"Wk", "Wd", "We", "Wj"}
+    frequency : array_like, Hz, positive.
+
+    Returns
+    -------
+    numpy.ndarray, float, the shape of ``frequency``; dimensionless
+    """
+    _check_name(name)
+    f = np.asarray(frequency, dtype=float)
+    if np.any(f <= 0):
+        raise ValueError("ISO 2631-1 weightings need positive frequencies")
+    w = 2 * math.pi * f
+    w2 = w * w
+    power = np.ones(f.shape)
+    for b, a in weighting_stages(name):
+        power *= ((b[2] - b[0] * w2) ** 2 + (b[1] * w) ** 2) / ((a[2] - a[0] * w2) ** 2 + (a[1] * w) ** 2)
+    return power
 
 
 @lru_cache(maxsize=64)

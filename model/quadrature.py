@@ -112,7 +112,10 @@ def gauss_panels(
         n_ripple = math.ceil((f_max - f_min) * delay * _CANDIDATES_PER_PANEL / ripple)
         parts.append(np.tile(np.linspace(f_min, f_max, n_ripple + 1), (n, 1)))
     c = np.sort(np.clip(np.concatenate(parts, axis=1), f_min, f_max), axis=1)
-    distance = np.sqrt(((c[:, :, None] - x[:, None, :]) ** 2 + (y**2)[:, None, :]).min(axis=2))
+    nearest = np.full(c.shape, np.inf)  # squared distance to the nearest singularity, one at a time (in cache)
+    for k in range(x.shape[1]):
+        nearest = np.minimum(nearest, (c - x[:, k : k + 1]) ** 2 + y[:, k : k + 1] ** 2)
+    distance = np.sqrt(nearest)
     density = 1.0 / (ratio * distance)
     if delay > 0.0:
         density = np.maximum(density, delay / ripple)

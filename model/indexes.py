@@ -30,7 +30,7 @@ from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
-from .quadrature import gauss_panels, weighting_poles
+from .quadrature import GAUSS_NODES, gauss_panels, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
 from .road import RoadInput, RoadSources
 from .system import LinearModel
@@ -127,8 +127,9 @@ STACK_BLOCK = 8
 """Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
 cache)."""
 
-STACK_QUANTUM = 32
-"""The adaptive nodes of a design in a stack are padded to a multiple of this (two panels)."""
+STACK_QUANTUM = GAUSS_NODES
+"""The nodes of a design in a stack are padded to a multiple of this: one panel, so adaptive nodes are never
+padded (designs of equal length are evaluated together; padding to two panels cost about 20 %)."""
 
 EVALUATION_METHODS = ("grid", "adaptive")
 """How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
@@ -340,6 +341,9 @@ class Evaluator:
         n = len(modals)
         order = np.stack([m.groups.ravel() for m in modals])  # mode order: rows 2 m, 2 m + 1 are mode m's pair
         lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
+        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
+        reliable = np.array([m.reliable for m in modals])
         if self.method == "grid":
             f = np.broadcast_to(self.frequency, (n, self.frequency.size))
             wq = np.broadcast_to(self.quadrature, f.shape)
@@ -362,8 +366,10 @@ class Evaluator:
                     damping[rows],
                     stiffness[rows],
                     b[rows],
-                    [modals[i] for i in rows],
-                    order[rows],
+                    lam[rows],
+                    right[rows],
+                    left[rows],
+                    reliable[rows],
                     f[rows, :count],
                     wq[rows, :count],
                 )
@@ -398,18 +404,19 @@ class Evaluator:
         damping: np.ndarray,
         stiffness: np.ndarray,
         b: np.ndarray,
-        modals: list[ModalDecomposition],
-        order: np.ndarray,
+        lam: np.ndarray,
+        right: np.ndarray,
+        left: np.ndarray,
+        reliable: np.ndarray,
         f: np.ndarray,
         wq: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Variances of the displacement outputs (n, 10) and comfort channels (n, n_ch), and the modes'
-        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs, with their
-        eigenpairs in mode ``order`` (n, 14), on nodes ``f`` with weights ``wq`` (n, n_f; Hz)."""
-        n = len(modals)
-        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
-        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
-        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
+        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs, from their
+        eigenvalues ``lam`` (n, 14), eigenvectors ``right`` and ``left`` (n, 14, 14), all in mode order (roots and
+        columns 2 m, 2 m + 1 are mode m's), and whether each is ``reliable`` (n,), on nodes ``f`` with weights
+        ``wq`` (n, n_f; Hz)."""
+        n = lam.shape[0]
         n_f = f.shape[1]
         sources = self.road.sources(f.ravel(), self.vehicle.wheelbase)
         n_src = sources.psd.shape[1]
@@ -431,7 +438,6 @@ class Evaluator:
         x = (self._x_rows @ right[:, :N_DOF]) @ q
         n_ch = len(self._channels)
         v = (self._a_rows[:n_ch] @ right[:, N_DOF:]) @ q  # the comfort channels only (the body rows are spectra's)
-        reliable = np.array([m.reliable for m in modals])
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
             per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")

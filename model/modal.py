@@ -133,6 +133,7 @@ class ModalDecomposition:
     damping_ratio : numpy.ndarray, shape (7,), 1
     shares : numpy.ndarray, shape (7, 7); each mode's kinetic-energy share of each of :data:`PATTERNS`
     condition : float; 2-norm condition number of ``right`` (computed when first asked for)
+    condition_bound : float; ``|right|_F |left|_F``, an upper bound of ``condition`` (NaN: not yet computed)
     modes : tuple of Mode, in :data:`MODE_LABELS` order (built when first asked for)
     """
 
@@ -143,6 +144,7 @@ class ModalDecomposition:
     frequency_hz: np.ndarray
     damping_ratio: np.ndarray
     shares: np.ndarray = field(repr=False)
+    condition_bound: float = field(default=float("nan"), repr=False)
 
     @cached_property
     def condition(self) -> float:
@@ -157,9 +159,12 @@ class ModalDecomposition:
 
         The Frobenius-norm condition ``|V|_F |V^-1|_F`` bounds the 2-norm one from above and costs two norms,
         so the singular values are computed only when it does not settle the question."""
-        if not np.all(np.isfinite(self.left)):
+        bound = self.condition_bound
+        if np.isnan(bound):
+            bound = float(np.linalg.norm(self.right) * np.linalg.norm(self.left))
+        if not np.isfinite(bound):
             return False
-        if np.linalg.norm(self.right) * np.linalg.norm(self.left) < ILL_CONDITIONED:
+        if bound < ILL_CONDITIONED:
             return True
         return bool(np.isfinite(self.condition) and self.condition < ILL_CONDITIONED)
 
@@ -429,12 +434,19 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = np.where(oscillating, -first.real / wn, -(first.real + second.real) / (2.0 * wn))
     frequency = wn / (2.0 * np.pi)
+    with np.errstate(invalid="ignore", over="ignore"):
+        bound = np.sqrt(_squared_norm(right) * _squared_norm(left))
     return [
-        ModalDecomposition(lam[i], right[i], left[i], groups[i], frequency[i], zeta[i], shares[i])
+        ModalDecomposition(lam[i], right[i], left[i], groups[i], frequency[i], zeta[i], shares[i], float(bound[i]))
         if stable[i]
         else None
         for i in range(n)
     ]
+
+
+def _squared_norm(matrices: np.ndarray) -> np.ndarray:
+    """Squared Frobenius norm of each of a stack of complex matrices (n, k, k); NaN where one is not finite."""
+    return np.sum(matrices.real**2 + matrices.imag**2, axis=(1, 2))
 
 
 def _inverse(matrix: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ GAUSS_NODES = 16
 PANEL_RATIO = 2.5
 """Largest panel length over the distance of its points to the nearest singularity."""
 
-RIPPLE_PERIODS = 2.5
+RIPPLE_PERIODS = 3.5
 """Largest panel length in periods of the wheelbase-delay ripple ``cos(2 pi f tau)``."""
 
 _CANDIDATES_PER_PANEL = 3  # oversampling of the ripple's density when placing the panel edges

@@ -1,8 +1,9 @@
-"""Population-batched evaluation against the per-design path: the same numbers (1e-12) and the same failures."""
+"""Population-batched evaluation against the per-design path: the same numbers (to rounding, see RTOL) and the
+same failures."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from model import Accumulator, Vehicle
@@ -17,13 +18,21 @@ APR_VARIABLES = ("C_a", "Z_A", "Z_H", "Z_R", "P_p", "P_bar", "eta_f", "eta_r", "
 ACS_VARIABLES = ("k_s_front", "k_s_rear", "c_s_front", "c_s_rear", "k_arb_front", "k_arb_rear")
 
 
+# The two paths assemble M, C and K with different formulas (dataclasses against stacked arrays), so their
+# matrices differ by rounding (e.g. K[0, 1] 29084.296009129837 against ...129610, an exactly cancelling
+# coupling -2.3e-13 against 7.0e-13 N/m). A design's MESD amplifies that: seed 378 of the random chunks has
+# D_pitch 1.38e-12 apart (every other output of it within 1e-13). 1e-12 holds for nearly every design and
+# output; the test allows 1e-11 so that it does not fail at random on rounding.
+RTOL = 1e-11
+
+
 def assert_same(ctx, xs):
     values, errors = evaluate_designs(ctx, xs)
     for i, x in enumerate(xs):
         one, error = ctx.evaluate(x)
         assert errors[i] == error, i
         np.testing.assert_array_equal(np.isnan(values[i]), np.isnan(one), err_msg=str(i))
-        np.testing.assert_allclose(values[i], one, rtol=1e-12, atol=0, equal_nan=True, err_msg=str(i))
+        np.testing.assert_allclose(values[i], one, rtol=RTOL, atol=0, equal_nan=True, err_msg=str(i))
     return values, errors
 
 
@@ -114,6 +123,7 @@ def test_contexts_with_manoeuvres_are_evaluated_design_by_design():
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**32 - 1))
+@example(378)  # the chunk whose D_pitch is 1.38e-12 apart
 def test_random_chunks_match_the_per_design_path(seed):
     ctx = DesignContext(BaseConfig(start="apr_ihps_original"), APR_VARIABLES)
     assert_same(ctx, _apr_designs(np.random.default_rng(seed), 6))

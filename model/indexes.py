@@ -435,20 +435,24 @@ class Evaluator:
         resolvent.imag = -detune * scale
         forcing = ((left @ b) @ directions).reshape(n, 2 * N_DOF, n_f, n_src)
         q = (forcing * resolvent[..., None]).reshape(n, 2 * N_DOF, -1)  # (n, 14, n_f * n_src)
-        x = (self._x_rows @ right[:, :N_DOF]) @ q
+        # the displacement outputs (10 rows) and the comfort channels' velocities (the body-acceleration rows
+        # serve the spectra only), in one product
         n_ch = len(self._channels)
-        v = (self._a_rows[:n_ch] @ right[:, N_DOF:]) @ q  # the comfort channels only (the body rows are spectra's)
+        rows = np.concatenate([self._x_rows @ right[:, :N_DOF], self._a_rows[:n_ch] @ right[:, N_DOF:]], axis=1)
+        y = rows @ q
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
             per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
             flat = direct_response(model, f[i], per_source).transpose(1, 0, 2).reshape(N_DOF, -1)
-            x[i] = self._x_rows @ flat
-            v[i] = np.repeat(1j * omega[i], n_src) * (self._a_rows[:n_ch] @ flat)
-        x[:, 6:10] -= directions  # wheel minus road: tyre deflection
+            y[i, :10] = self._x_rows @ flat
+            y[i, 10:] = np.repeat(1j * omega[i], n_src) * (self._a_rows[:n_ch] @ flat)
+        y[:, 6:10] -= directions  # wheel minus road: tyre deflection
+        power = y.real**2 + y.imag**2
+        power[:, 10:] *= weighted
         # stacked matrix products only (no einsum over the stack): each design's sums as on its own
         column = gw[:, :, None]
-        x_var = ((x.real**2 + x.imag**2) @ column)[..., 0]
-        comfort_var = (((v.real**2 + v.imag**2) * weighted) @ column)[..., 0]
+        variances = (power @ column)[..., 0]
+        x_var, comfort_var = variances[:, :10], variances[:, 10:]
         energies = _energies_stack(right, mass, stiffness, q, column)
         energies[~reliable] = np.nan
         return x_var, comfort_var, energies

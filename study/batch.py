@@ -69,6 +69,8 @@ def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, li
         for i, x in enumerate(xs):
             values[i], errors[i] = ctx.evaluate(x)
         return values, errors
+    if ctx.scenarios:
+        return _scenario_designs(ctx, xs, values, errors)
     start = ctx.base.start_model()  # the vehicle and PR-IHPS the designs change
     stack, capacity, valid = _stack(ctx, start.vehicle, start.prihps, xs)
     ok = np.flatnonzero(valid)
@@ -170,37 +172,104 @@ def _take(stack: MatrixStack, rows: np.ndarray) -> MatrixStack:
     )
 
 
-def _outputs(
-    ctx: DesignContext, vehicle: Vehicle, stack: MatrixStack, capacity: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
+def _decomposed(stack: MatrixStack) -> tuple[np.ndarray, list, np.ndarray]:
+    """The state input matrices (n, 14, 4), the modal decompositions of the designs it could decompose and
+    which ones those are (n,): one batched eigendecomposition, then each design grouped and labelled."""
     n = stack.mass.shape[0]
     a, b = state_space_stack(stack)
-    lam, right = np.linalg.eig(a)  # batched; each design is then grouped and labelled
+    lam, right = np.linalg.eig(a)
     modals, ok = [], np.ones(n, dtype=bool)
     for i in range(n):
         try:
             modals.append(decompose(lam[i], right[i], stack.mass[i]))
         except ModelError:  # e.g. unstable: the per-design path records the failure
             ok[i] = False
-    rows = np.flatnonzero(ok)
-    out = np.full((n, len(ctx.columns)), np.nan)
-    if not rows.size:
-        return out, ok
-    sub = _take(stack, rows)
-    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b[rows], modals)
-    try:
-        statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
-    except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
-        return out, np.zeros(n, dtype=bool)
+    return b, modals, ok
+
+
+def _point_outputs(
+    ctx: DesignContext, vehicle: Vehicle, sub: MatrixStack, b: np.ndarray, modals: list, capacity: np.ndarray
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Outputs by name of decomposed designs at ``ctx``'s operating point, and which of them the statics
+    solved (the others fail); raises :class:`numpy.linalg.LinAlgError` for an exactly singular static
+    stiffness in the stack."""
+    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals)
+    statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
     results = indexes | {
         "M_roll_limit": statics.roll_moment_limit,
         "phi_static": statics.body,
         "phi_static_suspension": statics.suspension,
-        "C_a": capacity[rows],
+        "C_a": capacity,
     }
-    out[rows] = np.column_stack([results[c] for c in ctx.columns])
     # no equilibrium, or a roll moment the gas law has no answer for (bottomed out, gas gone): the per-design
     # path raises the failure and records its message
-    ok[rows[~(statics.converged & np.isfinite(statics.roll_moment_limit))]] = False
+    return results, statics.converged & np.isfinite(statics.roll_moment_limit)
+
+
+def _outputs(
+    ctx: DesignContext, vehicle: Vehicle, stack: MatrixStack, capacity: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
+    n = stack.mass.shape[0]
+    b, modals, ok = _decomposed(stack)
+    rows = np.flatnonzero(ok)
+    out = np.full((n, len(ctx.columns)), np.nan)
+    if not rows.size:
+        return out, ok
+    try:
+        results, solved = _point_outputs(ctx, vehicle, _take(stack, rows), b[rows], modals, capacity[rows])
+    except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
+        return out, np.zeros(n, dtype=bool)
+    out[rows] = np.column_stack([results[c] for c in ctx.columns])
+    ok[rows[~solved]] = False
     return out, ok
+
+
+def _scenario_designs(
+    ctx: DesignContext, xs: np.ndarray, values: np.ndarray, errors: list[str]
+) -> tuple[np.ndarray, list[str]]:
+    """:func:`evaluate_designs` of a scenario campaign: the operating points that share a model (all but the
+    load cases) share its matrices and its one eigendecomposition; each point then has its own road, comfort
+    and statics; a roughness-scaled point is not evaluated (:meth:`DesignContext.combine`)."""
+    n = len(xs)
+    groups: dict[int, list[int]] = {}  # first point of each distinct model -> the points that share it
+    for j, point in enumerate(ctx.points):
+        lead = next((g for g in groups if ctx.points[g].resolved()["vehicle"] == point.resolved()["vehicle"]), j)
+        groups.setdefault(lead, []).append(j)
+    stacks, valid = {}, np.ones(n, dtype=bool)
+    for g in groups:
+        start = ctx.points[g].base.start_model()
+        stack, capacity, ok = _stack(ctx.points[g], start.vehicle, start.prihps, xs)
+        stacks[g] = (start.vehicle, stack, capacity)
+        valid &= ok
+    decomposed = {}
+    for g, (_, stack, _) in stacks.items():  # decompose the designs valid in every model
+        rows = np.flatnonzero(valid)
+        b, modals, ok = _decomposed(_take(stack, rows)) if rows.size else (None, [], np.ones(0, dtype=bool))
+        decomposed[g] = (rows, b, modals, ok)
+        valid[rows[~ok]] = False
+    rows = np.flatnonzero(valid)
+    if rows.size:
+        group_of = {j: g for g, members in groups.items() for j in members}
+        solved = np.ones(rows.size, dtype=bool)
+
+        def point(j: int) -> dict[str, np.ndarray]:
+            g = group_of[j]
+            vehicle, stack, capacity = stacks[g]
+            all_rows, b, modals, ok = decomposed[g]
+            keep = np.isin(all_rows[ok], rows)
+            kept = [m for m, k in zip(modals, keep, strict=True) if k]
+            b_rows = b[ok][keep]
+            results, good = _point_outputs(ctx.points[j], vehicle, _take(stack, rows), b_rows, kept, capacity[rows])
+            solved[~good] = False
+            return results
+
+        try:
+            results = ctx.combine(point)
+            values[rows] = np.column_stack([results[c] for c in ctx.columns])
+            valid[rows[~solved]] = False
+        except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
+            valid[:] = False
+    for i in np.flatnonzero(~valid):  # the per-design path records (or raises) exactly as it always does
+        values[i], errors[i] = ctx.evaluate(xs[i])
+    return values, errors

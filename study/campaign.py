@@ -23,6 +23,7 @@ from model.road import COHERENCE_MODELS, ISO8608_CLASSES
 from model.suspension import ARB_CONVENTIONS
 
 from .design import VARIABLES, BaseConfig, output_units
+from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
@@ -210,6 +211,12 @@ def _base(r: _Reader) -> BaseConfig:
         )
     if base.suspension == "acs" and base.start != "acs":
         raise r.fail("start", f"= {base.start!r} is not an ACS; an 'acs' study starts from 'acs'")
+    return _checked(r, base)
+
+
+def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
+    """``base`` after checking that its road, comfort point, grid and vehicle build and its handling values
+    are in range (``r`` names the table: ``[base]`` or a scenario)."""
     known = {f.name for f in fields(Vehicle)}
     unknown = sorted(set(base.vehicle) - known)
     if unknown:
@@ -326,6 +333,113 @@ def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
     return tuple(out)
 
 
+def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...]:
+    """The ``[[scenarios]]`` entries: name, ``share`` of the mission time and overrides of ``[base]``."""
+    if not items:
+        return ()
+    if base.manoeuvres:
+        raise CampaignError(
+            f"{path}: [scenarios] cannot be combined with [[manoeuvres]]: scenarios of transient manoeuvres (and "
+            "their VDV aggregate) are not supported; drop one of the two"
+        )
+    out, names = [], set()
+    kinds = {"road_class": str, "coherence": str, "comfort": dict, "vehicle": dict}
+    allowed = {"road_class": tuple(ISO8608_CLASSES), "coherence": COHERENCE_MODELS}
+    for i, item in enumerate(items):
+        where = f"scenarios.{i + 1}"
+        if not isinstance(item, dict):
+            raise CampaignError(f"{path}: [{where}] must be a table with keys name, share and [base] overrides")
+        r = _Reader(path, item, where)
+        name = r.get("name", str)
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
+            raise r.fail(
+                "name", f"= {name!r} is not allowed; expected lower-case letters, digits and _, starting with a letter"
+            )
+        if name in names:
+            raise r.fail("name", f"= {name!r} is used twice; scenario names must differ")
+        names.add(name)
+        share = r.get("share", float)
+        if share < 0:
+            raise r.fail("share", f"= {share!r} is not allowed; expected a time share >= 0")
+        overrides = {
+            key: r.get(key, kinds.get(key, float), allowed=allowed.get(key)) for key in OVERRIDES if key in item
+        }
+        r.used.update(OVERRIDES)
+        r.done()
+        scenario = Scenario(name, share, overrides)
+        _checked(r, scenario.apply(base))
+        out.append(scenario)
+    total = sum(s.share for s in out)
+    if not total > 0:
+        raise CampaignError(
+            f"{path}: [scenarios.share] the time shares sum to {total:g}; expected a positive total (each >= 0)"
+        )
+    return tuple(out)
+
+
+class _Outputs:
+    """What an objective or a constraint may name: every output of the base and of each scenario
+    (``<scenario>.<output>``), and aggregates over the scenarios (``over = "scenarios"``, ``aggregate``)."""
+
+    def __init__(self, base: BaseConfig, scenarios: tuple[Scenario, ...]) -> None:
+        self.scenarios = scenarios
+        self.base = output_units(base.comfort_point(), base.manoeuvre_objects())
+        self.per_scenario = {s.name: output_units(s.apply(base).comfort_point()) for s in scenarios}
+        self.names = dict(self.base)
+        for s, units in self.per_scenario.items():
+            self.names |= {f"{s}.{k}": u for k, u in units.items()}
+        self.aggregates: list[tuple[str, str]] = []
+
+    def columns(self, r: _Reader, worst: tuple[str, ...], allow_all: bool) -> list[str]:
+        """The columns an entry names, one per worst-case side in ``worst`` ("max" for a minimised objective or
+        an upper bound, "min" for a maximised one or a lower bound); registers the aggregates it needs."""
+        index = r.get("index", str)
+        over = r.get("over", str, None, allowed=("scenarios",))
+        aggregate = r.get("aggregate", str, None, allowed=AGGREGATES if allow_all else AGGREGATES[:-1])
+        if over is None and aggregate is None:
+            if index not in self.names:
+                prefix, _, rest = index.partition(".")
+                if rest and prefix in self.per_scenario:
+                    raise r.fail(
+                        "index",
+                        f"= {index!r}: scenario {prefix!r} has no output {rest!r}; "
+                        f"its outputs: {', '.join(self.per_scenario[prefix])}",
+                    )
+                if rest and self.scenarios:
+                    raise r.fail(
+                        "index",
+                        f"= {index!r} names an unknown scenario {prefix!r}; scenarios: "
+                        f"{', '.join(s.name for s in self.scenarios)}",
+                    )
+                raise r.fail("index", f"= {index!r} is not allowed; expected one of {', '.join(map(repr, self.names))}")
+            return [index]
+        if over is None or aggregate is None:
+            missing = "over" if over is None else "aggregate"
+            raise r.fail(missing, "is required with " + ("aggregate" if over is None else "over = 'scenarios'"))
+        if not self.scenarios:
+            raise r.fail("over", "= 'scenarios' needs [[scenarios]] entries; the campaign has none")
+        for s, units in self.per_scenario.items():
+            if index not in units:
+                raise r.fail(
+                    "index",
+                    f"= {index!r}: scenario {s!r} cannot produce it (aggregate over scenarios); "
+                    f"its outputs: {', '.join(units)}",
+                )
+        if aggregate == "exposure" and not exposure_allowed(index):
+            raise r.fail(
+                "aggregate",
+                f"= 'exposure' (ISO 2631-1 energy-equivalent RMS) applies to the frequency-weighted accelerations "
+                f"R_I and a_w_<channel> only; got index = {index!r}; use 'mean' or 'max'",
+            )
+        if aggregate == "all":
+            return [f"{s.name}.{index}" for s in self.scenarios]
+        kinds = [aggregate] if aggregate in ("exposure", "mean") else list(worst)
+        for kind in kinds:
+            if (kind, index) not in self.aggregates:
+                self.aggregates.append((kind, index))
+        return [aggregate_column(kind, index) for kind in kinds]
+
+
 def _bound(r: _Reader, key: str) -> Bound | None:
     if key not in r.table:
         r.used.add(key)
@@ -379,15 +493,18 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         fixed=_fixed(top.table_at("fixed"), base, variables),
         manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, [])),
     )
-    outputs = output_units(base.comfort_point(), base.manoeuvre_objects())
+    scenarios = _scenarios(path, top.get("scenarios", list, []), base)
+    named = _Outputs(base, scenarios)
+    outputs = named.base
     objectives_raw = top.get("objectives", list, [])
     objectives, senses = [], []
     for i, item in enumerate(objectives_raw):
         if not isinstance(item, dict):
             raise CampaignError(f"{path}: [objectives] entry {i + 1} must be a table with key 'index'")
         o = _Reader(path, item, f"objectives.{i + 1}")
-        index = o.get("index", str, allowed=tuple(outputs))
-        senses.append(o.get("sense", str, "min", allowed=SENSES))
+        sense = o.get("sense", str, "min", allowed=SENSES)
+        (index,) = named.columns(o, ("max",) if sense == "min" else ("min",), allow_all=False)
+        senses.append(sense)
         o.done()
         objectives.append(index)
     if kind == "nsga2" and not objectives:
@@ -401,14 +518,18 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         if not isinstance(item, dict):
             raise CampaignError(f"{path}: [constraints] entry {i + 1} must be a table with keys index, upper, lower")
         c = _Reader(path, item, f"constraints.{i + 1}")
-        index = c.get("index", str, allowed=tuple(outputs))
         upper, lower = _bound(c, "upper"), _bound(c, "lower")
+        worst = (("max",) if upper else ()) + (("min",) if lower else ())
+        columns = named.columns(c, worst or ("max",), allow_all=True)
         c.done()
         if upper is None and lower is None:
             raise c.fail("upper", "a constraint needs an upper or a lower bound")
         if upper and lower and upper.value is not None and lower.value is not None and lower.value > upper.value:
             raise c.fail("lower", f"= {lower.value:g} exceeds upper = {upper.value:g}")
-        constraints.append(Constraint(index, upper, lower))
+        if len(columns) == 2 and columns[0].startswith("max("):  # worst case of both sides: max <= upper, min >= lower
+            constraints += [Constraint(columns[0], upper, None), Constraint(columns[1], None, lower)]
+        else:
+            constraints += [Constraint(index, upper, lower) for index in columns]
     alg = top.table_at("algorithm")
     algorithm = alg.get("name", str, "nsga2", allowed=ALGORITHMS)
     population = alg.get("population", int, 40, within=(4, 100000))
@@ -447,6 +568,8 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     if cache is True:
         raise out.fail("cache", "must be a directory path, or false to disable the cache")
     top.done()
+    if scenarios:
+        base = replace(base, scenarios=scenarios, aggregates=tuple(named.aggregates))
     return Campaign(
         name=name,
         path=path,

@@ -6,7 +6,7 @@ a physical range (checked when a campaign is validated); the campaign's bounds m
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -117,6 +117,8 @@ class BaseConfig:
     fixed: dict[str, float] = field(default_factory=dict)
     manoeuvres: tuple[dict[str, Any], ...] = ()
     vehicle: dict[str, float] = field(default_factory=dict)
+    scenarios: tuple[Any, ...] = ()  # study.scenarios.Scenario: operating points evaluated besides the base
+    aggregates: tuple[tuple[str, str], ...] = ()  # (kind, output) over the scenarios (study.scenarios)
 
     def vehicle_parameters(self) -> Vehicle:
         """Appendix 2's vehicle with the ``[base] vehicle`` overrides (field names of :class:`model.Vehicle`)."""
@@ -192,12 +194,74 @@ class DesignContext:
         self._vehicle = start.vehicle
         self._prihps = start.prihps
         self._key: dict[str, str] | None = None
+        self.scenarios = tuple(base.scenarios)
+        self.points: list[DesignContext] = []  # distinct operating points: the base (0), then the scenarios'
+        if self.scenarios:
+            self._init_scenarios()
+
+    def _init_scenarios(self) -> None:
+        """The operating points of the scenarios (each distinct one once), the roughness-scaled ones
+        (:func:`study.scenarios.scaled_outputs`) and the columns ``<scenario>.<output>``, ``<kind>(<output>)``."""
+        from .scenarios import aggregate_column, roughness_ratio
+
+        plain = replace(self.base, scenarios=(), aggregates=())
+        self.points = [DesignContext(plain, self.variables)]
+        self.point_of: dict[str, int] = {}
+        self.point_names = ["base"]
+        for s in self.scenarios:
+            b = s.apply(plain)
+            j = next((k for k, c in enumerate(self.points) if c.base == b), None)
+            if j is None:
+                self.points.append(DesignContext(b, self.variables))
+                self.point_names.append(s.name)
+                j = len(self.points) - 1
+            self.point_of[s.name] = j
+        self.donors: dict[int, tuple[int, float]] = {}  # point -> (point it scales, roughness ratio)
+        for j, c in enumerate(self.points):
+            for i in range(j):
+                ratio = None if i in self.donors else roughness_ratio(self.points[i].base, c.base)
+                if ratio is not None:
+                    self.donors[j] = (i, ratio)
+                    break
+        self.shares = np.array([s.share for s in self.scenarios], dtype=float)
+        outputs = dict(self.outputs)
+        for s in self.scenarios:
+            outputs |= {f"{s.name}.{k}": u for k, u in self.points[self.point_of[s.name]].outputs.items()}
+        first = self.points[self.point_of[self.scenarios[0].name]]
+        for kind, index in self.base.aggregates:
+            outputs[aggregate_column(kind, index)] = first.outputs[index]
+        self.outputs = outputs
+        self.columns = tuple(outputs)
+
+    def combine(self, compute) -> dict[str, Any]:
+        """Every output of a scenario campaign from ``compute(j)``, the outputs (by name; floats or arrays)
+        of operating point ``j`` of :attr:`points`: the base's under their names, each scenario's as
+        ``<scenario>.<output>``, and the aggregates; a roughness-scaled point is not computed."""
+        from .scenarios import aggregate_column, aggregate_values, scaled_outputs
+
+        per: dict[int, dict[str, Any]] = {}
+        for j in range(len(self.points)):
+            scaled = None
+            if j in self.donors:
+                i, ratio = self.donors[j]
+                scaled = scaled_outputs(per[i], ratio)
+            per[j] = scaled if scaled is not None else compute(j)
+        values = dict(per[0])
+        for s in self.scenarios:
+            values |= {f"{s.name}.{k}": v for k, v in per[self.point_of[s.name]].items()}
+        for kind, index in self.base.aggregates:
+            raw = [per[self.point_of[s.name]][index] for s in self.scenarios]
+            columns = np.column_stack([np.atleast_1d(np.asarray(v, dtype=float)) for v in raw])
+            combined = aggregate_values(kind, columns, self.shares)
+            values[aggregate_column(kind, index)] = combined if np.ndim(raw[0]) else float(combined[0])
+        return values
 
     def resolved(self) -> dict[str, Any]:
         """The base parameters after every default is filled in: what a design's outputs depend on besides
-        the design vector (dataclass instances, numbers and strings)."""
+        the design vector (dataclass instances, numbers and strings); with scenarios, also each scenario's
+        name, share and resolved parameters, and the aggregates."""
         b = self.base
-        return {
+        out = {
             "suspension": b.suspension,
             "arb_convention": b.arb_convention,
             "vehicle": self._vehicle,
@@ -212,6 +276,12 @@ class DesignContext:
             "manoeuvres": [(name, solver, m) for name, solver, m in self.manoeuvres],
             "transient_comfort": self.transient_comfort,
         }
+        if self.scenarios:
+            out["scenarios"] = [
+                (s.name, s.share, self.points[self.point_of[s.name]].resolved()) for s in self.scenarios
+            ]
+            out["aggregates"] = [list(a) for a in b.aggregates]
+        return out
 
     def key(self) -> dict[str, str]:
         """What determines the evaluation of a design vector, entry by entry
@@ -250,11 +320,18 @@ class DesignContext:
         that bottoms out, no static equilibrium) returns NaN outputs and the exception's message. Any other
         exception is a programming error and propagates.
         """
+        where = [""]
+
+        def point(j: int) -> dict[str, float]:
+            where[0] = f" (scenario {self.point_names[j]})" if j else ""
+            c = self.points[j]
+            return c._outputs(c.model(x))
+
         try:
-            values = self._outputs(self.model(x))
+            values = self.combine(point) if self.scenarios else self._outputs(self.model(x))
             return np.array([values[c] for c in self.columns], dtype=float), ""
         except FAILURES as error:
-            return np.full(len(self.columns), np.nan), f"{type(error).__name__}: {error}"
+            return np.full(len(self.columns), np.nan), f"{type(error).__name__}{where[0]}: {error}"
 
     def _outputs(self, model: LinearModel) -> dict[str, float]:
         values = dict(self.evaluator(model).indexes)
@@ -268,5 +345,8 @@ class DesignContext:
         return values
 
     def reference(self, name: str) -> dict[str, float]:
-        """Outputs of one of the paper's configurations under this base (road, grid, comfort, statics)."""
+        """Outputs of one of the paper's configurations under this base (road, grid, comfort, statics) and,
+        with scenarios, under each scenario (every column of :attr:`columns`)."""
+        if self.scenarios:
+            return self.combine(lambda j: self.points[j].reference(name))
         return self._outputs(self.base.paper_model(name))

@@ -1,0 +1,269 @@
+"""Scenario sets: columns, aggregates against hand computations, reuse of one model's decomposition across
+road scenarios, load scenarios, the bit-for-bit equality of one scenario with the plain campaign, bad input."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from study import CampaignError, parse_campaign
+from study.batch import evaluate_designs
+from study.design import DesignContext
+
+BASE = """
+[campaign]
+name = "s"
+kind = "nsga2"
+[base]
+suspension = "apr_ihps"
+start = "apr_ihps_original"
+grid = {{ n_points = 300 }}
+{base}
+[variables]
+C_a = {{ low = 1.0e-10, high = 6.19e-10, scale = "log" }}
+Z_A = {{ low = 1e7, high = 2e9, scale = "log" }}
+{scenarios}
+{objectives}
+[output]
+directory = "OUT"
+"""
+LOADED = "vehicle = { sprung_mass = 3840.0, pitch_inertia = 6810.0, cg_to_front_axle = 1.858, cg_to_rear_axle = 1.242 }"
+SCENARIOS = f"""
+[[scenarios]]
+name = "urban"
+share = 3.0
+road_class = "C"
+speed_kmh = 30.0
+[[scenarios]]
+name = "rough"
+share = 1.0
+road_class = "C"
+[[scenarios]]
+name = "loaded"
+share = 2.0
+speed_kmh = 70.0
+{LOADED}
+"""
+OBJECTIVES = """
+[[objectives]]
+index = "R_I"
+over = "scenarios"
+aggregate = "exposure"
+[[objectives]]
+index = "M_roll_limit"
+sense = "max"
+over = "scenarios"
+aggregate = "max"
+[[objectives]]
+index = "D_pitch"
+over = "scenarios"
+aggregate = "mean"
+[[constraints]]
+index = "gamma_TDF_front"
+upper = "acs"
+over = "scenarios"
+aggregate = "all"
+[[constraints]]
+index = "D_roll"
+upper = 1e3
+lower = 0.0
+over = "scenarios"
+aggregate = "max"
+"""
+SHARES = {"urban": 3.0, "rough": 1.0, "loaded": 2.0}
+
+
+def campaign(scenarios=SCENARIOS, objectives=OBJECTIVES, base=""):
+    return parse_campaign(BASE.format(base=base, scenarios=scenarios, objectives=objectives), "s.toml")
+
+
+DESIGNS = np.array([[1.2e-10, 3e8], [3e-10, 2e7], [6e-10, 1.5e9], [2e-10, 1e8]])
+
+
+@pytest.fixture(scope="module")
+def scenario_run():
+    c = campaign()
+    ctx = DesignContext(c.base, c.variable_names)
+    values, errors = evaluate_designs(ctx, DESIGNS)
+    assert not any(errors)
+    return c, ctx, values
+
+
+def test_columns_objectives_and_expanded_constraints(scenario_run):
+    c, ctx, _ = scenario_run
+    assert c.objectives == ("exposure(R_I)", "min(M_roll_limit)", "mean(D_pitch)")
+    assert [k.index for k in c.constraints] == [
+        "urban.gamma_TDF_front",
+        "rough.gamma_TDF_front",
+        "loaded.gamma_TDF_front",
+        "max(D_roll)",
+        "min(D_roll)",
+    ]
+    assert c.constraints[3].upper.value == 1e3 and c.constraints[3].lower is None
+    assert c.constraints[4].lower.value == 0.0 and c.constraints[4].upper is None
+    assert {"R_I", "urban.R_I", "loaded.f_body_pitch", "exposure(R_I)", "max(D_roll)"} <= set(ctx.columns)
+    assert ctx.outputs["exposure(R_I)"] == "m/s^2" and ctx.outputs["min(M_roll_limit)"] == "N m"
+    assert len(ctx.points) == 4 and ctx.donors == {2: (0, 4.0)}  # class C = 4 x class B's G_d(n0), same speed
+
+
+def test_aggregates_equal_hand_computations(scenario_run):
+    _, ctx, values = scenario_run
+    col = {name: values[:, j] for j, name in enumerate(ctx.columns)}
+    t = np.array(list(SHARES.values()))
+
+    def per(index):
+        return np.column_stack([col[f"{s}.{index}"] for s in SHARES])
+
+    np.testing.assert_allclose(col["exposure(R_I)"], np.sqrt(per("R_I") ** 2 @ t / t.sum()), rtol=1e-14)
+    np.testing.assert_allclose(col["mean(D_pitch)"], per("D_pitch") @ t / t.sum(), rtol=1e-14)
+    np.testing.assert_array_equal(col["min(M_roll_limit)"], per("M_roll_limit").min(axis=1))
+    np.testing.assert_array_equal(col["max(D_roll)"], per("D_roll").max(axis=1))
+    # a load case changes the steady roll and the modes; a road does not (nor the moment at the limit angle)
+    assert np.all(col["loaded.phi_static"] > col["phi_static"])
+    np.testing.assert_array_equal(col["loaded.M_roll_limit"], col["M_roll_limit"])
+    np.testing.assert_array_equal(col["urban.f_body_pitch"], col["f_body_pitch"])
+    assert np.all(col["loaded.f_body_pitch"] < col["f_body_pitch"])  # heavier body, same springs
+
+
+def test_batched_reuse_equals_separate_evaluations(scenario_run):
+    """Each scenario's outputs, from the shared decomposition (and the roughness scaling of 'rough'), equal a
+    plain campaign at that operating point evaluated on its own (1e-12), and the per-design path."""
+    _, ctx, values = scenario_run
+    points = {
+        "urban": 'road_class = "C"\nspeed_kmh = 30.0',
+        "rough": 'road_class = "C"',
+        "loaded": f"speed_kmh = 70.0\n{LOADED}",
+    }
+    for name, base in points.items():
+        plain = campaign(scenarios="", objectives='[[objectives]]\nindex = "R_I"', base=base)
+        pctx = DesignContext(plain.base, plain.variable_names)
+        expected, _ = evaluate_designs(pctx, DESIGNS)
+        got = values[:, [ctx.columns.index(f"{name}.{k}") for k in pctx.columns]]
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=0.0, err_msg=name)
+    one_by_one = np.array([ctx.evaluate(x)[0] for x in DESIGNS])
+    np.testing.assert_allclose(one_by_one, values, rtol=1e-12, atol=0.0)
+
+
+def test_one_scenario_is_the_plain_campaign_bit_for_bit():
+    scenario = '[[scenarios]]\nname = "only"\nshare = 0.4\nspeed_kmh = 70.0\nroad_class = "C"\n'
+    objectives = '[[objectives]]\nindex = "R_I"\nover = "scenarios"\naggregate = "{}"\n'
+    point = 'speed_kmh = 70.0\nroad_class = "C"'
+    plain = campaign(scenarios="", objectives='[[objectives]]\nindex = "R_I"', base=point)
+    pctx = DesignContext(plain.base, plain.variable_names)
+    expected, _ = evaluate_designs(pctx, DESIGNS)
+    for kind in ("exposure", "mean", "max"):
+        one = campaign(scenarios=scenario, objectives=objectives.format(kind))
+        ctx = DesignContext(one.base, one.variable_names)
+        values, _ = evaluate_designs(ctx, DESIGNS)
+        got = values[:, [ctx.columns.index(f"only.{k}") for k in pctx.columns]]
+        np.testing.assert_array_equal(got, expected)
+        np.testing.assert_array_equal(
+            values[:, ctx.columns.index(one.objectives[0])], expected[:, pctx.columns.index("R_I")]
+        )
+    # without scenarios nothing changes: the same columns and resolved base as before scenarios existed
+    assert "scenarios" not in pctx.resolved() and pctx.points == [] and not plain.base.aggregates
+
+
+def test_scenario_definitions_enter_the_run_key():
+    keys = {
+        DesignContext(c.base, c.variable_names).key()["base"]
+        for c in (
+            campaign(),
+            campaign(scenarios=SCENARIOS.replace("share = 3.0", "share = 2.5")),
+            campaign(scenarios=SCENARIOS.replace('"C"', '"E"')),
+        )
+    }
+    assert len(keys) == 3
+
+
+def test_scenario_campaign_references_resolve_per_scenario(scenario_run):
+    from study.plan import check_campaign
+
+    c, _, _ = scenario_run
+    _, references, bounds = check_campaign(c)
+    acs = references["acs"]
+    assert [b.value for b in bounds[:3]] == [acs[f"{s}.gamma_TDF_front"] for s in ("urban", "rough", "loaded")]
+    assert acs["rough.R_I"] == pytest.approx(2.0 * acs["R_I"], rel=1e-12)  # 4 x the PSD: 2 x the RMS
+
+
+BAD = [
+    (
+        SCENARIOS.replace('road_class = "C"', 'road_colour = "C"'),
+        OBJECTIVES,
+        ["[scenarios.1.road_colour]", "not a known key", "speed_kmh"],
+    ),
+    (SCENARIOS.replace("share = 3.0", "share = -3.0"), OBJECTIVES, ["[scenarios.1.share]", ">= 0"]),
+    (
+        SCENARIOS.replace("3.0", "0.0").replace("1.0", "0.0").replace("share = 2.0", "share = 0.0"),
+        OBJECTIVES,
+        ["[scenarios.share]", "sum to 0"],
+    ),
+    (SCENARIOS.replace('"rough"', '"urban"'), OBJECTIVES, ["[scenarios.2.name]", "used twice"]),
+    (
+        SCENARIOS.replace("speed_kmh = 30.0", "speed_kmh = -30.0"),
+        OBJECTIVES,
+        ["[scenarios.1.speed_kmh]", "RoadInput.speed"],
+    ),
+    (SCENARIOS.replace("sprung_mass", "mass"), OBJECTIVES, ["[scenarios.3.vehicle]", "no parameter 'mass'"]),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('index = "R_I"', 'index = "D_bounce"'),
+        ["[objectives.1.aggregate]", "'exposure'", "R_I and a_w_"],
+    ),
+    (
+        SCENARIOS.replace('road_class = "C"', 'road_class = "C"\ncomfort = { kind = "stretcher" }'),
+        OBJECTIVES.replace('index = "R_I"', 'index = "a_w_pelvis_vertical"'),
+        ["[objectives.1.index]", "'a_w_pelvis_vertical'", "scenario 'loaded' cannot produce it"],
+    ),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('index = "R_I"\nover = "scenarios"\naggregate = "exposure"', 'index = "suburb.R_I"'),
+        ["[objectives.1.index]", "unknown scenario 'suburb'", "urban, rough, loaded"],
+    ),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('index = "R_I"\nover = "scenarios"\naggregate = "exposure"', 'index = "urban.R_X"'),
+        ["[objectives.1.index]", "scenario 'urban' has no output 'R_X'"],
+    ),
+    ("", OBJECTIVES, ["[objectives.1.over]", "needs [[scenarios]]"]),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('aggregate = "exposure"', 'aggregate = "all"'),
+        ["[objectives.1.aggregate]", "'all'", "is not allowed"],
+    ),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('aggregate = "exposure"', 'aggregate = "median"'),
+        ["[objectives.1.aggregate]", "'median'"],
+    ),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('over = "scenarios"\naggregate = "exposure"', 'aggregate = "exposure"'),
+        ["[objectives.1.over]", "is required"],
+    ),
+    (
+        SCENARIOS + '[[manoeuvres]]\nname = "stop"\nkind = "braking"\n',
+        OBJECTIVES,
+        ["[scenarios]", "[[manoeuvres]]", "not supported"],
+    ),
+]
+
+
+@pytest.mark.parametrize(("scenarios", "objectives", "fragments"), BAD, ids=[f[0] for *_, f in BAD])
+def test_bad_scenarios_are_rejected_with_file_and_key(scenarios, objectives, fragments):
+    with pytest.raises(CampaignError) as info:
+        campaign(scenarios=scenarios, objectives=objectives)
+    message = str(info.value)
+    assert message.startswith("s.toml: ")
+    for fragment in fragments:
+        assert fragment in message, message
+
+
+def test_cli_exits_2_and_writes_nothing_on_a_bad_scenario(tmp_path):
+    out = tmp_path / "out"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(BASE.format(base="", scenarios=BAD[3][0], objectives=OBJECTIVES).replace("OUT", out.as_posix()))
+    run = subprocess.run([sys.executable, "-m", "study", "run", str(bad)], capture_output=True, text=True, check=False)
+    assert run.returncode == 2 and "[scenarios.2.name]" in run.stderr and str(bad) in run.stderr
+    assert run.stderr.count("\n") == 1 and not out.exists()

@@ -188,13 +188,21 @@ def _decomposed(stack: MatrixStack) -> tuple[np.ndarray, list, np.ndarray]:
 
 
 def _point_outputs(
-    ctx: DesignContext, vehicle: Vehicle, sub: MatrixStack, b: np.ndarray, modals: list, capacity: np.ndarray
+    ctx: DesignContext,
+    vehicle: Vehicle,
+    sub: MatrixStack,
+    b: np.ndarray,
+    modals: list,
+    capacity: np.ndarray,
+    statics=None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Outputs by name of decomposed designs at ``ctx``'s operating point, and which of them the statics
     solved (the others fail); raises :class:`numpy.linalg.LinAlgError` for an exactly singular static
-    stiffness in the stack."""
+    stiffness in the stack. ``statics``: the designs' :func:`model.batch.statics_stack` if already solved (at
+    the same vehicle, limit roll angle and lateral acceleration)."""
     indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals)
-    statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
+    if statics is None:
+        statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
     results = indexes | {
         "M_roll_limit": statics.roll_moment_limit,
         "phi_static": statics.body,
@@ -252,15 +260,22 @@ def _scenario_designs(
     if rows.size:
         group_of = {j: g for g, members in groups.items() for j in members}
         solved = np.ones(rows.size, dtype=bool)
+        statics: dict[tuple, object] = {}  # (model, limit roll angle, lateral acceleration) -> solved statics
+        models: dict[int, tuple] = {}  # model -> its stack, input matrices and decompositions of the rows
 
         def point(j: int) -> dict[str, np.ndarray]:
-            g = group_of[j]
+            g, base = group_of[j], ctx.points[j].base
             vehicle, stack, capacity = stacks[g]
-            all_rows, b, modals, ok = decomposed[g]
-            keep = np.isin(all_rows[ok], rows)
-            kept = [m for m, k in zip(modals, keep, strict=True) if k]
-            b_rows = b[ok][keep]
-            results, good = _point_outputs(ctx.points[j], vehicle, _take(stack, rows), b_rows, kept, capacity[rows])
+            if g not in models:
+                all_rows, b, modals, ok = decomposed[g]
+                keep = np.isin(all_rows[ok], rows)
+                kept = [m for m, k in zip(modals, keep, strict=True) if k]
+                models[g] = (_take(stack, rows), b[ok][keep], kept)
+            sub, b_rows, kept = models[g]
+            key = (g, base.limit_roll_angle, base.lateral_acceleration)
+            if key not in statics:
+                statics[key] = statics_stack(vehicle, sub, base.limit_roll_angle, base.lateral_acceleration)
+            results, good = _point_outputs(ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key])
             solved[~good] = False
             return results
 

@@ -33,6 +33,7 @@ __all__ = [
     "radar_figure",
     "roll_moment_family_figure",
     "roll_moment_figure",
+    "scenario_figure",
     "sweep_figure",
     "sweep_summary_figure",
     "table_page",
@@ -1159,5 +1160,70 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
         fig,
         f"Manoeuvre {manoeuvre!r} ({kind.replace('_', ' ')}): the best compromise against the ACS; shaded: a "
         "wheel is off the road (linear solver: its results after the first lift are not physical).",
+    )
+    return fig
+
+
+HIGHER_IS_BETTER = ("M_roll_limit",)  # every other index of the scenario page: lower is better
+
+
+def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
+    """The scenario page: for each selected design (at most four panels), a heat map of its change against the
+    ACS in the same scenario (rows: indexes, columns: scenarios with their time share; green better, red
+    worse, clipped at +-50 %, the signed percent written in each cell), and the worst scenario of each objective.
+
+    Parameters
+    ----------
+    changes : DataFrame; ``design, scenario, share, index, change`` (:func:`study.report_data.scenario_tables`)
+    worst : DataFrame; ``objective, design, scenario, value, acs_in_that_scenario, acs_worst_scenario, acs_worst``
+    """
+    fig = _page()
+    fig.text(
+        0.06, 0.975, "Scenarios: change against the ACS in the same scenario", fontsize=13, weight="bold", va="top"
+    )
+    designs = list(dict.fromkeys(changes.design))[:4]
+    scenarios = list(dict.fromkeys(changes.scenario))
+    shares = changes.drop_duplicates("scenario").set_index("scenario").share
+    indexes = list(dict.fromkeys(changes["index"]))
+    n_rows = 2 if len(designs) > 2 else 1
+    top, slot = 0.935, 0.33  # each row of panels: title, heat map, scenario labels below
+    image = None
+    for k, design in enumerate(designs):
+        col, row = k % 2, k // 2
+        ax = fig.add_axes([0.17 + 0.42 * col, top - (row + 1) * slot + 0.085, 0.3, slot - 0.11])
+        table = changes[changes.design == design].pivot(index="index", columns="scenario", values="change")
+        table = table.reindex(index=indexes, columns=scenarios)
+        percent = 100.0 * table.to_numpy(float)
+        better = np.where(np.isin(table.index, HIGHER_IS_BETTER)[:, None], percent, -percent)
+        image = ax.imshow(np.clip(better, -50, 50), cmap="RdYlGn", vmin=-50, vmax=50, aspect="auto")
+        for (i, j), value in np.ndenumerate(percent):
+            ax.text(j, i, "-" if not np.isfinite(value) else f"{value:+.0f}", ha="center", va="center", fontsize=6)
+        ax.set_xticks(range(len(scenarios)))
+        ax.set_xticklabels([f"{s}\n{100 * shares[s]:.0f} %" for s in scenarios], rotation=90, fontsize=6)
+        ax.set_yticks(range(len(indexes)))
+        ax.set_yticklabels([LABELS.get(i, i).split(" [")[0] for i in indexes] if col == 0 else [], fontsize=6.5)
+        ax.set_title(NAMES.get(design, design), fontsize=8)
+    if image is not None:
+        bar = fig.colorbar(image, cax=fig.add_axes([0.92, top - n_rows * slot + 0.085, 0.015, n_rows * slot - 0.11]))
+        bar.set_label("improvement on the ACS [%] (green better)", fontsize=7)
+        bar.ax.tick_params(labelsize=6)
+    y = top - n_rows * slot - 0.01
+    lines = []
+    for objective in dict.fromkeys(worst.objective):
+        rows = worst[worst.objective == objective]
+        first = rows.iloc[0]
+        unit = f" {first.unit}" if "unit" in rows and isinstance(first.unit, str) and first.unit else ""
+        parts = [
+            f"{r.design} in {r.scenario} ({r.value:.4g}{unit}; ACS there {r.acs_in_that_scenario:.4g})"
+            for r in rows.itertuples()
+        ]
+        lines.append(
+            f"{objective}: ACS worst in {first.acs_worst_scenario} ({first.acs_worst:.4g}{unit}); " + "; ".join(parts)
+        )
+    _text_block(fig, y, "Worst scenario of each objective", lines or ["(no objective over the scenarios)"], width=120)
+    _caption(
+        fig,
+        "Each cell: the design's index in that scenario against the ACS's in the same scenario, percent (negative:\n"
+        "lower). Columns: the scenarios with their share of the mission time. Worst-case values in SI units.",
     )
     return fig

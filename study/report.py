@@ -100,7 +100,18 @@ def _nsga2_pages(data) -> list[Page]:
             pages.append(
                 (f"manoeuvre-{name}", f"Manoeuvre {name}", lambda name=name: figures.manoeuvre_figure(histories, name))
             )
+    if "scenario_changes" in t and len(t["scenario_changes"]):
+        pages.append(
+            (
+                "scenarios",
+                "Scenarios",
+                lambda: figures.scenario_figure(t["scenario_changes"], t["scenario_worst"]),
+            )
+        )
     modal = t["summary"].quantity.str.startswith(("f_", "zeta_"))  # on page 2 already, as the modal table
+    # each scenario's outputs are on the scenario page (and in data/summary.csv); the tables keep the base's
+    scenarios = tuple(f"{s.name}." for s in campaign.base.scenarios)
+    modal |= t["summary"].quantity.str.startswith(scenarios) if scenarios else False
     summary = t["summary"][~modal].rename(columns=figures.SHORT)
     table_title = "All indexes: the paper's designs and the selected ones"
     for k in range(figures.table_page_count(summary)):

@@ -31,7 +31,15 @@ from .results import RunResults, load_run
 
 VARIABLE_UNITS = {name: v.unit for name, v in _VARIABLES.items()}
 
-__all__ = ["CHANGE_INDEXES", "PAPER_DESIGNS", "RADAR_INDEXES", "ReportData", "compute_report_data", "select_designs"]
+__all__ = [
+    "CHANGE_INDEXES",
+    "PAPER_DESIGNS",
+    "RADAR_INDEXES",
+    "ReportData",
+    "compute_report_data",
+    "scenario_tables",
+    "select_designs",
+]
 
 RADAR_INDEXES = (
     "R_I",
@@ -52,7 +60,7 @@ CHANGE_INDEXES = (*RADAR_INDEXES, "M_roll_limit", "phi_static")
 def select_designs(pareto: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
     """The best compromise and the best design in each objective (module docstring), one row each, with a
     ``label`` column; plain column names (units stripped)."""
-    front = pareto.rename(columns=lambda c: c.split(" [")[0])
+    front = pareto.rename(columns=lambda c: c.split(" [")[0]).copy()  # one block: many columns with scenarios
     if front.empty or not campaign.objectives:
         return front.assign(label=[]).iloc[0:0]
     f = front[list(campaign.objectives)].to_numpy(float)
@@ -208,6 +216,144 @@ def _recommended(ctx: DesignContext, campaign: Campaign, compromise: pd.Series) 
     return pd.DataFrame(out)
 
 
+def _base_index(column: str, scenarios: tuple[str, ...]) -> str:
+    """The output a column is of: ``R_I`` for ``exposure(R_I)``, ``urban.R_I`` or ``R_I``."""
+    if column.endswith(")") and "(" in column:
+        return column[column.index("(") + 1 : -1]
+    prefix, _, rest = column.partition(".")
+    return rest if rest and prefix in scenarios else column
+
+
+def _scenario_indexes(campaign: Campaign) -> list[str]:
+    """The outputs a scenario page shows: those of the objectives and constraints, then the usual changes."""
+    names = tuple(s.name for s in campaign.base.scenarios)
+    used = [_base_index(c, names) for c in (*campaign.objectives, *(k.index for k in campaign.constraints))]
+    return list(dict.fromkeys([*used, *CHANGE_INDEXES]))
+
+
+def scenario_tables(
+    campaign: Campaign, selected: pd.DataFrame, references: pd.DataFrame, units: dict[str, str] | None = None
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """A scenario campaign's per-scenario table and worst scenarios.
+
+    Parameters
+    ----------
+    campaign : Campaign with ``[[scenarios]]``
+    selected : the selected designs (:func:`select_designs`), plain column names
+    references : the reference configurations' outputs, indexed by configuration
+    units : unit of each output (:attr:`DesignContext.outputs`)
+
+    Returns
+    -------
+    changes : DataFrame; ``design, scenario, share, index, value, acs, change`` (``change`` = value / ACS - 1 in
+        the same scenario, a fraction), one row per selected design, scenario and index
+    worst : DataFrame; ``objective, index, unit, design, scenario, value, acs_in_that_scenario,
+        acs_worst_scenario, acs_worst``: for each
+        objective over the scenarios, the scenario where each selected design (and the ACS) does worst
+    """
+    scenarios = campaign.base.scenarios
+    names = tuple(s.name for s in scenarios)
+    total = sum(s.share for s in scenarios)
+    acs = references.loc["acs"]
+    designs = [(row["label"], row) for _, row in selected.iterrows()]
+    rows = []
+    for label, row in designs:
+        for s in scenarios:
+            for index in _scenario_indexes(campaign):
+                column = f"{s.name}.{index}"
+                if column not in acs.index:
+                    continue
+                value, ref = float(row.get(column, np.nan)), float(acs[column])
+                change = value / ref - 1.0 if ref else np.nan
+                rows.append(
+                    dict(design=label, scenario=s.name, share=s.share / total, index=index, value=value, acs=ref)
+                    | {"change": change}
+                )
+    worst = []
+    senses = campaign.senses or ("min",) * len(campaign.objectives)
+    for objective, sense in zip(campaign.objectives, senses, strict=True):
+        index = _base_index(objective, names)
+        if index == objective or not all(f"{n}.{index}" in acs.index for n in names):
+            continue
+        pick = np.nanargmax if sense == "min" else np.nanargmin
+        ref_values = np.array([float(acs[f"{n}.{index}"]) for n in names])
+        k_acs = int(pick(ref_values))
+        for label, row in designs:
+            values = np.array([float(row.get(f"{n}.{index}", np.nan)) for n in names])
+            if not np.isfinite(values).any():
+                continue
+            k = int(pick(values))
+            worst.append(
+                {
+                    "objective": objective,
+                    "index": index,
+                    "unit": (units or {}).get(index, ""),
+                    "design": label,
+                    "scenario": names[k],
+                    "value": values[k],
+                    "acs_in_that_scenario": ref_values[k],
+                    "acs_worst_scenario": names[k_acs],
+                    "acs_worst": ref_values[k_acs],
+                }
+            )
+    return pd.DataFrame(rows), pd.DataFrame(worst)
+
+
+def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) -> str:
+    """The verdict header's constraint list, a constraint that holds in every scenario as one entry."""
+    out, groups = [], {}
+    for c in constraints:
+        prefix, _, rest = c["index"].partition(".")
+        sign = "<=" if c["side"] == "upper" else ">="
+        if rest and prefix in scenarios:
+            groups.setdefault((rest, sign), []).append(c["bound"])
+            if len(groups[(rest, sign)]) == 1:
+                out.append((rest, sign))
+        else:
+            out.append(f"{c['index']} {sign} {c['bound']:.4g}")
+    text = []
+    for item in out:
+        if isinstance(item, str):
+            text.append(item)
+            continue
+        bounds = groups[item]
+        where = "every scenario" if len(bounds) == len(scenarios) else f"{len(bounds)} scenarios"
+        text.append(f"{item[0]} {item[1]} {min(bounds):.4g}..{max(bounds):.4g} in {where}")
+    return "; ".join(text)
+
+
+def _grouped_warnings(warnings: list[str], scenarios: tuple[str, ...]) -> list[str]:
+    """Warnings with those about one output's per-scenario constraints (never active, active on the whole
+    front) collapsed into one line each."""
+    import re
+
+    kinds = {
+        "idle": (
+            re.compile(r"^Constraint ([a-z][a-z0-9_]*)\.(\S+) (<=|>=) \S+ is never active on the front"),
+            "Constraint {} {} (per scenario) is never active on the front in {}: it does not shape the result there.",
+        ),
+        "binding": (
+            re.compile(r"^Constraint ([a-z][a-z0-9_]*)\.(\S+)() is active on every front design"),
+            "Constraint {}{} (per scenario) is active on every front design in {}: the requirement, not the "
+            "objectives, sets the design there.",
+        ),
+    }
+    out, found = [], {}
+    for w in warnings:
+        for kind, (pattern, _) in kinds.items():
+            m = pattern.match(w)
+            if m and m.group(1) in scenarios:
+                key = (kind, m.group(2), m.group(3))
+                if key not in found:
+                    found[key] = []
+                    out.append(key)
+                found[key].append(m.group(1))
+                break
+        else:
+            out.append(w)
+    return [w if isinstance(w, str) else kinds[w[0]][1].format(w[1], w[2], ", ".join(found[w])) for w in out]
+
+
 def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
     """What was run, one ``item, value`` row per line of the verdict page's header."""
     b, m, ev = campaign.base, run.manifest, run.evaluations
@@ -219,9 +365,8 @@ def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
         + (f", {v.points} points)" if v.points else ")")
         for v in campaign.variables
     )
-    constraints = "; ".join(
-        f"{c['index']} {'<=' if c['side'] == 'upper' else '>='} {c['bound']:.4g}" for c in m.get("constraints", [])
-    )
+    names = tuple(s.name for s in b.scenarios)
+    constraints = _grouped_constraints(m.get("constraints", []), names)
     if campaign.kind == "nsga2":
         algorithm = (
             f"NSGA-II, population {campaign.population}, {campaign.generations} generations, seed {campaign.seed}"
@@ -238,6 +383,7 @@ def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
             f"{b.lateral_acceleration:g} m/s^2 steady turn; roll moment at {np.degrees(b.limit_roll_angle):.2f} deg",
         ),
         ("fixed", ", ".join(f"{k} = {v:.4g}" for k, v in b.fixed.items()) or "-"),
+        *([("scenarios", _scenario_summary(campaign))] if b.scenarios else []),
         ("variables", bounds),
         ("objectives", ", ".join(campaign.objectives) or "- (grid: every index recorded)"),
         ("constraints", constraints or "-"),
@@ -250,6 +396,27 @@ def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
         ("model", f"MODEL_VERSION {m.get('model_version')}, namespace {m.get('namespace')}"),
     ]
     return pd.DataFrame(rows, columns=["item", "value"])
+
+
+def _scenario_summary(campaign: Campaign) -> str:
+    """One line: each scenario's name, time share and what it changes (the campaign file has the values)."""
+    total = sum(s.share for s in campaign.base.scenarios)
+    words = {
+        "road_class": lambda v: f"class {v}",
+        "roughness": lambda v: f"G_d(n0) {v:.3g} m^3",
+        "speed_kmh": lambda v: f"{v:g} km/h",
+        "waviness": lambda v: f"waviness {v:g}",
+        "coherence": lambda v: f"{v} tracks",
+        "comfort": lambda v: "comfort point moved",
+        "vehicle": lambda v: f"vehicle: {', '.join(v)}",
+        "lateral_acceleration": lambda v: f"{v:g} m/s^2 turn",
+        "limit_roll_angle": lambda v: f"limit {np.degrees(v):.2f} deg",
+    }
+    parts = []
+    for s in campaign.base.scenarios:
+        changes = ", ".join(words[k](v) for k, v in s.overrides.items())
+        parts.append(f"{s.name} {100 * s.share / total:.0f} % ({changes or 'the base'})")
+    return "; ".join(parts) + ". The pages below show the base; the scenario page each scenario."
 
 
 def workable(evaluations: pd.DataFrame, acs: pd.Series, constraints: list) -> pd.Series:
@@ -330,7 +497,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
         if missing
         else None
     )
-    refs = pd.concat([refs, extra]) if extra is not None else refs
+    refs = (pd.concat([refs, extra]) if extra is not None else refs).copy()
     summary = refs.loc[list(PAPER_DESIGNS), [c for c in ctx.columns if c in refs.columns]].T
     for _, row in selected.iterrows():
         summary[row["label"]] = [row.get(c, np.nan) for c in summary.index]
@@ -376,6 +543,9 @@ def compute_report_data(directory: str | Path) -> ReportData:
         warnings += verdict.mode_warnings(run.evaluations, "grid points")
     else:
         warnings += verdict.mode_warnings(front)
+    if campaign.base.scenarios:
+        warnings = _grouped_warnings(warnings, tuple(sc.name for sc in campaign.base.scenarios))
+        tables["scenario_changes"], tables["scenario_worst"] = scenario_tables(campaign, selected, refs, units)
     if run.manifest.get("model_warning"):  # made by another model than the installed one: say so first
         warnings.insert(0, f"MODEL MISMATCH: {run.manifest['model_warning']}")
     tables["warnings"] = pd.DataFrame({"warning": warnings})

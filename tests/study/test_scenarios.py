@@ -267,3 +267,38 @@ def test_cli_exits_2_and_writes_nothing_on_a_bad_scenario(tmp_path):
     run = subprocess.run([sys.executable, "-m", "study", "run", str(bad)], capture_output=True, text=True, check=False)
     assert run.returncode == 2 and "[scenarios.2.name]" in run.stderr and str(bad) in run.stderr
     assert run.stderr.count("\n") == 1 and not out.exists()
+
+
+@pytest.mark.slow
+def test_scenario_run_reports_resumes_and_is_deterministic(tmp_path):
+    """A small scenario campaign runs end to end: the results carry every scenario's columns and the
+    aggregates, the report has the scenario page (its changes the run's own numbers), a second invocation
+    replays the run from its store, and a fresh run with the same seed gives the same front bit for bit."""
+    import pandas as pd
+
+    from study import load_run
+
+    from .test_engine import manifest, run_cli
+    from .test_report import check_report
+
+    text = BASE.format(base="", scenarios=SCENARIOS, objectives=OBJECTIVES).replace(
+        "[output]", "[algorithm]\npopulation = 8\ngenerations = 2\nseed = 5\n[execution]\nn_jobs = 2\n[output]"
+    )
+    path = tmp_path / "s.toml"
+    path.write_text(text.replace('"OUT"', f'"{(tmp_path / "a").as_posix()}"\ncache = false'))
+    run_cli("run", path, report=True)
+    run = load_run(tmp_path / "a")
+    assert {"urban.R_I", "exposure(R_I)", "min(M_roll_limit)"} <= set(run.evaluations.columns)
+    assert {"urban.R_I [m/s^2]", "exposure(R_I) [m/s^2]"} <= set(run.pareto.columns)
+    check_report(tmp_path / "a", ["verdict", "scenarios", "indexes"])
+    data = tmp_path / "a" / "report" / "data"
+    changes, selected = pd.read_csv(data / "scenario_changes.csv"), pd.read_csv(data / "selected.csv")
+    refs = run.references.set_index("configuration")
+    row = changes[(changes.design == "compromise") & (changes.scenario == "loaded") & (changes["index"] == "D_pitch")]
+    compromise = selected[selected.label == "compromise"].iloc[0]
+    expected = compromise["loaded.D_pitch"] / refs.loc["acs", "loaded.D_pitch"] - 1.0
+    assert float(row.change.iloc[0]) == pytest.approx(expected, rel=1e-12)
+    again = run_cli("run", path)
+    assert again.returncode == 0 and manifest(tmp_path / "a")["evaluations_computed"] == 0
+    run_cli("run", path, "--out", tmp_path / "b", "--n-jobs", "1")
+    pd.testing.assert_frame_equal(load_run(tmp_path / "b").pareto, run.pareto)

@@ -526,7 +526,7 @@ def pareto_figure(
         for handle, label in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(label, handle)
     fig.legend(list(handles.values()), list(handles), loc="upper center", ncol=4, fontsize=7)
-    _layout(fig, bottom=0.07, top=0.92)
+    _layout(fig, bottom=0.09, top=0.92)  # the two-line caption below the last axis label
     _caption(
         fig,
         "Pareto front (objectives minimised), axes on the feasible designs; grey: infeasible, light blue: "
@@ -1197,7 +1197,8 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
         better = np.where(np.isin(table.index, HIGHER_IS_BETTER)[:, None], percent, -percent)
         image = ax.imshow(np.clip(better, -50, 50), cmap="RdYlGn", vmin=-50, vmax=50, aspect="auto")
         for (i, j), value in np.ndenumerate(percent):
-            ax.text(j, i, "-" if not np.isfinite(value) else f"{value:+.0f}", ha="center", va="center", fontsize=6)
+            text = "-" if not np.isfinite(value) else f"{value:+.0f}" if abs(value) >= 0.95 else f"{value:+.1f}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=6)
         ax.set_xticks(range(len(scenarios)))
         ax.set_xticklabels([f"{s}\n{100 * shares[s]:.0f} %" for s in scenarios], rotation=90, fontsize=6)
         ax.set_yticks(range(len(indexes)))

@@ -388,7 +388,7 @@ class _Outputs:
         self.names = dict(self.base)
         for s, units in self.per_scenario.items():
             self.names |= {f"{s}.{k}": u for k, u in units.items()}
-        self.aggregates: list[tuple[str, str]] = []
+        self.aggregates: list[tuple[str, str, tuple[str, ...]]] = []
 
     def columns(self, r: _Reader, worst: tuple[str, ...], allow_all: bool) -> list[str]:
         """The columns an entry names, one per worst-case side in ``worst`` ("max" for a minimised objective or
@@ -397,6 +397,8 @@ class _Outputs:
         over = r.get("over", str, None, allowed=("scenarios",))
         aggregate = r.get("aggregate", str, None, allowed=AGGREGATES if allow_all else AGGREGATES[:-1])
         if over is None and aggregate is None:
+            if "scenarios" in r.table:
+                raise r.fail("scenarios", "selects the scenarios of an aggregate: it needs over and aggregate")
             if index not in self.names:
                 prefix, _, rest = index.partition(".")
                 if rest and prefix in self.per_scenario:
@@ -418,7 +420,10 @@ class _Outputs:
             raise r.fail(missing, "is required with " + ("aggregate" if over is None else "over = 'scenarios'"))
         if not self.scenarios:
             raise r.fail("over", "= 'scenarios' needs [[scenarios]] entries; the campaign has none")
+        subset = self._subset(r, aggregate)
         for s, units in self.per_scenario.items():
+            if subset and s not in subset:
+                continue
             if index not in units:
                 raise r.fail(
                     "index",
@@ -432,12 +437,28 @@ class _Outputs:
                 f"R_I and a_w_<channel> only; got index = {index!r}; use 'mean' or 'max'",
             )
         if aggregate == "all":
-            return [f"{s.name}.{index}" for s in self.scenarios]
+            return [f"{s.name}.{index}" for s in self.scenarios if not subset or s.name in subset]
         kinds = [aggregate] if aggregate in ("exposure", "mean") else list(worst)
         for kind in kinds:
-            if (kind, index) not in self.aggregates:
-                self.aggregates.append((kind, index))
-        return [aggregate_column(kind, index) for kind in kinds]
+            if (kind, index, subset) not in self.aggregates:
+                self.aggregates.append((kind, index, subset))
+        return [aggregate_column(kind, index, subset) for kind in kinds]
+
+    def _subset(self, r: _Reader, aggregate: str) -> tuple[str, ...]:
+        """The entry's ``scenarios = [...]`` (in the campaign's order; () when absent or naming them all)."""
+        names = [s.name for s in self.scenarios]
+        chosen = r.get("scenarios", list, None)
+        if chosen is None:
+            return ()
+        if not chosen or not all(isinstance(n, str) for n in chosen) or len(set(chosen)) != len(chosen):
+            raise r.fail("scenarios", f"must list distinct scenario names; got {chosen!r}")
+        unknown = [n for n in chosen if n not in names]
+        if unknown:
+            raise r.fail("scenarios", f"names an unknown scenario {unknown[0]!r}; scenarios: {', '.join(names)}")
+        shares = sum(s.share for s in self.scenarios if s.name in chosen)
+        if aggregate in ("exposure", "mean") and not shares > 0:
+            raise r.fail("scenarios", f"the time shares of {', '.join(chosen)} sum to 0; expected a positive total")
+        return () if len(chosen) == len(names) else tuple(n for n in names if n in chosen)
 
 
 def _bound(r: _Reader, key: str) -> Bound | None:

@@ -118,7 +118,7 @@ class BaseConfig:
     manoeuvres: tuple[dict[str, Any], ...] = ()
     vehicle: dict[str, float] = field(default_factory=dict)
     scenarios: tuple[Any, ...] = ()  # study.scenarios.Scenario: operating points evaluated besides the base
-    aggregates: tuple[tuple[str, str], ...] = ()  # (kind, output) over the scenarios (study.scenarios)
+    aggregates: tuple[tuple[str, str, tuple[str, ...]], ...] = ()  # (kind, output, scenarios or () for all)
 
     def vehicle_parameters(self) -> Vehicle:
         """Appendix 2's vehicle with the ``[base] vehicle`` overrides (field names of :class:`model.Vehicle`)."""
@@ -227,9 +227,9 @@ class DesignContext:
         outputs = dict(self.outputs)
         for s in self.scenarios:
             outputs |= {f"{s.name}.{k}": u for k, u in self.points[self.point_of[s.name]].outputs.items()}
-        first = self.points[self.point_of[self.scenarios[0].name]]
-        for kind, index in self.base.aggregates:
-            outputs[aggregate_column(kind, index)] = first.outputs[index]
+        for kind, index, subset in self.base.aggregates:
+            first = self.points[self.point_of[subset[0] if subset else self.scenarios[0].name]]
+            outputs[aggregate_column(kind, index, subset)] = first.outputs[index]
         self.outputs = outputs
         self.columns = tuple(outputs)
 
@@ -249,11 +249,12 @@ class DesignContext:
         values = dict(per[0])
         for s in self.scenarios:
             values |= {f"{s.name}.{k}": v for k, v in per[self.point_of[s.name]].items()}
-        for kind, index in self.base.aggregates:
-            raw = [per[self.point_of[s.name]][index] for s in self.scenarios]
+        for kind, index, subset in self.base.aggregates:
+            chosen = [s for s in self.scenarios if not subset or s.name in subset]
+            raw = [per[self.point_of[s.name]][index] for s in chosen]
             columns = np.column_stack([np.atleast_1d(np.asarray(v, dtype=float)) for v in raw])
-            combined = aggregate_values(kind, columns, self.shares)
-            values[aggregate_column(kind, index)] = combined if np.ndim(raw[0]) else float(combined[0])
+            combined = aggregate_values(kind, columns, np.array([s.share for s in chosen]))
+            values[aggregate_column(kind, index, subset)] = combined if np.ndim(raw[0]) else float(combined[0])
         return values
 
     def resolved(self) -> dict[str, Any]:
@@ -280,7 +281,7 @@ class DesignContext:
             out["scenarios"] = [
                 (s.name, s.share, self.points[self.point_of[s.name]].resolved()) for s in self.scenarios
             ]
-            out["aggregates"] = [list(a) for a in b.aggregates]
+            out["aggregates"] = [[kind, index, list(subset)] for kind, index, subset in b.aggregates]
         return out
 
     def key(self) -> dict[str, str]:

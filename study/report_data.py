@@ -219,7 +219,7 @@ def _recommended(ctx: DesignContext, campaign: Campaign, compromise: pd.Series) 
 def _base_index(column: str, scenarios: tuple[str, ...]) -> str:
     """The output a column is of: ``R_I`` for ``exposure(R_I)``, ``urban.R_I`` or ``R_I``."""
     if column.endswith(")") and "(" in column:
-        return column[column.index("(") + 1 : -1]
+        return column[column.index("(") + 1 : -1].split(" over ")[0]
     prefix, _, rest = column.partition(".")
     return rest if rest and prefix in scenarios else column
 

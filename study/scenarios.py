@@ -4,7 +4,8 @@ acceleration) and the aggregates over them (ISO 2631-1 exposure, time-share mean
 A campaign's ``[[scenarios]]`` each name a ``share`` of the mission time and overrides of ``[base]``
 (:data:`OVERRIDES`). Every output of every scenario is a column ``<scenario>.<output>``; the ``[base]`` itself
 stays evaluated under its plain names (the nominal operating point the report's pages show). Aggregates are
-columns ``<kind>(<output>)``:
+columns ``<kind>(<output>)`` (over every scenario) or ``<kind>(<output> over <a>+<b>)`` (over the scenarios a
+campaign's ``scenarios = [...]`` names, e.g. the patient's exposure over the runs that carry one):
 
 - ``exposure``: the ISO 2631-1 energy-equivalent RMS ``sqrt(sum_i w_i a_i^2)`` with ``w_i = t_i / sum t``; only
   for the frequency-weighted RMS accelerations (:func:`exposure_allowed`: ``R_I`` and ``a_w_<channel>``);
@@ -78,9 +79,10 @@ class Scenario:
         return replace(base, **changes)
 
 
-def aggregate_column(kind: str, index: str) -> str:
-    """The column name of aggregate ``kind`` (one of :data:`COLUMN_KINDS`) of output ``index``."""
-    return f"{kind}({index})"
+def aggregate_column(kind: str, index: str, subset: tuple[str, ...] = ()) -> str:
+    """The column name of aggregate ``kind`` (one of :data:`COLUMN_KINDS`) of output ``index``: over every
+    scenario, ``kind(index)``; over the scenarios ``subset`` only, ``kind(index over a+b)``."""
+    return f"{kind}({index} over {'+'.join(subset)})" if subset else f"{kind}({index})"
 
 
 def exposure_allowed(index: str) -> bool:

@@ -126,6 +126,24 @@ def test_aggregates_equal_hand_computations(scenario_run):
     assert np.all(col["loaded.f_body_pitch"] < col["f_body_pitch"])  # heavier body, same springs
 
 
+def test_an_aggregate_over_some_scenarios():
+    objectives = OBJECTIVES + (
+        '[[objectives]]\nindex = "R_I"\nover = "scenarios"\naggregate = "exposure"\nscenarios = ["loaded", "urban"]\n'
+        '[[constraints]]\nindex = "R_I"\nupper = 2.0\nover = "scenarios"\naggregate = "all"\nscenarios = ["rough"]\n'
+    )
+    c = campaign(objectives=objectives)
+    assert c.objectives[-1] == "exposure(R_I over urban+loaded)" and c.constraints[-1].index == "rough.R_I"
+    ctx = DesignContext(c.base, c.variable_names)
+    values, _ = evaluate_designs(ctx, DESIGNS[:2])
+    col = {name: values[:, j] for j, name in enumerate(ctx.columns)}
+    expected = np.sqrt((3.0 * col["urban.R_I"] ** 2 + 2.0 * col["loaded.R_I"] ** 2) / 5.0)
+    np.testing.assert_allclose(col["exposure(R_I over urban+loaded)"], expected, rtol=1e-14)
+    every = '[[objectives]]\nindex = "R_I"\nover = "scenarios"\naggregate = "exposure"\n'
+    every += 'scenarios = ["loaded", "urban", "rough"]'
+    everyone = campaign(objectives=every)
+    assert everyone.objectives[-1] == "exposure(R_I)"  # naming every scenario is no subset
+
+
 def test_batched_reuse_equals_separate_evaluations(scenario_run):
     """Each scenario's outputs, from the shared decomposition (and the roughness scaling of 'rough'), equal a
     plain campaign at that operating point evaluated on its own (1e-12), and the per-design path."""
@@ -227,6 +245,21 @@ BAD = [
         ["[objectives.1.index]", "scenario 'urban' has no output 'R_X'"],
     ),
     ("", OBJECTIVES, ["[objectives.1.over]", "needs [[scenarios]]"]),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('aggregate = "exposure"', 'aggregate = "exposure"\nscenarios = ["urban", "suburb"]'),
+        ["[objectives.1.scenarios]", "unknown scenario 'suburb'"],
+    ),
+    (
+        SCENARIOS.replace("share = 1.0", "share = 0.0"),
+        OBJECTIVES.replace('aggregate = "exposure"', 'aggregate = "exposure"\nscenarios = ["rough"]'),
+        ["[objectives.1.scenarios]", "sum to 0"],
+    ),
+    (
+        SCENARIOS,
+        OBJECTIVES.replace('over = "scenarios"\naggregate = "exposure"', 'scenarios = ["urban"]'),
+        ["[objectives.1.scenarios]", "needs over and aggregate"],
+    ),
     (
         SCENARIOS,
         OBJECTIVES.replace('aggregate = "exposure"', 'aggregate = "all"'),

@@ -1167,6 +1167,13 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
 HIGHER_IS_BETTER = ("M_roll_limit",)  # every other index of the scenario page: lower is better
 
 
+def _short_aggregate(label: str) -> str:
+    """``best exposure(R_I over a+b+c)`` as ``best exposure(R_I over 3 scenarios)``: titles that fit a panel."""
+    import re
+
+    return re.sub(r" over ([^)]*)\)", lambda m: f" over {m.group(1).count('+') + 1} scenarios)", label)
+
+
 def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
     """The scenario page: for each selected design (at most four panels), a heat map of its change against the
     ACS in the same scenario (rows: indexes, columns: scenarios with their time share; green better, red
@@ -1203,7 +1210,7 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
         ax.set_xticklabels([f"{s}\n{100 * shares[s]:.0f} %" for s in scenarios], rotation=90, fontsize=6)
         ax.set_yticks(range(len(indexes)))
         ax.set_yticklabels([LABELS.get(i, i).split(" [")[0] for i in indexes] if col == 0 else [], fontsize=6.5)
-        ax.set_title(NAMES.get(design, design), fontsize=8)
+        ax.set_title(_short_aggregate(NAMES.get(design, design)), fontsize=8)
     if image is not None:
         bar = fig.colorbar(image, cax=fig.add_axes([0.92, top - n_rows * slot + 0.085, 0.015, n_rows * slot - 0.11]))
         bar.set_label("improvement on the ACS [%] (green better)", fontsize=7)
@@ -1211,7 +1218,7 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
     y = top - n_rows * slot - 0.01
     lines = []
     for objective in dict.fromkeys(worst.objective):
-        rows = worst[worst.objective == objective]
+        rows = worst[worst.objective == objective].assign(design=lambda f: f.design.map(_short_aggregate))
         first = rows.iloc[0]
         unit = f" {first.unit}" if "unit" in rows and isinstance(first.unit, str) and first.unit else ""
         parts = [
@@ -1219,7 +1226,8 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
             for r in rows.itertuples()
         ]
         lines.append(
-            f"{objective}: ACS worst in {first.acs_worst_scenario} ({first.acs_worst:.4g}{unit}); " + "; ".join(parts)
+            f"{_short_aggregate(objective)}: ACS worst in {first.acs_worst_scenario} ({first.acs_worst:.4g}{unit}); "
+            + "; ".join(parts)
         )
     _text_block(fig, y, "Worst scenario of each objective", lines or ["(no objective over the scenarios)"], width=120)
     _caption(

@@ -249,7 +249,8 @@ def scenario_tables(
         the same scenario, a fraction), one row per selected design, scenario and index
     worst : DataFrame; ``objective, index, unit, design, scenario, value, acs_in_that_scenario,
         acs_worst_scenario, acs_worst``: for each
-        objective over the scenarios, the scenario where each selected design (and the ACS) does worst
+        objective over the scenarios (those it is taken over), the scenario where each selected design (and the
+        ACS) does worst
     """
     scenarios = campaign.base.scenarios
     names = tuple(s.name for s in scenarios)
@@ -273,13 +274,14 @@ def scenario_tables(
     senses = campaign.senses or ("min",) * len(campaign.objectives)
     for objective, sense in zip(campaign.objectives, senses, strict=True):
         index = _base_index(objective, names)
-        if index == objective or not all(f"{n}.{index}" in acs.index for n in names):
+        over = objective[:-1].split(" over ")[1].split("+") if " over " in objective else names
+        if index == objective or not all(f"{n}.{index}" in acs.index for n in over):
             continue
         pick = np.nanargmax if sense == "min" else np.nanargmin
-        ref_values = np.array([float(acs[f"{n}.{index}"]) for n in names])
+        ref_values = np.array([float(acs[f"{n}.{index}"]) for n in over])
         k_acs = int(pick(ref_values))
         for label, row in designs:
-            values = np.array([float(row.get(f"{n}.{index}", np.nan)) for n in names])
+            values = np.array([float(row.get(f"{n}.{index}", np.nan)) for n in over])
             if not np.isfinite(values).any():
                 continue
             k = int(pick(values))
@@ -289,10 +291,10 @@ def scenario_tables(
                     "index": index,
                     "unit": (units or {}).get(index, ""),
                     "design": label,
-                    "scenario": names[k],
+                    "scenario": over[k],
                     "value": values[k],
                     "acs_in_that_scenario": ref_values[k],
-                    "acs_worst_scenario": names[k_acs],
+                    "acs_worst_scenario": over[k_acs],
                     "acs_worst": ref_values[k_acs],
                 }
             )

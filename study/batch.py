@@ -68,6 +68,8 @@ def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, li
         for i, x in enumerate(xs):
             values[i], errors[i] = ctx.evaluate(x)
         return values, errors
+    if ctx.scenarios:
+        return _scenario_designs(ctx, xs, values, errors)
     start = ctx.base.start_model()  # the vehicle and PR-IHPS the designs change
     stack, capacity, valid = _stack(ctx, start.vehicle, start.prihps, xs)
     ok = np.flatnonzero(valid)
@@ -169,34 +171,114 @@ def _take(stack: MatrixStack, rows: np.ndarray) -> MatrixStack:
     )
 
 
+def _decomposed(stack: MatrixStack) -> tuple[np.ndarray, list, np.ndarray]:
+    """The state input matrices (n, 14, 4), the modal decompositions of the designs it could decompose and
+    which ones those are (n,): one batched eigendecomposition, grouped and labelled as a stack."""
+    a, b = state_space_stack(stack)
+    lam, right = np.linalg.eig(a)  # batched, and so are the grouping and labelling
+    decomposed = decompose_stack(lam, right, stack.mass)
+    ok = np.array([m is not None for m in decomposed], dtype=bool)  # unstable: the per-design path records it
+    return b, [m for m in decomposed if m is not None], ok
+
+
+def _point_outputs(
+    ctx: DesignContext,
+    vehicle: Vehicle,
+    sub: MatrixStack,
+    b: np.ndarray,
+    modals: list,
+    capacity: np.ndarray,
+    statics=None,
+) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Outputs by name of decomposed designs at ``ctx``'s operating point, and which of them the statics
+    solved (the others fail); raises :class:`numpy.linalg.LinAlgError` for an exactly singular static
+    stiffness in the stack. ``statics``: the designs' :func:`model.batch.statics_stack` if already solved (at
+    the same vehicle, limit roll angle and lateral acceleration)."""
+    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals)
+    if statics is None:
+        statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
+    results = indexes | {
+        "M_roll_limit": statics.roll_moment_limit,
+        "phi_static": statics.body,
+        "phi_static_suspension": statics.suspension,
+        "C_a": capacity,
+    }
+    # no equilibrium, or a roll moment the gas law has no answer for (bottomed out, gas gone): the per-design
+    # path raises the failure and records its message
+    return results, statics.converged & np.isfinite(statics.roll_moment_limit)
+
+
 def _outputs(
     ctx: DesignContext, vehicle: Vehicle, stack: MatrixStack, capacity: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Outputs (n, n_out) of valid designs, and which of them the batch evaluated (the others fail)."""
     n = stack.mass.shape[0]
-    a, b = state_space_stack(stack)
-    lam, right = np.linalg.eig(a)  # batched, and so are the grouping and labelling
-    decomposed = decompose_stack(lam, right, stack.mass)
-    ok = np.array([m is not None for m in decomposed])  # unstable: the per-design path records the failure
-    modals = [m for m in decomposed if m is not None]
+    b, modals, ok = _decomposed(stack)
     rows = np.flatnonzero(ok)
     out = np.full((n, len(ctx.columns)), np.nan)
     if not rows.size:
         return out, ok
-    sub = _take(stack, rows)
-    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b[rows], modals)
     try:
-        statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
+        results, solved = _point_outputs(ctx, vehicle, _take(stack, rows), b[rows], modals, capacity[rows])
     except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
         return out, np.zeros(n, dtype=bool)
-    results = indexes | {
-        "M_roll_limit": statics.roll_moment_limit,
-        "phi_static": statics.body,
-        "phi_static_suspension": statics.suspension,
-        "C_a": capacity[rows],
-    }
     out[rows] = np.column_stack([results[c] for c in ctx.columns])
-    # no equilibrium, or a roll moment the gas law has no answer for (bottomed out, gas gone): the per-design
-    # path raises the failure and records its message
-    ok[rows[~(statics.converged & np.isfinite(statics.roll_moment_limit))]] = False
+    ok[rows[~solved]] = False
     return out, ok
+
+
+def _scenario_designs(
+    ctx: DesignContext, xs: np.ndarray, values: np.ndarray, errors: list[str]
+) -> tuple[np.ndarray, list[str]]:
+    """:func:`evaluate_designs` of a scenario campaign: the operating points that share a model (all but the
+    load cases) share its matrices and its one eigendecomposition; each point then has its own road, comfort
+    and statics; a roughness-scaled point is not evaluated (:meth:`DesignContext.combine`)."""
+    n = len(xs)
+    groups: dict[int, list[int]] = {}  # first point of each distinct model -> the points that share it
+    for j, point in enumerate(ctx.points):
+        lead = next((g for g in groups if ctx.points[g].resolved()["vehicle"] == point.resolved()["vehicle"]), j)
+        groups.setdefault(lead, []).append(j)
+    stacks, valid = {}, np.ones(n, dtype=bool)
+    for g in groups:
+        start = ctx.points[g].base.start_model()
+        stack, capacity, ok = _stack(ctx.points[g], start.vehicle, start.prihps, xs)
+        stacks[g] = (start.vehicle, stack, capacity)
+        valid &= ok
+    decomposed = {}
+    for g, (_, stack, _) in stacks.items():  # decompose the designs valid in every model
+        rows = np.flatnonzero(valid)
+        b, modals, ok = _decomposed(_take(stack, rows)) if rows.size else (None, [], np.ones(0, dtype=bool))
+        decomposed[g] = (rows, b, modals, ok)
+        valid[rows[~ok]] = False
+    rows = np.flatnonzero(valid)
+    if rows.size:
+        group_of = {j: g for g, members in groups.items() for j in members}
+        solved = np.ones(rows.size, dtype=bool)
+        statics: dict[tuple, object] = {}  # (model, limit roll angle, lateral acceleration) -> solved statics
+        models: dict[int, tuple] = {}  # model -> its stack, input matrices and decompositions of the rows
+
+        def point(j: int) -> dict[str, np.ndarray]:
+            g, base = group_of[j], ctx.points[j].base
+            vehicle, stack, capacity = stacks[g]
+            if g not in models:
+                all_rows, b, modals, ok = decomposed[g]
+                keep = np.isin(all_rows[ok], rows)
+                kept = [m for m, k in zip(modals, keep, strict=True) if k]
+                models[g] = (_take(stack, rows), b[ok][keep], kept)
+            sub, b_rows, kept = models[g]
+            key = (g, base.limit_roll_angle, base.lateral_acceleration)
+            if key not in statics:
+                statics[key] = statics_stack(vehicle, sub, base.limit_roll_angle, base.lateral_acceleration)
+            results, good = _point_outputs(ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key])
+            solved[~good] = False
+            return results
+
+        try:
+            results = ctx.combine(point)
+            values[rows] = np.column_stack([results[c] for c in ctx.columns])
+            valid[rows[~solved]] = False
+        except np.linalg.LinAlgError:  # an exactly singular static stiffness in the stack: design by design
+            valid[:] = False
+    for i in np.flatnonzero(~valid):  # the per-design path records (or raises) exactly as it always does
+        values[i], errors[i] = ctx.evaluate(xs[i])
+    return values, errors

@@ -235,8 +235,11 @@ def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
         raise r.fail(
             "limit_roll_angle", f"= {base.limit_roll_angle!r} rad is not allowed; expected a value in (0, 0.5)"
         )
-    if not -20.0 <= base.lateral_acceleration <= 20.0:
-        raise r.fail("lateral_acceleration", "must lie in [-20, 20] m/s^2")
+    if not 0.0 < base.lateral_acceleration <= 20.0:
+        # positive: the handling checks compare roll angles and moments with the ACS's by their signed values
+        raise r.fail(
+            "lateral_acceleration", f"= {base.lateral_acceleration!r} m/s^2 is not allowed; expected a value in (0, 20]"
+        )
     return base
 
 

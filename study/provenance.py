@@ -1,15 +1,19 @@
 """What determines a result, derived rather than declared: the run key and the cache namespace.
 
-A design's outputs are a function of the model's source code, of the numerical libraries that execute it and of
-the *resolved* parameters of the base configuration (the vehicle, the starting PR-IHPS, the road, the frequency
-grid, the comfort point, the manoeuvres, after every default has been filled in). :func:`design_key` hashes each
-of these separately, so that a stale run can say *what* changed, and :func:`namespace` hashes them together into
-the name of the shared cache directory. Nothing here depends on ``MODEL_VERSION`` or on how the campaign file
-spells its values (``grid = {}`` and the spelled-out defaults give the same key).
+A design's outputs are a function of the model's source code, of the study code that maps a design vector to a
+model and its outputs to columns (:func:`evaluation_source_hash`: ``study.design`` and ``study.batch`` and
+every module of the package they import, found by parsing the imports, not listed by hand), of the numerical
+libraries that execute it and of the *resolved* parameters of the base configuration (the vehicle, the
+starting PR-IHPS, the road, the frequency grid, the comfort point, the manoeuvres, the scenarios, after every
+default has been filled in). :func:`design_key` hashes each of these separately, so that a stale run can say
+*what* changed, and :func:`namespace` hashes them together into the name of the shared cache directory.
+Nothing here depends on ``MODEL_VERSION`` or on how the campaign file spells its values (``grid = {}`` and the
+spelled-out defaults give the same key).
 """
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
 import json
@@ -17,7 +21,18 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
-__all__ = ["changed_entries", "design_key", "library_versions", "model_source_hash", "namespace"]
+__all__ = [
+    "changed_entries",
+    "design_key",
+    "evaluation_modules",
+    "evaluation_source_hash",
+    "library_versions",
+    "model_source_hash",
+    "namespace",
+]
+
+EVALUATION_ROOTS = ("design.py", "batch.py")
+"""The study modules whose functions evaluate a design (the per-design and the batched path)."""
 
 
 @cache
@@ -40,6 +55,68 @@ def model_source_hash(package_dir: str | None = None) -> str:
             continue
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()[:24]
+
+
+def _package_imports(path: Path, package: str) -> set[str]:
+    """File names (``x.py``) of the modules of ``package`` that the module at ``path`` imports: ``from .x``,
+    ``from . import x``, ``from package.x`` and ``import package.x``."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_bytes())):
+        if isinstance(node, ast.ImportFrom):
+            module = node.module or ""
+            if node.level == 1:
+                names = [module.split(".")[0]] if module else [alias.name for alias in node.names]
+            elif node.level == 0 and module.split(".")[0] == package:
+                parts = module.split(".")
+                names = [parts[1]] if len(parts) > 1 else [alias.name for alias in node.names]
+            else:
+                continue
+        elif isinstance(node, ast.Import):
+            names = [a.name.split(".")[1] for a in node.names if a.name.startswith(package + ".")]
+        else:
+            continue
+        found |= {f"{name}.py" for name in names if name}
+    return found
+
+
+def evaluation_modules(package_dir: str | None = None, roots: tuple[str, ...] = EVALUATION_ROOTS) -> list[str]:
+    """The ``study`` modules that take part in evaluating a design: ``roots`` and, transitively, every module of
+    the package they import (sorted file names).
+
+    Parameters
+    ----------
+    package_dir : str, optional
+        The package directory; default: the imported :mod:`study`'s.
+    roots : tuple of str
+        File names of the modules to start from.
+    """
+    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
+    package = root.name
+    seen: set[str] = set()
+    todo = [name for name in roots if (root / name).is_file()]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        todo += [n for n in _package_imports(root / name, package) if (root / n).is_file() and n not in seen]
+    return sorted(seen)
+
+
+@cache
+def evaluation_source_hash(package_dir: str | None = None) -> str:
+    """SHA-256 (24 hex digits) of the source of :func:`evaluation_modules` (names and bytes).
+
+    Parameters
+    ----------
+    package_dir : str, optional
+        The package directory; default: the imported :mod:`study`'s.
+    """
+    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for name in evaluation_modules(str(root)):
+        digest.update(name.encode() + b"\0" + (root / name).read_bytes() + b"\0")
     return digest.hexdigest()[:24]
 
 
@@ -92,10 +169,12 @@ def design_key(resolved: dict[str, Any], variables: tuple[str, ...], columns: tu
     Returns
     -------
     dict
-        ``model_source``, ``numpy``, ``scipy``, ``pymoo``, ``base``, ``variables``, ``columns``.
+        ``model_source``, ``study_source``, ``numpy``, ``scipy``, ``pymoo``, ``base``, ``variables``,
+        ``columns``.
     """
     return {
         "model_source": model_source_hash(),
+        "study_source": evaluation_source_hash(),
         **library_versions(),
         "base": _digest(resolved),
         "variables": ",".join(variables),
@@ -113,6 +192,7 @@ def changed_entries(old: dict[str, str] | None, new: dict[str, str]) -> list[str
     old = old or {}
     names = {
         "model_source": "the model's source code",
+        "study_source": "the study's evaluation code",
         "base": "the resolved base parameters",
         "variables": "the design variables",
         "columns": "the output columns",

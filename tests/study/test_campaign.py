@@ -62,6 +62,10 @@ BAD = [
     (GOOD.replace("[output]", '[execution]\nbackend = "spark"\n[output]'), ["[execution.backend]", "'loky'", "'dask'"]),
     (GOOD.replace("[base]", '[base]\ncoherence = "partial"'), ["[base.coherence]", "'isotropic'"]),
     (GOOD.replace("[base]", "[base]\nspeed_kmh = -10.0"), ["[base.speed_kmh]", "RoadInput.speed"]),
+    (
+        GOOD.replace("[base]", "[base]\nlateral_acceleration = -5.0"),
+        ["[base.lateral_acceleration]", "-5.0 m/s^2", "(0, 20]"],
+    ),
     (GOOD.replace("[base]", "[base]\ngrid = { f_min = 10.0, f_max = 1.0 }"), ["[base.grid]", "f_max"]),
     (GOOD.replace("[base]", "[base]\ngrid = { points = 10 }"), ["[base.grid]", "points"]),
     (

@@ -135,3 +135,20 @@ def test_a_failed_replay_check_fails_again_on_every_resume(tiny_campaign, tmp_pa
         proc = _cli(["run", path, "--out", tmp_path / "r", "--resume"], tmp_path)
         assert proc.returncode == 2 and "replaying generation 3 gave another population" in proc.stderr
         assert json.loads(checkpoint.read_text()) == record
+
+
+def test_the_evaluation_code_in_study_is_part_of_the_key(tmp_path):
+    """The study modules that evaluate a design are found by parsing imports from design.py and batch.py: a
+    change in one of them (here scenarios.py, which aggregates) changes the hash; a change in a module they do
+    not import (the report) does not."""
+    from study.provenance import evaluation_modules, evaluation_source_hash
+
+    assert {"design.py", "batch.py", "scenarios.py"} <= set(evaluation_modules())
+    assert "report.py" not in evaluation_modules() and "cli.py" not in evaluation_modules()
+    copy = tmp_path / "study"
+    shutil.copytree(MODEL_DIR.parent / "study", copy, ignore=shutil.ignore_patterns("__pycache__"))
+    before = evaluation_source_hash(str(copy))
+    (copy / "report.py").write_text((copy / "report.py").read_text() + "\n# cosmetic\n")
+    assert evaluation_source_hash.__wrapped__(str(copy)) == before
+    (copy / "scenarios.py").write_text((copy / "scenarios.py").read_text() + "\n# an aggregate fixed\n")
+    assert evaluation_source_hash.__wrapped__(str(copy)) != before

@@ -170,11 +170,17 @@ def _table(ax, frame: pd.DataFrame, fontsize: float = 7, col_labels=None) -> Non
     if frame.empty:
         ax.text(0, 1, "(none)", fontsize=fontsize, va="top", transform=ax.transAxes)
         return
-    labels = [str(c) for c in (col_labels or list(frame.columns))]
-    cells = [[v if isinstance(v, str) else _fmt(float(v)) for v in row] for row in frame.itertuples(index=False)]
+    labels = [_short_aggregate(str(c)) for c in (col_labels or list(frame.columns))]
+    cells = [
+        [_short_aggregate(v) if isinstance(v, str) else _fmt(float(v)) for v in row]
+        for row in frame.itertuples(index=False)
+    ]
     widths = [max(len(labels[k]), *(len(r[k]) for r in cells)) for k in range(len(labels))]
     line = "  ".join(label.ljust(w) for label, w in zip(labels, widths, strict=True))
     rows = ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) for r in cells]
+    # a table wider than its axes is set smaller rather than cut at the page edge (monospace: 0.6 em a character)
+    available = ax.get_position().width * ax.figure.get_figwidth() * 72.0
+    fontsize = min(fontsize, available / (0.61 * len(line)))
     ax.text(
         0,
         1,
@@ -573,7 +579,7 @@ def parallel_figure(
         )
         ax.legend(fontsize=8, loc="upper right")
     ax.set_xticks(x)
-    ax.set_xticklabels([f"{o}\n[{units.get(o, '')}]" for o in objectives], fontsize=8)
+    ax.set_xticklabels([f"{_short_aggregate(o)}\n[{units.get(o, '')}]" for o in objectives], fontsize=8)
     ax.set_yticks([0, 1])
     ax.set_yticklabels(["front min", "front max"], fontsize=8)
     for k in x:
@@ -582,9 +588,14 @@ def parallel_figure(
         ax.text(k, 1.03, f"{hi[k]:.4g}", ha="center", va="bottom", fontsize=7)
     ax.set_ylim(-0.12, 1.12)
     drawn = f"{len(f)} designs" + (f", every {step}th drawn" if step > 1 else "")
-    ax.set_title(f"Pareto front, {drawn}: parallel coordinates (colour: rank in {objectives[0]})", fontsize=10, pad=18)
+    ax.set_title(
+        f"Pareto front, {drawn}: parallel coordinates\n(colour: rank in {_short_aggregate(objectives[0])})",
+        fontsize=10,
+        pad=18,
+    )
     rows = [
-        f"{SHORT.get(r['configuration'], r['configuration']):<11}" + "  ".join(f"{o} {r[o]:.4g}" for o in objectives)
+        f"{SHORT.get(r['configuration'], r['configuration']):<11}"
+        + "  ".join(f"{_short_aggregate(o)} {r[o]:.4g}" for o in objectives)
         for _, r in references.iterrows()
     ]
     fig.text(
@@ -1164,9 +1175,6 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
     return fig
 
 
-HIGHER_IS_BETTER = ("M_roll_limit",)  # every other index of the scenario page: lower is better
-
-
 def _short_aggregate(label: str) -> str:
     """``best exposure(R_I over a+b+c)`` as ``best exposure(R_I over 3 scenarios)``: titles that fit a panel."""
     import re
@@ -1177,11 +1185,13 @@ def _short_aggregate(label: str) -> str:
 def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
     """The scenario page: for each selected design (at most four panels), a heat map of its change against the
     ACS in the same scenario (rows: indexes, columns: scenarios with their time share; green better, red
-    worse, clipped at +-50 %, the signed percent written in each cell), and the worst scenario of each objective.
+    worse - lower, or higher where ``higher_is_better`` - clipped at 50 %, the signed percent written in each
+    cell), and the worst scenario of each objective.
 
     Parameters
     ----------
-    changes : DataFrame; ``design, scenario, share, index, change`` (:func:`study.report_data.scenario_tables`)
+    changes : DataFrame; ``design, scenario, share, index, change, higher_is_better``
+        (:func:`study.report_data.scenario_tables`)
     worst : DataFrame; ``objective, design, scenario, value, acs_in_that_scenario, acs_worst_scenario, acs_worst``
     """
     fig = _page()
@@ -1201,7 +1211,8 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
         table = changes[changes.design == design].pivot(index="index", columns="scenario", values="change")
         table = table.reindex(index=indexes, columns=scenarios)
         percent = 100.0 * table.to_numpy(float)
-        better = np.where(np.isin(table.index, HIGHER_IS_BETTER)[:, None], percent, -percent)
+        higher = changes.drop_duplicates("index").set_index("index").higher_is_better.reindex(indexes)
+        better = np.where(higher.to_numpy(bool)[:, None], percent, -percent)
         image = ax.imshow(np.clip(better, -50, 50), cmap="RdYlGn", vmin=-50, vmax=50, aspect="auto")
         for (i, j), value in np.ndenumerate(percent):
             text = "-" if not np.isfinite(value) else f"{value:+.0f}" if abs(value) >= 0.95 else f"{value:+.1f}"
@@ -1213,7 +1224,9 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
         ax.set_title(_short_aggregate(NAMES.get(design, design)), fontsize=8)
     if image is not None:
         bar = fig.colorbar(image, cax=fig.add_axes([0.92, top - n_rows * slot + 0.085, 0.015, n_rows * slot - 0.11]))
-        bar.set_label("improvement on the ACS [%] (green better)", fontsize=7)
+        bar.set_ticks([-50, -25, 0, 25, 50])
+        bar.set_ticklabels(["50 %\nworse", "25 %\nworse", "as\nACS", "25 %\nbetter", "50 %\nbetter"])
+        bar.set_label("against the ACS (colour clipped at 50 %)", fontsize=7)
         bar.ax.tick_params(labelsize=6)
     y = top - n_rows * slot - 0.01
     lines = []

@@ -245,8 +245,9 @@ def scenario_tables(
 
     Returns
     -------
-    changes : DataFrame; ``design, scenario, share, index, value, acs, change`` (``change`` = value / ACS - 1 in
-        the same scenario, a fraction), one row per selected design, scenario and index
+    changes : DataFrame; ``design, scenario, share, index, value, acs, change, higher_is_better`` (``change`` =
+        value / ACS - 1 in the same scenario, a fraction; ``higher_is_better`` for the index of a maximised
+        objective and for the roll-moment limit), one row per selected design, scenario and index
     worst : DataFrame; ``objective, index, unit, design, scenario, value, acs_in_that_scenario,
         acs_worst_scenario, acs_worst``: for each
         objective over the scenarios (those it is taken over), the scenario where each selected design (and the
@@ -257,6 +258,10 @@ def scenario_tables(
     total = sum(s.share for s in scenarios)
     acs = references.loc["acs"]
     designs = [(row["label"], row) for _, row in selected.iterrows()]
+    senses = campaign.senses or ("min",) * len(campaign.objectives)
+    higher = {"M_roll_limit"} | {
+        _base_index(o, names) for o, sense in zip(campaign.objectives, senses, strict=True) if sense == "max"
+    }
     rows = []
     for label, row in designs:
         for s in scenarios:
@@ -268,14 +273,15 @@ def scenario_tables(
                 change = value / ref - 1.0 if ref else np.nan
                 rows.append(
                     dict(design=label, scenario=s.name, share=s.share / total, index=index, value=value, acs=ref)
-                    | {"change": change}
+                    | {"change": change, "higher_is_better": index in higher}
                 )
     worst = []
-    senses = campaign.senses or ("min",) * len(campaign.objectives)
     for objective, sense in zip(campaign.objectives, senses, strict=True):
+        if not (objective.endswith(")") and "(" in objective):  # a plain or one scenario's output: no worst
+            continue
         index = _base_index(objective, names)
         over = objective[:-1].split(" over ")[1].split("+") if " over " in objective else names
-        if index == objective or not all(f"{n}.{index}" in acs.index for n in over):
+        if not all(f"{n}.{index}" in acs.index for n in over):
             continue
         pick = np.nanargmax if sense == "min" else np.nanargmin
         ref_values = np.array([float(acs[f"{n}.{index}"]) for n in over])

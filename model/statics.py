@@ -152,6 +152,11 @@ def _steady(vehicle: Vehicle, x: np.ndarray) -> SteadyRoll:
     return SteadyRoll(float(x[2]), float(0.5 * (front + rear)), x)
 
 
+EQUILIBRIUM_RESIDUAL = 1e-12
+"""Largest residual of the gas-law roll equilibrium (N, N m) over the largest load at which a solve that stopped
+short of its step tolerance is still an equilibrium."""
+
+
 def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlinear: bool = True) -> SteadyRoll:
     """Steady-cornering roll equilibrium (module docstring).
 
@@ -188,7 +193,10 @@ def steady_roll(model: LinearModel, lateral_acceleration: float = 5.0, *, nonlin
         return k_base + g.T @ (acc.gas_stiffness(g @ x, index)[:, None] * g)
 
     sol = root(residual, x_lin, jac=jacobian, method="hybr", options={"xtol": 1e-12})
-    if not sol.success or not np.all(np.isfinite(sol.fun)):
+    # hybr can stop short of its step tolerance at an equilibrium already found to rounding ("not making good
+    # progress", e.g. a large, nearly linear accumulator): the residual decides, as in model.batch's Newton
+    settled = np.all(np.isfinite(sol.fun)) and np.abs(sol.fun).max() <= EQUILIBRIUM_RESIDUAL * np.abs(load).max()
+    if not (sol.success or settled) or not np.all(np.isfinite(sol.fun)):
         raise NoEquilibrium(f"the static roll equilibrium did not converge: {sol.message}")
     return _steady(vehicle, sol.x)
 

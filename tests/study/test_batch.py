@@ -1,6 +1,8 @@
 """Population-batched evaluation against the per-design path: the same numbers (to rounding, see RTOL) and the
 same failures."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
@@ -191,3 +193,17 @@ def test_the_numbers_do_not_depend_on_the_chunking(apr_context):
         pieces = [evaluate_designs(apr_context, part) for part in np.array_split(xs, parts)]
         np.testing.assert_array_equal(np.vstack([p[0] for p in pieces]), whole)
         assert [e for p in pieces for e in p[1]] == errors
+
+
+def test_failures_agree_over_the_whole_accumulator_range():
+    """Large, nearly linear accumulators (C_a up to the 1e-7 physical bound): the per-design solver stopped short
+    of its step tolerance at an equilibrium found to rounding and called it NoEquilibrium where the batched
+    Newton converged, so a design's feasibility depended on its chunk (found in review: 30 of 200 designs)."""
+    from study.campaign import load_campaign
+
+    campaign = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "quick.toml")
+    ctx = DesignContext(campaign.base, campaign.variable_names)
+    rng = np.random.default_rng(1)
+    log = lambda lo, hi: 10 ** rng.uniform(np.log10(lo), np.log10(hi), 40)  # noqa: E731
+    xs = np.column_stack([log(6.5e-11, 1e-7), log(1e7, 2e9), log(1e5, 2e9), log(1e5, 2e9)])
+    assert_same(ctx, xs)

@@ -235,7 +235,9 @@ def verdict_figure(
     percent change against the ACS and the paper's two designs, and the plain warnings."""
     fig = _page()
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
-    y = _text_block(fig, 0.945, "What was run", [f"{r.item}: {r.value}" for r in info.itertuples()], width=125, size=7)
+    y = _text_block(
+        fig, 0.945, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
+    )
     if recommended is not None and len(recommended):
         shown = pd.DataFrame(
             {
@@ -266,8 +268,19 @@ def verdict_figure(
         h = _rows_height(len(shown), 7.5)
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
         y -= 0.04 + h
-    lines = list(warnings["warning"]) if len(warnings) else ["none"]
-    _text_block(fig, y, f"Warnings ({len(warnings)})", [f"- {w}" for w in lines], width=118, size=7.5)
+    import textwrap
+
+    lines = [f"- {_short_aggregate(w)}" for w in warnings["warning"]] if len(warnings) else ["none"]
+    room = int((y - 0.022 - 0.03) / 0.0145)  # wrapped lines that fit above the footer
+    kept, used = [], 0
+    for k, line in enumerate(lines):
+        need = len(textwrap.wrap(line, 118) or [""])
+        if used + need > room - (1 if k < len(lines) - 1 else 0):
+            kept.append(f"... and {len(lines) - k} more: report/data/warnings.csv")
+            break
+        kept.append(line)
+        used += need
+    _text_block(fig, y, f"Warnings ({len(warnings)})", kept, width=118, size=7.5)
     return fig
 
 
@@ -372,7 +385,9 @@ def sweep_summary_figure(
     """First page of a sweep report: range, fixed values, the best point in each index and the workable share."""
     fig = _page()
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
-    y = _text_block(fig, 0.945, "What was run", [f"{r.item}: {r.value}" for r in info.itertuples()], width=125, size=7)
+    y = _text_block(
+        fig, 0.945, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
+    )
     y = _text_block(
         fig,
         y,
@@ -1179,7 +1194,10 @@ def _short_aggregate(label: str) -> str:
     """``best exposure(R_I over a+b+c)`` as ``best exposure(R_I over 3 scenarios)``: titles that fit a panel."""
     import re
 
-    return re.sub(r" over ([^)]*)\)", lambda m: f" over {m.group(1).count('+') + 1} scenarios)", label)
+    # scenario names are lower-case letters, digits and "_"; a subset of one stays spelled out
+    return re.sub(
+        r" over ([a-z0-9_]+(?:\+[a-z0-9_]+)+)\)", lambda m: f" over {m.group(1).count('+') + 1} scenarios)", label
+    )
 
 
 def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:

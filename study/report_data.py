@@ -536,9 +536,13 @@ def compute_report_data(directory: str | Path) -> ReportData:
     tables["modes"] = verdict.modal_table(tables["summary"], shown)
     if compromise is not None:
         tables["recommended"] = _recommended(ctx, campaign, compromise)
-        tables["changes"] = verdict.percent_changes(
-            tables["summary"], "compromise", list(CHANGE_INDEXES), list(PAPER_DESIGNS)
-        )
+        # the optimised objectives first (a scenario campaign's aggregates are not among the usual indexes)
+        shown = list(dict.fromkeys([*campaign.objectives, *CHANGE_INDEXES]))
+        changes = verdict.percent_changes(tables["summary"], "compromise", shown, list(PAPER_DESIGNS))
+        senses = dict(zip(campaign.objectives, campaign.senses or ("min",) * len(campaign.objectives), strict=True))
+        if len(changes):
+            changes.loc[changes["index"].map(senses) == "max", "better"] = "higher"
+        tables["changes"] = changes
     if campaign.kind == "grid":
         tables["sweep_summary"] = _sweep_summary(run, campaign, refs.loc["acs"])
         tables["workable"] = pd.DataFrame(

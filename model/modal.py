@@ -39,7 +39,7 @@ Mode shapes are the displacement part of the eigenvector scaled so that its larg
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cache, cached_property
+from functools import cache, cached_property, lru_cache
 from itertools import permutations
 
 import numpy as np
@@ -133,7 +133,8 @@ class ModalDecomposition:
     damping_ratio : numpy.ndarray, shape (7,), 1
     shares : numpy.ndarray, shape (7, 7); each mode's kinetic-energy share of each of :data:`PATTERNS`
     condition : float; 2-norm condition number of ``right`` (computed when first asked for)
-    condition_bound : float; ``|right|_F |left|_F``, an upper bound of ``condition`` (NaN: not yet computed)
+    condition_bound : float; ``|right|_F |left|_F``, an upper bound of ``condition`` (NaN: not computed, or
+        ``right`` singular; :attr:`reliable` then decides from the matrices)
     modes : tuple of Mode, in :data:`MODE_LABELS` order (built when first asked for)
     """
 
@@ -193,21 +194,19 @@ class ModalDecomposition:
 
 
 def _mass_sqrt(mass: np.ndarray) -> np.ndarray:
-    """Symmetric square root of the (symmetric positive definite) mass matrix (read-only; the last few are
-    kept, as a study's designs mostly share one mass matrix)."""
-    key = np.ascontiguousarray(mass, dtype=float).tobytes()
-    root = _MASS_SQRT.get(key)
-    if root is None:
-        w, v = np.linalg.eigh(0.5 * (mass + mass.T))
-        root = (v * np.sqrt(w)) @ v.T
-        root.setflags(write=False)
-        if len(_MASS_SQRT) >= 64:
-            _MASS_SQRT.pop(next(iter(_MASS_SQRT)))
-        _MASS_SQRT[key] = root
+    """Symmetric square root of the (symmetric positive definite) mass matrix (read-only; the last 64 are kept,
+    as a study's designs mostly share one mass matrix)."""
+    m = np.ascontiguousarray(mass, dtype=float)
+    return _cached_mass_sqrt(m.tobytes(), m.shape)
+
+
+@lru_cache(maxsize=64)
+def _cached_mass_sqrt(key: bytes, shape: tuple[int, ...]) -> np.ndarray:
+    mass = np.frombuffer(key).reshape(shape)
+    w, v = np.linalg.eigh(0.5 * (mass + mass.T))
+    root = (v * np.sqrt(w)) @ v.T
+    root.setflags(write=False)
     return root
-
-
-_MASS_SQRT: dict[bytes, np.ndarray] = {}
 
 
 def _mass_weighted(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -381,16 +380,34 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
     Returns
     -------
     list of n ModalDecomposition, None where the design is not asymptotically stable
+
+    Raises
+    ------
+    ValueError
+        If the shapes do not match or an eigenvector is not finite.
     """
-    lam = np.asarray(eigenvalues, dtype=complex)
-    right = np.asarray(right, dtype=complex)
+    # copies, read-only: the decompositions keep views of them and compute modes and condition when asked
+    lam = np.array(eigenvalues, dtype=complex)
+    right = np.array(right, dtype=complex)
     mass = np.asarray(mass, dtype=float)
-    n = lam.shape[0]
+    n = lam.shape[0] if lam.ndim == 2 else -1
+    if lam.shape != (n, 2 * N_DOF) or right.shape != (n, 2 * N_DOF, 2 * N_DOF) or mass.shape != (n, N_DOF, N_DOF):
+        raise ValueError(
+            f"a stack of eigendecompositions has shapes {lam.shape}, {right.shape} and mass {mass.shape}; expected "
+            f"(n, {2 * N_DOF}), (n, {2 * N_DOF}, {2 * N_DOF}) and (n, {N_DOF}, {N_DOF})"
+        )
+    if n == 0:
+        return []
+    if not np.all(np.isfinite(right)):
+        raise ValueError("the eigenvectors are not all finite")
+    lam.setflags(write=False)
+    right.setflags(write=False)
     stable = np.all(lam.real < 0, axis=1)
     try:
         left = np.linalg.inv(right)
     except np.linalg.LinAlgError:  # one singular matrix in the stack: invert design by design
         left = np.stack([_inverse(r) for r in right])
+    left.setflags(write=False)
     shapes = right[:, :N_DOF].transpose(0, 2, 1)  # (n, 14 roots, 7)
     u = shapes @ _mass_sqrt_stack(mass).transpose(0, 2, 1)
     root_shares, root_wheel = _shares(u), _wheel_scores(u)
@@ -445,7 +462,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
 
 
 def _squared_norm(matrices: np.ndarray) -> np.ndarray:
-    """Squared Frobenius norm of each of a stack of complex matrices (n, k, k); NaN where one is not finite."""
+    """Squared Frobenius norm of each of a stack of complex matrices (n, k, k); not finite where an entry is not."""
     return np.sum(matrices.real**2 + matrices.imag**2, axis=(1, 2))
 
 

@@ -7,7 +7,19 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from model import Evaluator, FrequencyGrid, UnstableSystem, Vehicle, modal_decomposition
-from model.modal import BODY_MODES, MODE_LABELS, _assign, _assign_stack, decompose, decompose_stack, energy_shares
+from model.modal import (
+    BODY_MODES,
+    MODE_LABELS,
+    _assign,
+    _assign_stack,
+    _group_roots,
+    _mass_weighted,
+    _shares,
+    _wheel_scores,
+    decompose,
+    decompose_stack,
+    energy_shares,
+)
 from model.paper import configuration, original_prihps
 from model.system import LinearModel, interconnected_model
 
@@ -174,12 +186,28 @@ def test_decompose_stack_equals_decompose_design_by_design():
             continue
         one = decompose(lam[i], right[i], mass[i])
         np.testing.assert_array_equal(modal.groups, one.groups)
+        np.testing.assert_array_equal(modal.groups, _per_design_groups(lam[i], right[i], mass[i]))
         np.testing.assert_allclose(modal.frequency_hz, one.frequency_hz, rtol=1e-14)
         np.testing.assert_allclose(modal.damping_ratio, one.damping_ratio, rtol=1e-14)
         np.testing.assert_allclose(modal.shares, one.shares, rtol=1e-12, atol=1e-15)
         assert [m.label for m in modal.modes] == list(MODE_LABELS)
         overdamped += any(m.overdamped for m in modal.modes)
     assert overdamped >= 2  # the stack did exercise the real-root route
+    assert decompose_stack(lam[:0], right[:0], mass[:0]) == []
+    with pytest.raises(ValueError, match="shapes"):
+        decompose_stack(lam, right, mass[:1])
+
+
+def _per_design_groups(lam, right, mass):
+    """The groups of the per-design route alone (conjugates and MAC matching, ``linear_sum_assignment``), which
+    the stack's array route must reproduce."""
+    shapes = right[:7].T
+    pairs = _group_roots(lam, shapes, mass)
+    u = _mass_weighted(shapes, mass)
+    root_shares, root_wheel = _shares(u), _wheel_scores(u)
+    shares = np.array([0.5 * (root_shares[a] + root_shares[b]) for a, b in pairs])
+    wheel = np.array([0.5 * (root_wheel[a] + root_wheel[b]) for a, b in pairs])
+    return np.array([pairs[k] for k in _assign(shares, wheel)])
 
 
 @settings(max_examples=200, deadline=None)

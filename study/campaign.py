@@ -214,9 +214,15 @@ def _base(r: _Reader) -> BaseConfig:
     return _checked(r, base)
 
 
+# RoadInput's fields and the campaign keys that set them
+_ROAD_KEYS = (("speed", "speed_kmh"), ("roughness", "roughness"), ("waviness", "waviness"), ("coherence", "coherence"))
+
+
 def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
     """``base`` after checking that its road, comfort point, grid and vehicle build and its handling values
     are in range (``r`` names the table: ``[base]`` or a scenario)."""
+    if base.road_class is not None and base.roughness is not None:
+        raise r.fail("roughness", "and road_class are both given; give one (road_class sets the ISO 8608 roughness)")
     known = {f.name for f in fields(Vehicle)}
     unknown = sorted(set(base.vehicle) - known)
     if unknown:
@@ -230,6 +236,12 @@ def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
         try:
             build()
         except (ParameterError, TypeError) as error:
+            if key == "speed_kmh":  # the road: name the key its message is about
+                message = str(error)
+                key = next(
+                    (k for field, k in _ROAD_KEYS if f"RoadInput.{field}" in message or f"{field} " in message),
+                    "road_class" if base.roughness is None else "roughness",
+                )
             raise r.fail(key, str(error)) from None
     if not 0.0 < base.limit_roll_angle < 0.5:
         raise r.fail(

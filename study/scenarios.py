@@ -70,12 +70,15 @@ class Scenario:
 
     def apply(self, base):
         """``base`` (a :class:`study.design.BaseConfig` without scenarios) with this scenario's overrides;
-        ``vehicle`` overrides are merged over the base's, a road class replaces a base roughness."""
+        ``vehicle`` overrides are merged over the base's, a road class replaces a base roughness and a
+        roughness a base road class."""
         changes = dict(self.overrides)
         if "vehicle" in changes:
             changes["vehicle"] = dict(base.vehicle) | dict(changes["vehicle"])
         if "road_class" in changes and "roughness" not in changes:
             changes["roughness"] = None
+        if "roughness" in changes and "road_class" not in changes:
+            changes["road_class"] = None
         return replace(base, **changes)
 
 

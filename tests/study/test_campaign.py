@@ -62,6 +62,8 @@ BAD = [
     (GOOD.replace("[output]", '[execution]\nbackend = "spark"\n[output]'), ["[execution.backend]", "'loky'", "'dask'"]),
     (GOOD.replace("[base]", '[base]\ncoherence = "partial"'), ["[base.coherence]", "'isotropic'"]),
     (GOOD.replace("[base]", "[base]\nspeed_kmh = -10.0"), ["[base.speed_kmh]", "RoadInput.speed"]),
+    (GOOD.replace("[base]", "[base]\nroughness = -1e-4"), ["[base.roughness]", "RoadInput.roughness"]),
+    (GOOD.replace("[base]", '[base]\nroughness = 1e-4\nroad_class = "C"'), ["[base.roughness]", "both given"]),
     (
         GOOD.replace("[base]", "[base]\nlateral_acceleration = -5.0"),
         ["[base.lateral_acceleration]", "-5.0 m/s^2", "(0, 20]"],

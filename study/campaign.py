@@ -185,7 +185,13 @@ class _Reader:
             raise self.fail(unknown[0], f"is not a known key; allowed here: {allowed}")
 
 
+def _one_road(r: _Reader) -> None:
+    if "road_class" in r.table and "roughness" in r.table:
+        raise r.fail("roughness", "and road_class are both given; give one (road_class sets the ISO 8608 roughness)")
+
+
 def _base(r: _Reader) -> BaseConfig:
+    _one_road(r)
     defaults = BaseConfig()
     base = BaseConfig(
         suspension=r.get("suspension", str, defaults.suspension, allowed=("acs", "apr_ihps")),
@@ -221,8 +227,6 @@ _ROAD_KEYS = (("speed", "speed_kmh"), ("roughness", "roughness"), ("waviness", "
 def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
     """``base`` after checking that its road, comfort point, grid and vehicle build and its handling values
     are in range (``r`` names the table: ``[base]`` or a scenario)."""
-    if base.road_class is not None and base.roughness is not None:
-        raise r.fail("roughness", "and road_class are both given; give one (road_class sets the ISO 8608 roughness)")
     known = {f.name for f in fields(Vehicle)}
     unknown = sorted(set(base.vehicle) - known)
     if unknown:
@@ -328,6 +332,7 @@ def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
                 f"{path}: [{where}] must be a table with keys name, kind and the manoeuvre's parameters"
             )
         r = _Reader(path, item, where)
+        _one_road(r)
         name = r.get("name", str)
         if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
             raise r.fail(
@@ -365,6 +370,7 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
         if not isinstance(item, dict):
             raise CampaignError(f"{path}: [{where}] must be a table with keys name, share and [base] overrides")
         r = _Reader(path, item, where)
+        _one_road(r)
         name = r.get("name", str)
         if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
             raise r.fail(

@@ -7,7 +7,14 @@ checkpoint, history, results, manifest, log, progress). :func:`execute` steps ev
 
 Determinism and resume: a run is a pure function of its campaign (the algorithm draws from its own generator
 seeded by the campaign). Every evaluation is appended, CRC-checked, to the run's store and to the shared cache
-when its step returns. Continuing a run replays it from the start: finished work comes back from the stores at
+when its step returns (found at once; written and fsynced by the step's bookkeeping).
+
+The parent's share: :meth:`Run.tell` does only what the next step needs (store lookups stay current, the
+driver advances); the step's bookkeeping (:meth:`Run.flush`: the history entry and hypervolume, the
+observers - checkpoint, history, streamed evaluations, manifest, log, progress - and the stores' fsync) runs
+while the workers compute the next step, so with ``n_jobs > 1`` it costs no wall time. Nothing of a run is held
+per evaluation in memory: the evaluations stream to disk, and the Pareto front is kept incrementally
+(:meth:`Run.pareto_frame`). Continuing a run replays it from the start: finished work comes back from the stores at
 dictionary-lookup cost, so a run killed at any moment and resumed reaches the same populations, bit for bit,
 and computes only what was never finished; the checkpoint verifies every replayed generation.
 
@@ -22,6 +29,7 @@ import socket
 import sys
 import time
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +47,7 @@ from .results import RunResults
 from .scoring import Scoring, normalised_hypervolume
 from .store import ResultStore
 
-__all__ = ["AllDesignsFailed", "Run", "RunError", "execute"]
+__all__ = ["AllDesignsFailed", "Run", "RunError", "Step", "execute"]
 
 
 class RunError(ValueError):
@@ -68,6 +76,31 @@ def _versions() -> dict[str, str]:
     }
 
 
+@dataclass(frozen=True)
+class Step:
+    """One finished step, as its bookkeeping (:meth:`Run.flush`) sees it.
+
+    Attributes
+    ----------
+    generation : int; the step's number, from 1
+    xs : numpy.ndarray, shape (n, n_var); its designs
+    values : numpy.ndarray, shape (n, n_out); their outputs
+    errors : list of str; their error messages ("" if none)
+    population : numpy.ndarray, shape (m, n_var); the driver's population after the step
+    computed, cached : int; designs computed by workers and taken from the stores so far, this invocation
+    elapsed_s : float; seconds since the run started, at the end of the step
+    """
+
+    generation: int
+    xs: np.ndarray
+    values: np.ndarray
+    errors: list[str]
+    population: np.ndarray
+    computed: int
+    cached: int
+    elapsed_s: float
+
+
 class Run:
     """One planned campaign's run (module docstring).
 
@@ -92,13 +125,19 @@ class Run:
         self.observers = default_observers() if observers is None else observers
         self._caches = caches
         self.evaluator: CachedEvaluator | None = None
-        self.rows: list[tuple[int, np.ndarray, np.ndarray, str]] = []
+        self.n_evaluations = 0
+        self.n_failed = 0
+        self.n_feasible = 0
+        self.error_counts: Counter[str] = Counter()
         self.history: list[dict[str, float]] = []
         self.last_errors: list[str] = []
+        self.last_step: Step | None = None  # the step whose bookkeeping is under way or done last
+        self._pending: Step | None = None
+        self._front: pd.DataFrame | None = None  # feasible non-dominated evaluations so far (evaluation order)
         self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
-        self.evaluations: pd.DataFrame | None = None
+        self.step_evaluations: pd.DataFrame | None = None  # the rows of the step being flushed
         self.pareto: pd.DataFrame | None = None
 
     # ----- lifecycle ---------------------------------------------------------------------------------
@@ -151,25 +190,50 @@ class Run:
         return self.evaluator.lookup(xs, len(self.columns))
 
     def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
-        """Record the step's outputs, advance the driver, add the history entry, tell the observers."""
+        """Record the step's outputs (in memory) and advance the driver; the step's bookkeeping waits for
+        :meth:`flush`."""
+        self.flush()
         self.evaluator.record(xs, values, errors, computed)
         self.driver.tell(xs, values, errors)
-        for x, v, e in zip(xs, values, errors, strict=True):
-            self.rows.append((self.generation, x, v, e))
-        self.last_errors = list(errors)
-        self.history.append(self._history_entry(xs, errors))
+        self._pending = Step(
+            self.generation,
+            xs,
+            values,
+            list(errors),
+            self.driver.population(),
+            self.computed,
+            self.cached,
+            time.perf_counter() - self.t0,
+        )
+
+    def flush(self) -> None:
+        """The bookkeeping of the last told step, if not done yet: counts, the history entry, the front, the
+        stores' fsync, then the observers."""
+        step, self._pending = self._pending, None
+        if step is None:
+            return
+        self.last_step = step
+        self.n_evaluations += len(step.xs)
+        failed = [e for e in step.errors if e]
+        self.n_failed += len(failed)
+        self.error_counts.update(failed)
+        self.last_errors = step.errors
+        frame = self.step_frame(step)
+        self.n_feasible += int(frame.feasible.sum())
+        self._update_front(frame)
+        self.history.append(self._history_entry(step))
+        self.step_evaluations = frame
+        self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
         self._notify("step")
 
     def finish(self) -> RunResults:
-        """Build the results, tell the observers (which write them), close the run store."""
-        self.evaluations = self.evaluations_frame()
-        self.pareto = self.pareto_frame(self.evaluations)
+        """Build the front, tell the observers (which write the results), close the run store."""
+        self.flush()
+        self.pareto = self.pareto_frame()
         self._notify("finish")
         self.evaluator.close()
         refs = pd.DataFrame([{"configuration": n} | v for n, v in self.references.items()])
-        return RunResults(
-            self.directory, self.manifest("finished"), self.evaluations, self.pareto, pd.DataFrame(self.history), refs
-        )
+        return RunResults(self.directory, self.manifest("finished"), self.pareto, pd.DataFrame(self.history), refs)
 
     def stop(self, error: BaseException) -> None:
         """The run ends early: tell the observers, close the run store."""
@@ -192,30 +256,24 @@ class Run:
         message, n = counts.most_common(1)[0]
         return f"{message} ({n} times)"
 
-    @property
-    def n_failed(self) -> int:
-        """Evaluations that failed."""
-        return sum(1 for r in self.rows if r[3])
-
-    @property
-    def n_feasible(self) -> int:
-        """Feasible evaluations (after :meth:`finish`)."""
-        return int(self.evaluations.feasible.sum()) if self.evaluations is not None else 0
-
-    def _history_entry(self, xs: np.ndarray, errors: list[str]) -> dict[str, float]:
-        population = self.driver.population()
-        hits = [self.evaluator.get(x) for x in population]
-        values = np.array([v for v, _ in hits]).reshape(len(population), len(self.columns))
-        feasible = self.scoring.feasible(values, [e for _, e in hits])
+    def _history_entry(self, step: Step) -> dict[str, float]:
+        population, errors = step.population, step.errors
+        if population is step.xs or (population.shape == step.xs.shape and np.array_equal(population, step.xs)):
+            values, pop_errors = step.values, step.errors  # a grid's population is its last batch
+        else:
+            hits = [self.evaluator.get(x) for x in population]
+            values = np.array([v for v, _ in hits]).reshape(len(population), len(self.columns))
+            pop_errors = [e for _, e in hits]
+        feasible = self.scoring.feasible(values, pop_errors)
         entry = {
-            "generation": self.generation,
-            "evaluations": len(self.rows),
-            "computed": self.computed,
-            "cached": self.cached,
+            "generation": step.generation,
+            "evaluations": self.n_evaluations,
+            "computed": step.computed,
+            "cached": step.cached,
             "failed_share": float(np.mean([bool(e) for e in errors])) if errors else 0.0,
             "feasible_share": float(feasible.mean()) if len(feasible) else 0.0,
             "hypervolume": self._hypervolume(values[feasible]),
-            "elapsed_s": time.perf_counter() - self.t0,
+            "elapsed_s": step.elapsed_s,
         }
         for o, col, sign in zip(self.campaign.objectives, self.scoring.objective_cols, self.scoring.signs, strict=True):
             best = float(np.min(sign * values[feasible, col]) * sign) if feasible.any() else float("nan")
@@ -228,38 +286,86 @@ class Run:
         return normalised_hypervolume(raw, self.scoring.signs, self.hv_scale)
 
     # ----- results ------------------------------------------------------------------------------------
-    def evaluations_frame(self) -> pd.DataFrame:
-        """Every evaluation so far: generation, design, outputs, constraint values, feasible, error."""
+    def step_frame(self, step: Step) -> pd.DataFrame:
+        """The step's evaluations: generation, design, outputs, constraint values, feasible, error (the rows of
+        ``evaluations.parquet``)."""
         c = self.campaign
-        gen = np.array([r[0] for r in self.rows], dtype=int)
-        xs = np.array([r[1] for r in self.rows]).reshape(len(self.rows), len(c.variables))
-        values = np.array([r[2] for r in self.rows]).reshape(len(self.rows), len(self.columns))
-        errors = [r[3] for r in self.rows]
-        frame = pd.DataFrame(xs, columns=list(c.variable_names))
-        frame.insert(0, "generation", gen)
-        outputs = pd.DataFrame(values, columns=list(self.columns))
-        outputs = outputs.drop(columns=[v for v in c.variable_names if v in outputs.columns])  # e.g. C_a
-        frame = pd.concat([frame, outputs], axis=1)
+        n = len(step.xs)
+        xs = np.reshape(step.xs, (n, len(c.variables)))
+        values = np.reshape(step.values, (n, len(self.columns)))
+        data: dict[str, np.ndarray] = {"generation": np.full(n, step.generation, dtype=np.int64)}
+        data.update((name, xs[:, j]) for j, name in enumerate(c.variable_names))
+        # an output that is also a variable (e.g. C_a) keeps the variable's column
+        data.update((name, values[:, j]) for j, name in enumerate(self.columns) if name not in data)
         g = self.scoring.constraint_values(values)
-        extra = pd.DataFrame({f"g_{b.index}_{b.side}": g[:, j] for j, b in enumerate(self.bounds)})
-        extra["feasible"] = self.scoring.feasible(values, errors)
-        extra["error"] = errors
-        return pd.concat([frame, extra], axis=1)
+        data.update((f"g_{b.index}_{b.side}", g[:, j]) for j, b in enumerate(self.bounds))
+        data["feasible"] = self.scoring.feasible(values, step.errors)
+        data["error"] = np.array(step.errors, dtype=object).reshape(n)
+        return pd.DataFrame(data, copy=False)
 
-    def pareto_frame(self, evaluations: pd.DataFrame) -> pd.DataFrame:
-        """Feasible non-dominated designs of all evaluations, readable column names with units."""
+    def empty_evaluations(self) -> pd.DataFrame:
+        """The evaluations' columns, no rows."""
+        none = np.empty((0, len(self.campaign.variables)))
+        return self.step_frame(Step(0, none, np.empty((0, len(self.columns))), [], none, 0, 0, 0.0))
+
+    @property
+    def planned_evaluations(self) -> int:
+        """Evaluations the campaign plans: a grid's points, or population x generations."""
+        points = getattr(self.driver, "points", None)
+        if points is not None:
+            return len(points)
+        return self.campaign.population * self.campaign.generations
+
+    def _update_front(self, frame: pd.DataFrame) -> None:
+        """Merge a step's feasible evaluations into the front kept so far: the front of all feasible
+        evaluations (the first of equal designs) is the front of the last front and the new ones, since
+        domination is transitive. Only the objectives go through the sort; the rows are touched only when a
+        new design joins the front."""
         from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
         c = self.campaign
-        feasible = evaluations[evaluations.feasible].drop_duplicates(subset=list(c.variable_names))
-        if c.objectives and len(feasible):
-            f = feasible[list(c.objectives)].to_numpy() * np.array(c.signs)
-            front = NonDominatedSorting().do(f, only_non_dominated_front=True)
-            front = feasible.iloc[np.sort(front)]
-        else:
-            front = feasible.iloc[0:0]
+        if not c.objectives:
+            return
+        if self._front is None:
+            self._front = frame.iloc[0:0].copy()
+            self._front_keys: list[bytes] = []  # the front's designs' bytes, row by row
+            self._front_f = np.empty((0, len(c.objectives)))
+        feasible = frame.feasible.to_numpy()
+        if not feasible.any():
+            return
+        new = frame[feasible]
+        xs = np.ascontiguousarray(new[list(c.variable_names)].to_numpy(dtype="<f8"))
+        keys, fresh, known = [], [], set(self._front_keys)
+        for i, row in enumerate(xs):  # the first of equal designs, as in the whole run's record
+            key = row.tobytes()
+            if key not in known:
+                known.add(key)
+                keys.append(key)
+                fresh.append(i)
+        if not fresh:
+            return
+        new_f = new[list(c.objectives)].to_numpy(dtype=float)[fresh] * np.array(c.signs)
+        f = np.vstack([self._front_f, new_f])
+        front = np.sort(NonDominatedSorting().do(f, only_non_dominated_front=True))
+        m = len(self._front_f)
+        old, added = front[front < m], front[front >= m] - m
+        if not len(added) and len(old) == m:
+            return
+        kept = [self._front.iloc[old], new.iloc[np.array(fresh)[added]]]
+        self._front = pd.concat(kept, ignore_index=True) if len(added) else kept[0].reset_index(drop=True)
+        self._front_f = f[front]
+        self._front_keys = [self._front_keys[i] for i in old] + [keys[j] for j in added]
+
+    def pareto_frame(self) -> pd.DataFrame:
+        """Feasible non-dominated designs of all evaluations (in evaluation order), readable column names with
+        units."""
+        c = self.campaign
         units = {v.name: v.unit for v in c.variables} | self.ctx.outputs
         keep = list(dict.fromkeys([*c.variable_names, *c.objectives, *self.columns]))
+        front = self._front
+        if front is None:
+            columns = ["generation", *keep]
+            front = pd.DataFrame({k: pd.Series(dtype=int if k == "generation" else float) for k in columns})
         out = front[["generation", *keep]].copy()
         out.columns = ["generation"] + [f"{k} [{units[k]}]" for k in keep]
         return out.reset_index(drop=True)
@@ -330,7 +436,10 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
                 Task(r.campaign.base, r.campaign.variable_names, xs[miss])
                 for (r, xs), (_, _, miss) in zip(asks, lookups, strict=True)
             ]
-            results = executor.run(tasks)
+            pending = executor.submit(tasks)
+            for run in runs:  # the last step's bookkeeping, while the workers compute this one
+                run.flush()
+            results = pending.result()
             for (run, xs), (values, errors, miss), (new_values, new_errors) in zip(asks, lookups, results, strict=True):
                 idx = np.flatnonzero(miss)
                 values[idx] = new_values
@@ -345,14 +454,19 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
     if report:
         from .report import build_report
 
+        executor.release()  # the workers' and the stores' memory is not needed while the report is drawn
+        for run in runs:
+            for cache in run._caches.values():
+                cache.close()
         for run in runs:
             build_report(run.directory)
             run.log(f"report written to {run.directory / 'report'}")
-    failed = [r for r in runs if r.rows and r.n_failed == len(r.rows)]
+    failed = [r for r in runs if r.n_evaluations and r.n_failed == r.n_evaluations]
     if failed:
         r = failed[0]
+        message, n = r.error_counts.most_common(1)[0]
         raise AllDesignsFailed(
-            f"{r.campaign.name}: every one of its {len(r.rows)} designs failed; commonest error: "
-            f"{r.commonest_error([row[3] for row in r.rows])}"
+            f"{r.campaign.name}: every one of its {r.n_evaluations} designs failed; commonest error: "
+            f"{message} ({n} times)"
         )
     return out

@@ -1,7 +1,9 @@
 """The cached evaluator: a run's own store first, then the shared cache, then the workers.
 
 :meth:`CachedEvaluator.lookup` finds what is already known (designs recovered from the shared cache are copied
-into the run store at once); :meth:`CachedEvaluator.record` appends what the workers computed to both stores.
+into the run store at once); :meth:`CachedEvaluator.record` appends what the workers computed to both stores:
+found at once, on disk after :meth:`CachedEvaluator.flush` (the run flushes each step while the workers compute
+the next).
 Both stores belong to the run's namespace (:mod:`study.provenance`), so a changed model never reads them.
 """
 
@@ -49,16 +51,16 @@ class CachedEvaluator:
                 miss[i] = False
         if recovered:
             idx = np.array(recovered)
-            self.store.put_many(xs[idx], values[idx], [errors[i] for i in recovered])
+            self.store.put_many(xs[idx], values[idx], [errors[i] for i in recovered], durable=False)
         return values, errors, miss
 
     def record(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
         """Append the designs the workers computed (``computed`` mask) to both stores; count hits and misses."""
         if computed.any():
             idx = np.flatnonzero(computed)
-            self.store.put_many(xs[idx], values[idx], [errors[i] for i in idx])
+            self.store.put_many(xs[idx], values[idx], [errors[i] for i in idx], durable=False)
             if self.cache is not None:
-                self.cache.put_many(xs[idx], values[idx], [errors[i] for i in idx])
+                self.cache.put_many(xs[idx], values[idx], [errors[i] for i in idx], durable=False)
         self.computed += int(computed.sum())
         self.cached += int((~computed).sum())
 
@@ -69,6 +71,13 @@ class CachedEvaluator:
             raise KeyError("design not in the run store")
         return hit
 
+    def flush(self) -> None:
+        """Write and fsync what both stores buffered."""
+        self.store.flush()
+        if self.cache is not None:
+            self.cache.flush()
+
     def close(self) -> None:
-        """Close the run store's segment (the shared cache is closed by its owner)."""
+        """Flush both stores and close the run store's segment (the shared cache is closed by its owner)."""
+        self.flush()
         self.store.close()

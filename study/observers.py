@@ -1,7 +1,8 @@
 """Observers of a run, after pymoo's ``Callback`` and OpenMDAO's recorders: each gets the same fixed lifecycle.
 
 ``start(run)`` once before the first step; ``step(run)`` after every step (the driver has been told, the
-step's history entry is ``run.history[-1]``); then either ``finish(run)`` once after the last step, or
+step is ``run.last_step``, its history entry ``run.history[-1]``, its evaluations ``run.step_evaluations``;
+the workers may already be computing the next step); then either ``finish(run)`` once after the last step, or
 ``stop(run, error)`` once if the run ends early (Ctrl-C, a lost scheduler, a programming error). Observers are
 called in order, so the checkpoint, which verifies a replay, comes first and nothing is written for a step it
 refuses.
@@ -12,6 +13,7 @@ from __future__ import annotations
 import datetime as dt
 import hashlib
 import json
+import os
 import traceback
 from pathlib import Path
 
@@ -19,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .atomic import write_csv, write_text
+from .results import export_csv
 
 __all__ = [
     "CheckpointObserver",
@@ -90,7 +93,7 @@ class CheckpointObserver(Observer):
         record = {
             "generation": len(hashes),
             "populations": hashes,
-            "evaluations": len(run.rows),
+            "evaluations": run.n_evaluations,
             "finished": finished,
             "time": now(),
         }
@@ -98,8 +101,8 @@ class CheckpointObserver(Observer):
 
     def step(self, run) -> None:
         """After each step."""
-        h = population_hash(run.driver.population())
-        g = run.generation
+        h = population_hash(run.last_step.population)
+        g = run.last_step.generation
         if g <= len(self.expected):
             if self.expected[g - 1] != h:
                 raise ReplayMismatch(
@@ -116,11 +119,24 @@ class CheckpointObserver(Observer):
 
 
 class HistoryObserver(Observer):
-    """``history.csv``, rewritten after every step."""
+    """``history.csv``, rewritten (atomically) after every step; its text is built a row at a time."""
+
+    def __init__(self) -> None:
+        self._text = ""
+
+    def start(self, run) -> None:
+        """Before the first step."""
+        self._text = ""
 
     def step(self, run) -> None:
         """After each step."""
-        write_csv(run.directory / "history.csv", pd.DataFrame(run.history))
+        row = pd.DataFrame(run.history[-1:])
+        self._text += row.to_csv(index=False, header=not self._text, lineterminator="\n")
+        write_text(run.directory / "history.csv", self._text, durable=False)
+
+    def finish(self, run) -> None:
+        """After the last step."""
+        write_text(run.directory / "history.csv", self._text)
 
 
 class ManifestObserver(Observer):
@@ -128,7 +144,8 @@ class ManifestObserver(Observer):
     and at the end ("finished", or "interrupted" / "stopped" with the reason)."""
 
     def _write(self, run, status: str, reason: str | None = None) -> None:
-        write_text(run.directory / "manifest.json", json.dumps(run.manifest(status, reason), indent=2))
+        text = json.dumps(run.manifest(status, reason), indent=2)
+        write_text(run.directory / "manifest.json", text, durable=status != "running")
 
     def start(self, run) -> None:
         """Before the first step."""
@@ -169,8 +186,8 @@ class LogObserver(Observer):
         """After each step."""
         h = run.history[-1]
         run.log(
-            f"generation {h['generation']}: {h['evaluations']} evaluations ({run.computed} computed, "
-            f"{run.cached} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
+            f"generation {h['generation']}: {h['evaluations']} evaluations ({h['computed']} computed, "
+            f"{h['cached']} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
         )
         if h["failed_share"] > 0.5:
             run.log(
@@ -181,7 +198,7 @@ class LogObserver(Observer):
     def finish(self, run) -> None:
         """After the last step."""
         run.log(
-            f"finished: {len(run.rows)} evaluations, {run.computed} computed, {run.cached} from cache; "
+            f"finished: {run.n_evaluations} evaluations, {run.computed} computed, {run.cached} from cache; "
             f"{run.n_feasible} feasible, {run.n_failed} failed"
         )
 
@@ -210,14 +227,82 @@ class ProgressObserver(Observer):
 
 
 class ResultsObserver(Observer):
-    """``evaluations.csv``, ``pareto.csv``, ``references.csv`` at the end of the run."""
+    """The run's results. ``evaluations.parquet`` (every evaluation) streams to disk as the steps finish: the
+    rows are buffered up to ``row_group`` rows, then written as one Parquet row group to a hidden partial
+    file, which is fsynced and renamed into place at the end, so the file is always a whole run's. Runs of at
+    most ``csv_limit`` planned evaluations also get ``evaluations.csv``, converted from it at the end
+    (:func:`study.results.export_csv`; larger ones: ``python -m study export RUN_DIR``). ``pareto.csv`` and
+    ``references.csv`` are written at the end.
+
+    Parameters
+    ----------
+    row_group : int; rows per Parquet row group
+    csv_limit : int; the largest planned run that also writes ``evaluations.csv``
+    """
+
+    def __init__(self, row_group: int = 50_000, csv_limit: int = 200_000) -> None:
+        self.row_group, self.csv_limit = row_group, csv_limit
+        self._writer = None
+        self._buffer: list[pd.DataFrame] = []
+        self._buffered = 0
+
+    @staticmethod
+    def _partial(run, name: str) -> Path:
+        return run.directory / f".{name}.partial"
+
+    def start(self, run) -> None:
+        """Before the first step: a fresh partial file (a continued run replays every step)."""
+        self._close()
+        self._buffer, self._buffered = [], 0
+        self._partial(run, "evaluations.parquet").unlink(missing_ok=True)
+
+    def _write_buffer(self, run) -> None:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        if not self._buffer:
+            return
+        frame = pd.concat(self._buffer, ignore_index=True) if len(self._buffer) > 1 else self._buffer[0]
+        self._buffer, self._buffered = [], 0
+        if self._writer is None:
+            self._schema = pa.Schema.from_pandas(frame, preserve_index=False)
+            self._writer = pq.ParquetWriter(self._partial(run, "evaluations.parquet"), self._schema)
+        self._writer.write_table(pa.Table.from_pandas(frame, schema=self._schema, preserve_index=False))
+
+    def step(self, run) -> None:
+        """After each step: the step's rows to the buffer, a row group to the partial file when it is full."""
+        frame = run.step_evaluations
+        self._buffer.append(frame)
+        self._buffered += len(frame)
+        if self._buffered >= self.row_group:
+            self._write_buffer(run)
+
+    def _close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
 
     def finish(self, run) -> None:
         """After the last step."""
-        write_csv(run.directory / "evaluations.csv", run.evaluations)
+        if self._writer is None and not self._buffer:  # no evaluation at all: an empty table with the columns
+            self._buffer.append(run.empty_evaluations())
+        self._write_buffer(run)
+        self._close()
+        partial = self._partial(run, "evaluations.parquet")
+        with open(partial, "rb+") as handle:
+            os.fsync(handle.fileno())
+        os.replace(partial, run.directory / "evaluations.parquet")
+        if run.planned_evaluations <= self.csv_limit:
+            export_csv(run.directory)
         write_csv(run.directory / "pareto.csv", run.pareto)
         refs = pd.DataFrame([{"configuration": name} | values for name, values in run.references.items()])
         write_csv(run.directory / "references.csv", refs)
+
+    def stop(self, run, error: BaseException) -> None:
+        """When the run ends early: the partial file goes (resuming replays it)."""
+        self._close()
+        self._buffer, self._buffered = [], 0
+        self._partial(run, "evaluations.parquet").unlink(missing_ok=True)
 
 
 def default_observers(progress=None) -> list[Observer]:

@@ -1,9 +1,14 @@
 """Dispatch of design evaluations to workers: in process, a loky pool, or a dask cluster.
 
-Evaluations cost about a millisecond, far below joblib's or dask's per-task overhead, so designs travel in
-chunks (``chunks_per_worker`` per worker per generation) to a pool that lives as long as the
-:class:`Executor`. Workers keep one :class:`~study.design.DesignContext` per namespace, built on first use.
+Evaluations cost under a millisecond, far below joblib's or dask's per-task overhead, so designs travel in
+chunks (``chunks_per_worker`` per worker per generation, as large as that allows: a stacked evaluation of 10
+designs costs 40 % more per design than one of 80) to a pool that lives as long as the :class:`Executor`.
+Workers keep one :class:`~study.design.DesignContext` per namespace, built on first use.
 :func:`evaluate_chunk` is the one function that evaluates designs, wherever they go.
+
+:meth:`Executor.submit` returns at once: with ``n_jobs > 1`` the ``n_jobs`` pool workers (or the dask
+workers) evaluate while the calling process does the bookkeeping of the previous step (:func:`study.engine.
+execute`); the calling process itself evaluates only with ``n_jobs = 1``.
 
 BLAS: every process that evaluates (the parent, each loky and each dask worker) limits its BLAS pools to one
 thread with ``threadpoolctl`` before its first evaluation; environment variables alone do nothing once numpy
@@ -24,10 +29,9 @@ import numpy as np
 from .batch import evaluate_designs
 from .design import BaseConfig, DesignContext
 
-__all__ = ["ClusterLost", "Executor", "Task", "evaluate_chunk", "limit_blas_threads"]
+__all__ = ["ClusterLost", "Executor", "Pending", "Task", "evaluate_chunk", "limit_blas_threads"]
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
-LOCAL_SPLIT = 4
 DASK_RETRIES = 3
 _LIMITED = False
 
@@ -101,7 +105,7 @@ class Executor:
         processes, otherwise the address of a running scheduler (e.g. ``tcp://10.0.0.5:8786``)
     chunks_per_worker : int; chunks per worker per dispatch
 
-    With loky, ``n_jobs - 1`` pool processes evaluate while the calling process evaluates its own share.
+    With loky, ``n_jobs`` pool processes evaluate; the calling process keeps the bookkeeping.
     """
 
     def __init__(
@@ -118,8 +122,6 @@ class Executor:
         self._pool = None
         self._client = None
         self.workers = n_jobs
-        # with loky the calling process evaluates its own share while the n_jobs - 1 pool workers do theirs
-        self.local_share = backend == "loky" and n_jobs > 1
 
     def __enter__(self) -> Executor:
         limit_blas_threads()
@@ -153,8 +155,8 @@ class Executor:
         elif self.n_jobs > 1:
             from joblib.externals.loky import get_reusable_executor
 
-            self._pool = get_reusable_executor(max_workers=self.n_jobs - 1, reuse=False, initializer=_warm_up)
-            for _ in range(self.n_jobs - 1):  # start the workers' imports while the runs are set up
+            self._pool = get_reusable_executor(max_workers=self.n_jobs, reuse=False, initializer=_warm_up)
+            for _ in range(self.n_jobs):  # start the workers' imports while the runs are set up
                 self._pool.submit(_warm_up)
             self._parallel = self._pool
         return self
@@ -166,49 +168,13 @@ class Executor:
             self._pool = None
         self._stack.close()
 
-    def _dask_run(self, chunks: list[tuple]) -> list[tuple[np.ndarray, list[str]]]:
-        """Submit each chunk as a pure task carrying its designs, with retries; gather in order."""
-        from concurrent.futures import CancelledError
-
-        from dask.distributed import KilledWorker
-
-        futures = [self._client.submit(evaluate_chunk, *chunk, pure=True, retries=DASK_RETRIES) for chunk in chunks]
-        try:
-            return self._client.gather(futures)
-        except (CancelledError, KilledWorker, OSError, TimeoutError) as error:
-            raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
-        finally:
-            for future in futures:
-                future.release()
-
-    def _shared_run(self, chunks: list[tuple]) -> list[tuple[np.ndarray, list[str]]]:
-        """Work sharing: the pool takes chunks from the front (two in flight per worker), this process from
-        the back, until they meet; results keep the chunks' order."""
-        results: list = [None] * len(chunks)
-        pending: dict = {}
-        front, back = 0, len(chunks) - 1
-        in_flight = 2 * (self.n_jobs - 1)
-        while front <= back:
-            while len(pending) < in_flight and front <= back:
-                pending[self._pool.submit(evaluate_chunk, *chunks[front])] = front
-                front += 1
-            if front > back:
-                break
-            results[back] = evaluate_chunk(*chunks[back])
-            back -= 1
-            for future in [f for f in pending if f.done()]:
-                results[pending.pop(future)] = future.result()
-        for future, index in pending.items():
-            results[index] = future.result()
-        return results
-
-    def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
-        """Evaluate every task; results in task order. Tasks are split into chunks across the workers."""
+    def submit(self, tasks: list[Task]) -> Pending:
+        """Start evaluating every task (split into chunks across the workers); :meth:`Pending.result` gives the
+        results in task order. With ``n_jobs = 1`` the evaluation happens in this process, in ``result``."""
         if (self._parallel is None and self._client is None) or not any(len(t.xs) for t in tasks):
-            return [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
+            return Pending(lambda: [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks])
         total = sum(len(t.xs) for t in tasks)
-        # with loky the parent shares the work dynamically, so smaller chunks balance better
-        n_chunks = max(1, self.workers * self.chunks_per_worker * (LOCAL_SPLIT if self.local_share else 1))
+        n_chunks = max(1, self.workers * self.chunks_per_worker)
         chunks, owners = [], []
         for i, t in enumerate(tasks):
             if not len(t.xs):
@@ -218,16 +184,60 @@ class Executor:
                 chunks.append((t.base, t.variables, part))
                 owners.append(i)
         if self._client is not None:
-            results = self._dask_run(chunks)
-        elif self.local_share:
-            results = self._shared_run(chunks)
+            futures = [self._client.submit(evaluate_chunk, *c, pure=True, retries=DASK_RETRIES) for c in chunks]
+            gather = self._dask_gather
         else:
-            results = [f.result() for f in [self._pool.submit(evaluate_chunk, *c) for c in chunks]]
-        out: list[tuple[list[np.ndarray], list[str]]] = [([], []) for _ in tasks]
-        for owner, (values, errors) in zip(owners, results, strict=True):
-            out[owner][0].append(values)
-            out[owner][1].extend(errors)
-        return [
-            (np.vstack(v), e) if v else evaluate_chunk(t.base, t.variables, t.xs)
-            for (v, e), t in zip(out, tasks, strict=True)
-        ]
+            futures = [self._pool.submit(evaluate_chunk, *c) for c in chunks]
+            gather = self._loky_gather
+
+        def collect() -> list[tuple[np.ndarray, list[str]]]:
+            results = gather(futures)
+            out: list[tuple[list[np.ndarray], list[str]]] = [([], []) for _ in tasks]
+            for owner, (values, errors) in zip(owners, results, strict=True):
+                out[owner][0].append(values)
+                out[owner][1].extend(errors)
+            return [
+                (np.vstack(v), e) if v else evaluate_chunk(t.base, t.variables, t.xs)
+                for (v, e), t in zip(out, tasks, strict=True)
+            ]
+
+        return Pending(collect)
+
+    @staticmethod
+    def _loky_gather(futures: list) -> list[tuple[np.ndarray, list[str]]]:
+        return [f.result() for f in futures]
+
+    def release(self) -> None:
+        """Stop the workers now (their memory is freed before, say, a report is drawn); the executor cannot
+        evaluate in parallel afterwards."""
+        self.__exit__(None)
+        self._parallel = self._client = None
+
+    def _dask_gather(self, futures: list) -> list[tuple[np.ndarray, list[str]]]:
+        """Gather pure tasks submitted with retries, in order; a lost cluster is :class:`ClusterLost`."""
+        from concurrent.futures import CancelledError
+
+        from dask.distributed import KilledWorker
+
+        try:
+            return self._client.gather(futures)
+        except (CancelledError, KilledWorker, OSError, TimeoutError) as error:
+            raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
+        finally:
+            for future in futures:
+                future.release()
+
+    def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
+        """Evaluate every task; results in task order (:meth:`submit`, then :meth:`Pending.result`)."""
+        return self.submit(tasks).result()
+
+
+class Pending:
+    """Evaluations under way (:meth:`Executor.submit`)."""
+
+    def __init__(self, collect) -> None:
+        self._collect = collect
+
+    def result(self) -> list[tuple[np.ndarray, list[str]]]:
+        """Wait for the results: per task, the outputs (n, n_out) and the error messages."""
+        return self._collect()

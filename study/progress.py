@@ -24,9 +24,10 @@ class Progress:
         eta = elapsed / done * (total - done) if done else float("nan")
         failed = h.get("failed_share", 0.0)
         flag = f"  FAILED {failed:.0%}" + (" (most designs fail)" if failed > 0.5 else "") if failed else ""
+        cached = h.get("cached", run.cached)
         return (
             f"{run.campaign.name}: generation {done}/{total}  evaluations {h['evaluations']} "
-            f"(cache hits {run.cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}"
+            f"(cache hits {cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}"
             f"{flag}  ETA {eta:.0f} s"
         )
 

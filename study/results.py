@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
+import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["RunResults", "load_run", "model_mismatch"]
+__all__ = ["RunResults", "evaluations_path", "export_csv", "load_evaluations", "load_run", "model_mismatch"]
 
 
 def model_mismatch(manifest: dict) -> str | None:
@@ -28,7 +31,80 @@ def model_mismatch(manifest: dict) -> str | None:
     return "run made by another model or libraries than the installed ones: " + ", ".join(changed)
 
 
-@dataclass(frozen=True)
+def evaluations_path(directory: str | os.PathLike[str]) -> Path | None:
+    """The run's evaluations file: ``evaluations.parquet``, or ``evaluations.csv`` of a run made before runs
+    wrote Parquet; None if the run has not finished."""
+    d = Path(directory)
+    for name in ("evaluations.parquet", "evaluations.csv"):
+        if (d / name).exists():
+            return d / name
+    return None
+
+
+def load_evaluations(directory: str | os.PathLike[str], columns: Sequence[str] | None = None) -> pd.DataFrame:
+    """The run's evaluations (:attr:`RunResults.evaluations`), only ``columns`` if given (a million-row run
+    loads in a fraction of the memory); ``error`` is "" where there was none.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the run has not finished.
+    KeyError
+        If a column is not in the evaluations.
+    """
+    path = evaluations_path(directory)
+    if path is None:
+        raise FileNotFoundError(f"{directory}: the run has not finished (no evaluations); resume it with --resume")
+    columns = None if columns is None else list(dict.fromkeys(columns))
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        names = pq.read_schema(path).names
+        missing = [c for c in columns or () if c not in names]
+        if missing:
+            raise KeyError(f"{path}: no column(s) {missing}")
+        frame = pq.read_table(path, columns=columns).to_pandas()
+    else:
+        frame = pd.read_csv(path, usecols=columns, dtype={"error": object})
+    if "error" in frame.columns:
+        frame["error"] = frame["error"].fillna("").astype(object)
+    return frame
+
+
+def export_csv(directory: str | os.PathLike[str]) -> Path:
+    """Write the run's ``evaluations.csv`` from its ``evaluations.parquet`` (one row group at a time, so memory
+    stays bounded; written atomically) and return its path. pandas reads it back to the same values
+    (``pandas.read_csv``; ``error`` is empty where there was none).
+
+    Raises
+    ------
+    FileNotFoundError
+        If the run has no ``evaluations.parquet``.
+    """
+    import pyarrow.csv as pcsv
+    import pyarrow.parquet as pq
+
+    d = Path(directory)
+    source, target = d / "evaluations.parquet", d / "evaluations.csv"
+    if not source.exists():
+        raise FileNotFoundError(f"{d}: no evaluations.parquet (the run has not finished, or made no Parquet file)")
+    fd, tmp = tempfile.mkstemp(prefix=".evaluations.csv.", suffix=".tmp", dir=d)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            parquet = pq.ParquetFile(source)
+            with pcsv.CSVWriter(handle, parquet.schema_arrow) as writer:
+                for i in range(parquet.num_row_groups):
+                    writer.write_table(parquet.read_row_group(i))
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return target
+
+
+@dataclass(frozen=True, eq=False)
 class RunResults:
     """A run directory's contents.
 
@@ -37,28 +113,60 @@ class RunResults:
     directory : Path
     manifest : dict; ``manifest.json``, plus ``model_warning``: :func:`model_mismatch` (None if the run was
         made by the installed model)
-    evaluations : DataFrame; every evaluation (generation, design, outputs, ``g_*`` constraint values,
-        feasible, error)
     pareto : DataFrame; feasible non-dominated designs, columns ``name [unit]``
     history : DataFrame; per generation: evaluations, computed, cached, feasible_share, hypervolume, best_*
     references : DataFrame; outputs of the paper's configurations under the campaign's base
+    evaluations : DataFrame; every evaluation (generation, design, outputs, ``g_*`` constraint values,
+        feasible, error), read from the directory on first use (:func:`load_evaluations`; for a few columns
+        of a large run use :meth:`columns`)
     """
 
     directory: Path
     manifest: dict
-    evaluations: pd.DataFrame
     pareto: pd.DataFrame
     history: pd.DataFrame
     references: pd.DataFrame
 
+    @functools.cached_property
+    def evaluations(self) -> pd.DataFrame:
+        """Every evaluation (class docstring)."""
+        return load_evaluations(self.directory)
+
+    @property
+    def evaluation_names(self) -> list[str]:
+        """The evaluations' column names (read from the file's schema: no rows are loaded)."""
+        if "evaluations" in self.__dict__:
+            return list(self.evaluations.columns)
+        path = evaluations_path(self.directory)
+        if path is not None and path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            return list(pq.read_schema(path).names)
+        return list(pd.read_csv(path, nrows=0).columns)
+
+    def with_columns(self, names: Sequence[str]) -> RunResults:
+        """The same run whose :attr:`evaluations` hold only the named columns that exist (a report of a
+        million-point grid loads what it draws, not every output)."""
+        out = RunResults(self.directory, self.manifest, self.pareto, self.history, self.references)
+        existing = set(self.evaluation_names)
+        out.__dict__["evaluations"] = self.columns([n for n in names if n in existing])
+        return out
+
+    def columns(self, names: Sequence[str]) -> pd.DataFrame:
+        """Only the named columns of the evaluations (read from disk, not kept)."""
+        if "evaluations" in self.__dict__:
+            return self.evaluations[list(dict.fromkeys(names))]
+        return load_evaluations(self.directory, names)
+
 
 def load_run(directory: str | os.PathLike[str]) -> RunResults:
-    """Load the run in ``directory``.
+    """Load the run in ``directory`` (the evaluations are read when first used: :attr:`RunResults.evaluations`).
 
     Raises
     ------
     FileNotFoundError
-        If the directory holds no finished run (``manifest.json`` and ``evaluations.csv``).
+        If the directory holds no finished run (``manifest.json`` and ``evaluations.parquet``, or
+        ``evaluations.csv`` for a run made before Parquet).
     """
     d = Path(directory)
     manifest_path = d / "manifest.json"
@@ -66,14 +174,11 @@ def load_run(directory: str | os.PathLike[str]) -> RunResults:
         raise FileNotFoundError(f"{d}: no manifest.json; not a run directory")
     manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
     manifest["model_warning"] = model_mismatch(manifest)
-    if not (d / "evaluations.csv").exists():
-        raise FileNotFoundError(f"{d}: the run has not finished (no evaluations.csv); resume it with --resume")
-    evaluations = pd.read_csv(d / "evaluations.csv", dtype={"error": object})
-    evaluations["error"] = evaluations["error"].fillna("")
+    if evaluations_path(d) is None:
+        raise FileNotFoundError(f"{d}: the run has not finished (no evaluations.parquet); resume it with --resume")
     return RunResults(
         d,
         manifest,
-        evaluations,
         pd.read_csv(d / "pareto.csv"),
         pd.read_csv(d / "history.csv"),
         pd.read_csv(d / "references.csv"),

@@ -54,6 +54,10 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("campaigns", type=Path, nargs="+")
     batch.add_argument("--out", type=Path, help="parent directory; each run goes to OUT/<campaign name>")
     execution(batch)
+    export = commands.add_parser(
+        "export", help="write RUN_DIR/evaluations.csv from RUN_DIR/evaluations.parquet (runs of any size)"
+    )
+    export.add_argument("run_dirs", type=Path, nargs="+")
     report = commands.add_parser("report", help="(re)build RUN_DIR/report from a saved run")
     report.add_argument("run_dirs", type=Path, nargs="+")
     cmp = commands.add_parser("compare", help="compare finished runs: fronts, radar and changes against the ACS")
@@ -220,6 +224,17 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                 print(f"error: {error}", file=sys.stderr)
                 return EXIT_BAD_INPUT
             print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
+        return 0
+    if args.command == "export":
+        from .results import export_csv
+
+        for directory in args.run_dirs:
+            try:
+                path = export_csv(directory)
+            except FileNotFoundError as error:
+                print(f"error: {error}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            print(f"{directory}: wrote {path}")
         return 0
     if args.command == "compare":
         from .compare import CompareError, build_comparison

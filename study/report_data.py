@@ -313,6 +313,13 @@ def _roll_moment_family(ctx: DesignContext, campaign: Campaign, limit: float, n:
     return pd.concat(rows, ignore_index=True)
 
 
+def _grid_columns(names: list[str], campaign: Campaign) -> list[str]:
+    """The evaluation columns a grid report reads: the variables, feasibility and constraint values, the
+    swept and compared indexes, and the body modes (:func:`study.verdict.mode_warnings`)."""
+    wanted = {"generation", "feasible", "error", *campaign.variable_names, *SWEEP_INDEXES, *CHANGE_INDEXES}
+    return [n for n in names if n in wanted or n.startswith(("g_", "f_body_", "zeta_body_"))]
+
+
 def compute_report_data(directory: str | Path) -> ReportData:
     """Load a run and compute every table its report shows."""
     run = load_run(directory)
@@ -320,6 +327,8 @@ def compute_report_data(directory: str | Path) -> ReportData:
         (Path(directory) / "campaign.toml").read_text(encoding="utf-8"), Path(directory) / "campaign.toml"
     )
     ctx = DesignContext(campaign.base, campaign.variable_names)
+    if campaign.kind == "grid":  # a grid may have a million points: load only the columns its pages read
+        run = run.with_columns(_grid_columns(run.evaluation_names, campaign))
     tables: dict[str, pd.DataFrame] = {}
     selected = select_designs(run.pareto, campaign)
     tables["selected"] = selected

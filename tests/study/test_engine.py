@@ -39,6 +39,7 @@ def test_run_writes_every_result_and_loads_back(tiny_campaign, tmp_path):
     for name in (
         "campaign.toml",
         "manifest.json",
+        "evaluations.parquet",
         "evaluations.csv",
         "pareto.csv",
         "history.csv",

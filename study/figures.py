@@ -940,6 +940,9 @@ def sweep_figure(
     return fig
 
 
+CONTOUR_MAX_POINTS = 250  # points a side drawn by contour_figure
+
+
 def contour_figure(
     evaluations: pd.DataFrame,
     x: str,
@@ -954,13 +957,17 @@ def contour_figure(
     """Figs. 12 and 13: contour maps over two swept variables, with the ACS level, the workable region (hatched
     where not workable) and the paper's designs marked."""
     fig = _page()
-    frame = evaluations.assign(_workable=workable if workable is not None else True)
+    frame = evaluations[[x, y, *indexes]].assign(_workable=workable if workable is not None else True)
     grid = frame.pivot_table(index=y, columns=x, values=[*indexes, "_workable"], aggfunc="first")
-    xs, ys = grid[indexes[0]].columns.to_numpy(float), grid.index.to_numpy(float)
-    ok = grid["_workable"].to_numpy(bool)
+    # a quarter page resolves no more than a few hundred points a side: a 1000 x 1000 grid is drawn from every
+    # k-th point (the contours' paths, not the data, are what a drawing process holds in memory)
+    k_step = max(1, -(-max(grid.shape[0], len(grid[indexes[0]].columns)) // CONTOUR_MAX_POINTS))
+    sub = (slice(None, None, k_step), slice(None, None, k_step))
+    xs, ys = grid[indexes[0]].columns.to_numpy(float)[sub[1]], grid.index.to_numpy(float)[sub[0]]
+    ok = grid["_workable"].to_numpy(bool)[sub]
     for k, index in enumerate(indexes):
         ax = fig.add_subplot(2, 2, k + 1)
-        z = grid[index].to_numpy(float)
+        z = grid[index].to_numpy(float)[sub]
         cs = ax.contourf(xs, ys, z, levels=14, cmap="viridis")
         fig.colorbar(cs, ax=ax).ax.tick_params(labelsize=6)
         note = ""

@@ -57,13 +57,22 @@ def load_evaluations(directory: str | os.PathLike[str], columns: Sequence[str] |
         raise FileNotFoundError(f"{directory}: the run has not finished (no evaluations); resume it with --resume")
     columns = None if columns is None else list(dict.fromkeys(columns))
     if path.suffix == ".parquet":
+        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        names = pq.read_schema(path).names
+        parquet = pq.ParquetFile(path, read_dictionary=["error"])  # a few distinct messages, a million rows
+        names = parquet.schema_arrow.names
         missing = [c for c in columns or () if c not in names]
         if missing:
             raise KeyError(f"{path}: no column(s) {missing}")
-        frame = pq.read_table(path, columns=columns).to_pandas()
+        # a column at a time, decoding buffers handed back as it goes: the peak is the frame and one column
+        data = {}
+        for name in columns or names:
+            data[name] = parquet.read(columns=[name], use_pandas_metadata=False).column(0).to_pandas()
+            pa.default_memory_pool().release_unused()
+        if "error" in data:
+            data["error"] = data["error"].astype(object)
+        frame = pd.DataFrame(data, copy=False)
     else:
         frame = pd.read_csv(path, usecols=columns, dtype={"error": object})
     if "error" in frame.columns:

@@ -46,6 +46,7 @@ upper = "acs"
 
 [execution]
 n_jobs = {n_jobs}
+chunks_per_worker = 4             # 250-design chunks: a worker peaks at ~200 MB (~280 MB with 1000)
 
 [output]
 directory = "{run}"

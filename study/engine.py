@@ -133,7 +133,7 @@ class Run:
         self.last_errors: list[str] = []
         self.last_step: Step | None = None  # the step whose bookkeeping is under way or done last
         self._pending: Step | None = None
-        self._front: pd.DataFrame | None = None  # feasible non-dominated evaluations so far (evaluation order)
+        self._front: dict | None = None  # feasible non-dominated evaluations so far, as arrays (evaluation order)
         self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
@@ -220,7 +220,7 @@ class Run:
         self.last_errors = step.errors
         frame = self.step_frame(step)
         self.n_feasible += int(frame.feasible.sum())
-        self._update_front(frame)
+        self._update_front(step, frame)
         self.history.append(self._history_entry(step))
         self.step_evaluations = frame
         self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
@@ -316,26 +316,30 @@ class Run:
             return len(points)
         return self.campaign.population * self.campaign.generations
 
-    def _update_front(self, frame: pd.DataFrame) -> None:
+    def _update_front(self, step: Step, frame: pd.DataFrame) -> None:
         """Merge a step's feasible evaluations into the front kept so far: the front of all feasible
         evaluations (the first of equal designs) is the front of the last front and the new ones, since
-        domination is transitive. Only the objectives go through the sort; the rows are touched only when a
-        new design joins the front."""
+        domination is transitive. The front is kept as arrays (generation, design, outputs, signed objectives);
+        its rows become a frame only at the end (:meth:`pareto_frame`)."""
         from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
         c = self.campaign
         if not c.objectives:
             return
         if self._front is None:
-            self._front = frame.iloc[0:0].copy()
-            self._front_keys: list[bytes] = []  # the front's designs' bytes, row by row
-            self._front_f = np.empty((0, len(c.objectives)))
+            self._front = {
+                "generation": np.empty(0, dtype=np.int64),
+                "x": np.empty((0, len(c.variables))),
+                "values": np.empty((0, len(self.columns))),
+                "f": np.empty((0, len(c.objectives))),
+                "keys": [],
+            }
         feasible = frame.feasible.to_numpy()
         if not feasible.any():
             return
-        new = frame[feasible]
-        xs = np.ascontiguousarray(new[list(c.variable_names)].to_numpy(dtype="<f8"))
-        keys, fresh, known = [], [], set(self._front_keys)
+        rows = np.flatnonzero(feasible)
+        xs = np.ascontiguousarray(np.reshape(step.xs, (len(step.xs), -1))[rows], dtype="<f8")
+        keys, fresh, known = [], [], set(self._front["keys"])
         for i, row in enumerate(xs):  # the first of equal designs, as in the whole run's record
             key = row.tobytes()
             if key not in known:
@@ -344,17 +348,23 @@ class Run:
                 fresh.append(i)
         if not fresh:
             return
-        new_f = new[list(c.objectives)].to_numpy(dtype=float)[fresh] * np.array(c.signs)
-        f = np.vstack([self._front_f, new_f])
-        front = np.sort(NonDominatedSorting().do(f, only_non_dominated_front=True))
-        m = len(self._front_f)
-        old, added = front[front < m], front[front >= m] - m
+        fresh = np.array(fresh)
+        new_f = frame[list(c.objectives)].to_numpy(dtype=float)[rows[fresh]] * np.array(c.signs)
+        front = self._front
+        f = np.vstack([front["f"], new_f])
+        keep = np.sort(NonDominatedSorting().do(f, only_non_dominated_front=True))
+        m = len(front["f"])
+        old, added = keep[keep < m], keep[keep >= m] - m
         if not len(added) and len(old) == m:
             return
-        kept = [self._front.iloc[old], new.iloc[np.array(fresh)[added]]]
-        self._front = pd.concat(kept, ignore_index=True) if len(added) else kept[0].reset_index(drop=True)
-        self._front_f = f[front]
-        self._front_keys = [self._front_keys[i] for i in old] + [keys[j] for j in added]
+        new_rows = rows[fresh[added]]
+        self._front = {
+            "generation": np.concatenate([front["generation"][old], np.full(len(added), step.generation)]),
+            "x": np.vstack([front["x"][old], xs[fresh[added]]]),
+            "values": np.vstack([front["values"][old], np.reshape(step.values, (len(step.xs), -1))[new_rows]]),
+            "f": f[keep],
+            "keys": [front["keys"][i] for i in old] + [keys[j] for j in added],
+        }
 
     def pareto_frame(self) -> pd.DataFrame:
         """Feasible non-dominated designs of all evaluations (in evaluation order), readable column names with
@@ -362,10 +372,13 @@ class Run:
         c = self.campaign
         units = {v.name: v.unit for v in c.variables} | self.ctx.outputs
         keep = list(dict.fromkeys([*c.variable_names, *c.objectives, *self.columns]))
-        front = self._front
-        if front is None:
-            columns = ["generation", *keep]
-            front = pd.DataFrame({k: pd.Series(dtype=int if k == "generation" else float) for k in columns})
+        if self._front is None:
+            front = self.empty_evaluations()
+        else:
+            n = len(self._front["x"])
+            x, values = self._front["x"], self._front["values"]
+            front = self.step_frame(Step(0, x, values, [""] * n, x, 0, 0, 0.0))
+            front["generation"] = self._front["generation"]
         out = front[["generation", *keep]].copy()
         out.columns = ["generation"] + [f"{k} [{units[k]}]" for k in keep]
         return out.reset_index(drop=True)

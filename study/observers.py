@@ -268,6 +268,7 @@ class ResultsObserver(Observer):
             self._schema = pa.Schema.from_pandas(frame, preserve_index=False)
             self._writer = pq.ParquetWriter(self._partial(run, "evaluations.parquet"), self._schema)
         self._writer.write_table(pa.Table.from_pandas(frame, schema=self._schema, preserve_index=False))
+        pa.default_memory_pool().release_unused()  # pyarrow's allocator keeps freed buffers otherwise
 
     def step(self, run) -> None:
         """After each step: the step's rows to the buffer, a row group to the partial file when it is full."""

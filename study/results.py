@@ -17,14 +17,15 @@ __all__ = ["RunResults", "evaluations_path", "export_csv", "load_evaluations", "
 
 def model_mismatch(manifest: dict) -> str | None:
     """A one-line warning if the run was made by another model or other numerical libraries than the ones
-    installed now (its manifest's ``key`` against :func:`study.provenance.model_source_hash` and
-    :func:`study.provenance.library_versions`); None if they match."""
-    from .provenance import library_versions, model_source_hash
+    installed now (its manifest's ``key`` against :func:`study.provenance.model_source_hash`,
+    :func:`study.provenance.evaluation_source_hash` and :func:`study.provenance.library_versions`); None if they
+    match."""
+    from .provenance import evaluation_source_hash, library_versions, model_source_hash
 
     key = manifest.get("key")
     if not isinstance(key, dict):
         return "made before runs recorded their model key: it may come from another model than the installed one"
-    now = {"model_source": model_source_hash(), **library_versions()}
+    now = {"model_source": model_source_hash(), "study_source": evaluation_source_hash(), **library_versions()}
     changed = [f"{k} {str(key.get(k))[:12]} (now {v[:12]})" for k, v in now.items() if key.get(k) != v]
     if not changed:
         return None

@@ -27,7 +27,6 @@ from functools import cache, lru_cache
 
 import numpy as np
 from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
-from scipy.signal import freqs
 
 __all__ = [
     "BAND_UPPER_FREQUENCY",
@@ -119,6 +118,8 @@ def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
     f = np.asarray(frequency, dtype=float)
     if np.any(f <= 0):
         raise ValueError("ISO 2631-1 weightings need positive frequencies")
+    from scipy.signal import freqs  # here, not at import: scipy.signal takes 0.5 s to import, in every worker
+
     w = 2 * math.pi * f.ravel()
     h = np.ones(w.shape, dtype=complex)
     for b, a in weighting_stages(name):

@@ -30,7 +30,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.signal import lfilter
 
 from .comfort import ComfortPoint
 from .constants import N_DOF, STANDARD_GRAVITY
@@ -151,6 +150,8 @@ def modal_step_response(a: np.ndarray, b: np.ndarray, u: np.ndarray, step: float
     -------
     numpy.ndarray, shape (k, n)
     """
+    from scipy.signal import lfilter  # here, not at import: scipy.signal takes 0.5 s to import
+
     lam, right = np.linalg.eig(a)
     # real inputs: a complex-conjugate pair contributes twice the real part of one member's contribution
     keep = np.flatnonzero(lam.imag >= 0)

@@ -118,6 +118,19 @@ class CheckpointObserver(Observer):
         self._write(run, self.expected, finished=True)
 
 
+def _csv_field(value) -> str:
+    """A history value as pandas writes it: integers as such, floats in their shortest round-trip form, NaN as
+    an empty field."""
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, int | np.integer):
+        return str(int(value))
+    if isinstance(value, float | np.floating):
+        return "" if np.isnan(value) else repr(float(value))
+    text = str(value)
+    return f'"{text}"' if any(c in text for c in ',"\n') else text
+
+
 class HistoryObserver(Observer):
     """``history.csv``, rewritten (atomically) after every step; its text is built a row at a time."""
 
@@ -130,8 +143,10 @@ class HistoryObserver(Observer):
 
     def step(self, run) -> None:
         """After each step."""
-        row = pd.DataFrame(run.history[-1:])
-        self._text += row.to_csv(index=False, header=not self._text, lineterminator="\n")
+        entry = run.history[-1]
+        if not self._text:
+            self._text = ",".join(entry) + "\n"
+        self._text += ",".join(_csv_field(v) for v in entry.values()) + "\n"
         write_text(run.directory / "history.csv", self._text, durable=False)
 
     def finish(self, run) -> None:

@@ -22,6 +22,8 @@ on another worker; the results, a pure function of the chunk, are the same bit f
 from __future__ import annotations
 
 import contextlib
+import signal
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +58,11 @@ def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
     if ctx is None:
         ctx = _CONTEXTS[key] = DesignContext(base, variables)
     return ctx
+
+
+def _main_thread() -> bool:
+    """Whether this is the main thread (the only one that may set signal handlers)."""
+    return threading.current_thread() is threading.main_thread()
 
 
 def _warm_up() -> None:
@@ -121,6 +128,7 @@ class Executor:
         self._parallel = None
         self._pool = None
         self._client = None
+        self._warming: list = []
         self.workers = n_jobs
 
     def __enter__(self) -> Executor:
@@ -155,9 +163,17 @@ class Executor:
         elif self.n_jobs > 1:
             from joblib.externals.loky import get_reusable_executor
 
-            self._pool = get_reusable_executor(max_workers=self.n_jobs, reuse=False, initializer=_warm_up)
-            for _ in range(self.n_jobs):  # start the workers' imports while the runs are set up
-                self._pool.submit(_warm_up)
+            # the workers are born ignoring SIGINT (an ignored signal stays ignored across exec, and Python then
+            # installs no KeyboardInterrupt handler): a Ctrl-C interrupts this process, which kills them, instead
+            # of printing the traceback of every worker it catches in its imports
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+            try:
+                self._pool = get_reusable_executor(max_workers=self.n_jobs, reuse=False, initializer=_warm_up)
+                # start the workers' imports while the runs are set up; until they are done, this process evaluates
+                self._warming = [self._pool.submit(_warm_up) for _ in range(self.n_jobs)]
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
             self._parallel = self._pool
         return self
 
@@ -170,8 +186,13 @@ class Executor:
 
     def submit(self, tasks: list[Task]) -> Pending:
         """Start evaluating every task (split into chunks across the workers); :meth:`Pending.result` gives the
-        results in task order. With ``n_jobs = 1`` the evaluation happens in this process, in ``result``."""
-        if (self._parallel is None and self._client is None) or not any(len(t.xs) for t in tasks):
+        results in task order. With ``n_jobs = 1``, and with loky while the pool's workers are still starting,
+        the evaluation happens in this process, in ``result``."""
+        if self._warming and all(f.done() for f in self._warming):
+            self._warming = []
+        if (self._parallel is None and self._client is None) or self._warming or not any(len(t.xs) for t in tasks):
+            # in this process: n_jobs = 1, nothing to do, or the pool's workers are still starting (about a
+            # second of imports; a chunk's results do not depend on where or in how many chunks it is evaluated)
             return Pending(lambda: [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks])
         total = sum(len(t.xs) for t in tasks)
         n_chunks = max(1, self.workers * self.chunks_per_worker)

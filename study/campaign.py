@@ -322,6 +322,19 @@ def _fixed(r: _Reader, base: BaseConfig, variables: tuple[DesignVariable, ...]) 
     return out
 
 
+def _new_name(r: _Reader, names: set[str], twice: str = "") -> str:
+    """The table's ``name``: lower-case letters, digits and ``_``, not among ``names`` (to which it is added)."""
+    name = r.get("name", str)
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
+        raise r.fail(
+            "name", f"= {name!r} is not allowed; expected lower-case letters, digits and _, starting with a letter"
+        )
+    if name in names:
+        raise r.fail("name", f"= {name!r} is used twice{twice}")
+    names.add(name)
+    return name
+
+
 def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
     out = []
     names = set()
@@ -332,15 +345,7 @@ def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
                 f"{path}: [{where}] must be a table with keys name, kind and the manoeuvre's parameters"
             )
         r = _Reader(path, item, where)
-        _one_road(r)
-        name = r.get("name", str)
-        if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
-            raise r.fail(
-                "name", f"= {name!r} is not allowed; expected lower-case letters, digits and _, starting with a letter"
-            )
-        if name in names:
-            raise r.fail("name", f"= {name!r} is used twice")
-        names.add(name)
+        _new_name(r, names)
         kind = r.get("kind", str, allowed=tuple(MANOEUVRES))
         r.get("solver", str, "linear", allowed=("linear", "nonlinear"))
         spec = dict(item)
@@ -371,14 +376,7 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
             raise CampaignError(f"{path}: [{where}] must be a table with keys name, share and [base] overrides")
         r = _Reader(path, item, where)
         _one_road(r)
-        name = r.get("name", str)
-        if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
-            raise r.fail(
-                "name", f"= {name!r} is not allowed; expected lower-case letters, digits and _, starting with a letter"
-            )
-        if name in names:
-            raise r.fail("name", f"= {name!r} is used twice; scenario names must differ")
-        names.add(name)
+        name = _new_name(r, names, "; scenario names must differ")
         share = r.get("share", float)
         if share < 0:
             raise r.fail("share", f"= {share!r} is not allowed; expected a time share >= 0")

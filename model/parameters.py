@@ -16,7 +16,16 @@ __all__ = ["ParameterError", "ParameterSet", "describe", "quantity"]
 
 
 class ParameterError(ValueError):
-    """A physical parameter is outside the interval its declaration allows."""
+    """A physical parameter is outside the interval its declaration allows.
+
+    Attributes
+    ----------
+    field : str or None; the name of the offending field, where one field is to blame
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 def quantity(
@@ -76,7 +85,8 @@ class ParameterSet:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ParameterError(
                     f"{owner}.{f.name} must be a real number in {meta['unit']}; got {value!r} "
-                    f"of type {type(value).__name__}"
+                    f"of type {type(value).__name__}",
+                    f.name,
                 )
             value = float(value)
             ok = math.isfinite(value)
@@ -88,7 +98,8 @@ class ParameterSet:
             if not ok:
                 raise ParameterError(
                     f"{owner}.{f.name} = {value:g} {meta['unit']} is not allowed; expected a finite value "
-                    f"in {_interval(meta)} {meta['unit']} ({meta['description']})"
+                    f"in {_interval(meta)} {meta['unit']} ({meta['description']})",
+                    f.name,
                 )
             object.__setattr__(self, f.name, value)
         self._check()

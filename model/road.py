@@ -83,7 +83,8 @@ class RoadInput(ParameterSet):
     def _check(self) -> None:
         if self.coherence not in COHERENCE_MODELS:
             raise ParameterError(
-                f"RoadInput.coherence = {self.coherence!r} is not allowed; expected one of {COHERENCE_MODELS}"
+                f"RoadInput.coherence = {self.coherence!r} is not allowed; expected one of {COHERENCE_MODELS}",
+                "coherence",
             )
 
     @classmethod

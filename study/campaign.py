@@ -221,7 +221,7 @@ def _base(r: _Reader) -> BaseConfig:
 
 
 # RoadInput's fields and the campaign keys that set them
-_ROAD_KEYS = (("speed", "speed_kmh"), ("roughness", "roughness"), ("waviness", "waviness"), ("coherence", "coherence"))
+_ROAD_KEYS = {"speed": "speed_kmh", "roughness": "roughness", "waviness": "waviness", "coherence": "coherence"}
 
 
 def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
@@ -240,11 +240,9 @@ def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
         try:
             build()
         except (ParameterError, TypeError) as error:
-            if key == "speed_kmh":  # the road: name the key its message is about
-                message = str(error)
-                key = next(
-                    (k for field, k in _ROAD_KEYS if f"RoadInput.{field}" in message or f"{field} " in message),
-                    "road_class" if base.roughness is None else "roughness",
+            if key == "speed_kmh":  # the road: name the key of the field to blame
+                key = _ROAD_KEYS.get(
+                    getattr(error, "field", None), "road_class" if base.roughness is None else "roughness"
                 )
             raise r.fail(key, str(error)) from None
     if not 0.0 < base.limit_roll_angle < 0.5:

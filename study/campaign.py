@@ -117,10 +117,14 @@ class Campaign:
         return hashlib.sha256(self.source.encode()).hexdigest()
 
     @property
+    def objective_senses(self) -> tuple[str, ...]:
+        """``"min"`` or ``"max"`` for each objective (``senses`` if given, else every objective minimised)."""
+        return self.senses or ("min",) * len(self.objectives)
+
+    @property
     def signs(self) -> tuple[float, ...]:
         """+1 for each minimised objective, -1 for each maximised one (pymoo minimises ``sign * value``)."""
-        senses = self.senses or ("min",) * len(self.objectives)
-        return tuple(-1.0 if s == "max" else 1.0 for s in senses)
+        return tuple(-1.0 if s == "max" else 1.0 for s in self.objective_senses)
 
     def references_needed(self) -> set[str]:
         """Paper configurations to evaluate under the base: the ACS, and any a bound refers to."""

@@ -258,7 +258,7 @@ def scenario_tables(
     total = sum(s.share for s in scenarios)
     acs = references.loc["acs"]
     designs = [(row["label"], row) for _, row in selected.iterrows()]
-    senses = campaign.senses or ("min",) * len(campaign.objectives)
+    senses = campaign.objective_senses
     higher = {"M_roll_limit"} | {
         _base_index(o, names) for o, sense in zip(campaign.objectives, senses, strict=True) if sense == "max"
     }
@@ -548,7 +548,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
         # the optimised objectives first (a scenario campaign's aggregates are not among the usual indexes)
         shown = list(dict.fromkeys([*campaign.objectives, *CHANGE_INDEXES]))
         changes = verdict.percent_changes(tables["summary"], "compromise", shown, list(PAPER_DESIGNS))
-        senses = dict(zip(campaign.objectives, campaign.senses or ("min",) * len(campaign.objectives), strict=True))
+        senses = dict(zip(campaign.objectives, campaign.objective_senses, strict=True))
         if len(changes):
             changes.loc[changes["index"].map(senses) == "max", "better"] = "higher"
         tables["changes"] = changes

@@ -133,8 +133,8 @@ class ModalDecomposition:
     damping_ratio : numpy.ndarray, shape (7,), 1
     shares : numpy.ndarray, shape (7, 7); each mode's kinetic-energy share of each of :data:`PATTERNS`
     condition : float; 2-norm condition number of ``right`` (computed when first asked for)
-    condition_bound : float; ``|right|_F |left|_F``, an upper bound of ``condition`` (NaN: not computed, or
-        ``right`` singular; :attr:`reliable` then decides from the matrices)
+    condition_bound : float; ``|right|_F |left|_F``, an upper bound of ``condition`` (not finite if ``right`` is
+        singular)
     modes : tuple of Mode, in :data:`MODE_LABELS` order (built when first asked for)
     """
 
@@ -145,7 +145,7 @@ class ModalDecomposition:
     frequency_hz: np.ndarray
     damping_ratio: np.ndarray
     shares: np.ndarray = field(repr=False)
-    condition_bound: float = field(default=float("nan"), repr=False)
+    condition_bound: float = field(repr=False)
 
     @cached_property
     def condition(self) -> float:
@@ -160,12 +160,9 @@ class ModalDecomposition:
 
         The Frobenius-norm condition ``|V|_F |V^-1|_F`` bounds the 2-norm one from above and costs two norms,
         so the singular values are computed only when it does not settle the question."""
-        bound = self.condition_bound
-        if np.isnan(bound):
-            bound = float(np.linalg.norm(self.right) * np.linalg.norm(self.left))
-        if not np.isfinite(bound):
+        if not np.isfinite(self.condition_bound):
             return False
-        if bound < ILL_CONDITIONED:
+        if self.condition_bound < ILL_CONDITIONED:
             return True
         return bool(np.isfinite(self.condition) and self.condition < ILL_CONDITIONED)
 

@@ -49,10 +49,13 @@ def model_source_hash(package_dir: str | None = None) -> str:
 
         package_dir = str(Path(model.__file__).resolve().parent)
     root = Path(package_dir)
+    return _source_digest(root, [p for p in sorted(root.rglob("*.py")) if "__pycache__" not in p.parts])
+
+
+def _source_digest(root: Path, paths: list[Path]) -> str:
+    """SHA-256 (24 hex digits) of source files: each one's name relative to ``root``, then its bytes."""
     digest = hashlib.sha256()
-    for path in sorted(root.rglob("*.py")):
-        if "__pycache__" in path.parts:
-            continue
+    for path in paths:
         digest.update(path.relative_to(root).as_posix().encode() + b"\0")
         digest.update(path.read_bytes() + b"\0")
     return digest.hexdigest()[:24]
@@ -114,10 +117,7 @@ def evaluation_source_hash(package_dir: str | None = None) -> str:
         The package directory; default: the imported :mod:`study`'s.
     """
     root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
-    digest = hashlib.sha256()
-    for name in evaluation_modules(str(root)):
-        digest.update(name.encode() + b"\0" + (root / name).read_bytes() + b"\0")
-    return digest.hexdigest()[:24]
+    return _source_digest(root, [root / name for name in evaluation_modules(str(root))])
 
 
 def library_versions() -> dict[str, str]:

@@ -211,16 +211,38 @@ def _rows_height(n: int, fontsize: float) -> float:
     return (n + 1) * fontsize * 1.45 / 72 / PAGE[1] + 0.004
 
 
-def _text_block(fig: Figure, y: float, title: str, lines: list[str], width: int = 120, size: float = 7.5) -> float:
-    """Write a titled block of wrapped lines from height ``y`` (figure fraction) down; returns the next y."""
+def _text_block(
+    fig: Figure,
+    y: float,
+    title: str,
+    lines: list[str],
+    width: int = 120,
+    size: float = 7.5,
+    *,
+    bottom: float | None = None,
+    rest: str = "",
+) -> float:
+    """Write a titled block of wrapped lines from height ``y`` (figure fraction) down; returns the next y.
+
+    With ``bottom``, the lines that would go below it are left out and a last line says how many, and ``rest``
+    where they are."""
     import textwrap
 
+    line_height = 0.0145
     fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
     y -= 0.022
-    for line in lines:
-        for k, part in enumerate(textwrap.wrap(line, width) or [""]):
+    wrapped = [textwrap.wrap(line, width) or [""] for line in lines]
+    if bottom is not None:
+        room, used = int((y - bottom) / line_height), 0
+        for k, parts in enumerate(wrapped):
+            if used + len(parts) > room - (1 if k < len(wrapped) - 1 else 0):
+                wrapped = [*wrapped[:k], [f"... and {len(wrapped) - k} more{rest}"]]
+                break
+            used += len(parts)
+    for parts in wrapped:
+        for k, part in enumerate(parts):
             fig.text(0.06 if k == 0 else 0.08, y, part, fontsize=size, va="top")
-            y -= 0.0145
+            y -= line_height
     return y - 0.008
 
 
@@ -268,19 +290,8 @@ def verdict_figure(
         h = _rows_height(len(shown), 7.5)
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
         y -= 0.04 + h
-    import textwrap
-
     lines = [f"- {_short_aggregate(w)}" for w in warnings["warning"]] if len(warnings) else ["none"]
-    room = int((y - 0.022 - 0.03) / 0.0145)  # wrapped lines that fit above the footer
-    kept, used = [], 0
-    for k, line in enumerate(lines):
-        need = len(textwrap.wrap(line, 118) or [""])
-        if used + need > room - (1 if k < len(lines) - 1 else 0):
-            kept.append(f"... and {len(lines) - k} more: report/data/warnings.csv")
-            break
-        kept.append(line)
-        used += need
-    _text_block(fig, y, f"Warnings ({len(warnings)})", kept, width=118, size=7.5)
+    _text_block(fig, y, f"Warnings ({len(warnings)})", lines, 118, 7.5, bottom=0.03, rest=": report/data/warnings.csv")
     return fig
 
 

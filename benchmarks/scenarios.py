@@ -22,17 +22,16 @@ import study  # noqa: F401  (first: one BLAS thread per process)
 
 import argparse
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 from _timing import best_cpu_time
+from throughput import QUICK, designs
 
 from study.batch import evaluate_designs
 from study.campaign import load_campaign
 from study.design import DesignContext
 from study.scenarios import Scenario
 
-QUICK = Path(__file__).resolve().parents[1] / "campaigns" / "quick.toml"
 LOADED = {
     "vehicle": {
         "sprung_mass": 3840.0,
@@ -52,18 +51,6 @@ CASES = {
     "road class only (1 extra)": [{"road_class": "C"}],
     "load (1 extra)": [LOADED],
 }
-
-
-def designs(campaign, n: int, seed: int = 7) -> np.ndarray:
-    """``n`` random design vectors in the campaign's box (log-scaled where it says), shape (n, n_var)."""
-    rng = np.random.default_rng(seed)
-    columns = []
-    for v in campaign.variables:
-        if v.scale == "log":
-            columns.append(10 ** rng.uniform(np.log10(v.low), np.log10(v.high), n))
-        else:
-            columns.append(rng.uniform(v.low, v.high, n))
-    return np.column_stack(columns)
 
 
 def per_design(ctx: DesignContext, xs: np.ndarray, chunk: int, repeat: int) -> float:

@@ -30,7 +30,7 @@ from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
-from .quadrature import GAUSS_NODES, gauss_panels, weighting_poles
+from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
 from .road import RoadInput, RoadSources
 from .system import LinearModel
@@ -42,6 +42,7 @@ __all__ = [
     "Evaluation",
     "Evaluator",
     "Spectra",
+    "StackResponses",
     "evaluate",
     "mode_energy_density",
     "psd",
@@ -130,6 +131,46 @@ cache)."""
 STACK_QUANTUM = GAUSS_NODES
 """The nodes of a design in a stack are padded to a multiple of this: one panel, so adaptive nodes are never
 padded (designs of equal length are evaluated together; padding to two panels cost about 20 %)."""
+
+_AXLE_INPUTS = np.array([[1, 1, 0, 0], [1, -1, 0, 0], [0, 0, 1, 1], [0, 0, 1, -1]], dtype=float).T / np.sqrt(2.0)
+"""Wheel inputs (fl, fr, rl, rr) of the four unit inputs the responses are computed for: the front axle's
+in-phase and anti-phase ``(q_l +- q_r) / sqrt2`` and the rear axle's, undelayed (a road's sources combine
+them, :meth:`Evaluator._road_variances`)."""
+
+
+@dataclass(frozen=True)
+class _Block:
+    """Responses of a block of designs with the same node count (:meth:`Evaluator.stack_responses`)."""
+
+    rows: np.ndarray  # (m,), the designs' places in the stack
+    frequency: np.ndarray  # (m, n_f), Hz
+    weights: np.ndarray  # (m, n_f), Hz; quadrature weights (0 on padding)
+    power: np.ndarray  # (m, R, 2, n_f); per output and source: |F|^2 + |R|^2
+    cross: np.ndarray  # (m, R, 2, n_f), complex; per output and source: F conj(R)
+    products: np.ndarray  # (m, 7, 4, n_f); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
+    forms: np.ndarray  # (m, 7, 2, 2, 2, 2); per mode and source: the plain and cross energy forms
+    reliable: np.ndarray  # (m,), bool; False: the energies are not defined (NaN)
+
+
+@dataclass(frozen=True)
+class StackResponses:
+    """Road-free responses of a stack of designs (:meth:`Evaluator.stack_responses`), shared by every road on
+    the same band, method and comfort point (``basis``, :attr:`Evaluator.response_basis`).
+
+    Attributes
+    ----------
+    basis : tuple; the :attr:`Evaluator.response_basis` they were computed for
+    n : int; designs
+    blocks : tuple of blocks of designs with equal node counts
+    frequency_hz, damping_ratio : numpy.ndarray, shape (n, 7); the modes', :data:`MODE_LABELS` order
+    """
+
+    basis: tuple
+    n: int
+    blocks: tuple
+    frequency_hz: np.ndarray
+    damping_ratio: np.ndarray
+
 
 EVALUATION_METHODS = ("grid", "adaptive")
 """How :class:`Evaluator` integrates the indexes over the band (see its docstring)."""
@@ -234,7 +275,7 @@ class Evaluator:
         nodes, weights : numpy.ndarray, shape (n,), Hz
         """
         lam = modal.eigenvalues[modal.groups.ravel()]
-        return gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam[None])[0], self._delay)
+        return gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam[None])[0])
 
     def _singularities(self, lam: np.ndarray) -> np.ndarray:
         """Singular points ``(x, y)`` (Hz) of the integrands of designs with eigenvalues ``lam`` (n, 14) in mode
@@ -311,6 +352,78 @@ class Evaluator:
             names += [f"f_{label}", f"zeta_{label}"]
         return tuple(names)
 
+    @property
+    def response_basis(self) -> tuple:
+        """What the responses of :meth:`stack_responses` depend on besides the designs: the method and band,
+        the output rows and the comfort channels' weightings - not the road. Evaluators with equal bases share
+        responses (one per model, whatever the road's roughness, speed, waviness or coherence)."""
+        grid = (self.grid.f_min, self.grid.f_max)
+        if self.method == "grid":
+            grid += (self.grid.n_points, self.grid.spacing)
+        return (
+            self.method,
+            grid,
+            tuple((name, w) for name, w, _ in self._channels),
+            self._x_rows.tobytes(),
+            self._a_rows.tobytes(),
+        )
+
+    def stack_responses(
+        self,
+        mass: np.ndarray,
+        damping: np.ndarray,
+        stiffness: np.ndarray,
+        b: np.ndarray,
+        modals: list[ModalDecomposition],
+        *,
+        block: int = STACK_BLOCK,
+    ) -> StackResponses:
+        """The road-free part of :meth:`evaluate_stack`: each design's nodes and, at them, the output powers and
+        front/rear cross products per unit in- and anti-phase input (parameters as :meth:`evaluate_stack`).
+        Every evaluator with this one's :attr:`response_basis` turns them into its road's indexes."""
+        n = len(modals)
+        order = np.stack([m.groups.ravel() for m in modals])  # mode order: rows 2 m, 2 m + 1 are mode m's pair
+        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
+        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
+        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
+        reliable = np.array([m.reliable for m in modals])
+        if self.method == "grid":
+            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
+            wq = np.broadcast_to(self.quadrature, f.shape)
+        else:
+            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam))
+        # each design's nodes padded (zero weights at f_max) to a multiple of STACK_QUANTUM that depends on it
+        # alone, and designs of equal length evaluated together: a design's numbers do not depend on the others
+        # in the stack (the same bits whatever the chunking), and few lengths make large blocks
+        counts = -(-(wq > 0).sum(axis=1) // STACK_QUANTUM) * STACK_QUANTUM
+        if counts.max() > f.shape[1]:
+            extra = counts.max() - f.shape[1]
+            f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
+            wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
+        blocks = []
+        for count in np.unique(counts):
+            same = np.flatnonzero(counts == count)
+            for rows in (same[k : k + block] for k in range(0, same.size, block)):
+                parts = self._block_responses(
+                    mass[rows],
+                    damping[rows],
+                    stiffness[rows],
+                    b[rows],
+                    lam[rows],
+                    right[rows],
+                    left[rows],
+                    reliable[rows],
+                    f[rows, :count],
+                )
+                blocks.append(_Block(rows, f[rows, :count], wq[rows, :count], *parts, reliable[rows]))
+        return StackResponses(
+            self.response_basis,
+            n,
+            tuple(blocks),
+            np.stack([m.frequency_hz for m in modals]),
+            np.stack([m.damping_ratio for m in modals]),
+        )
+
     def evaluate_stack(
         self,
         mass: np.ndarray,
@@ -320,6 +433,7 @@ class Evaluator:
         modals: list[ModalDecomposition],
         *,
         block: int = STACK_BLOCK,
+        responses: StackResponses | None = None,
     ) -> dict[str, np.ndarray]:
         """Every index of a stack of designs at once (population-batched evaluation).
 
@@ -333,46 +447,26 @@ class Evaluator:
         b : numpy.ndarray, shape (n, 14, 4); state input matrices (:meth:`LinearModel.state_space`)
         modals : list of n ModalDecomposition, of the designs' state matrices
         block : int; designs evaluated together (their responses stay in cache)
+        responses : StackResponses, optional; these designs' :meth:`stack_responses`, from this evaluator or
+            one with the same :attr:`response_basis` (another road on the same model): then only the road's
+            weights are applied, and the numbers are the same as without
 
         Returns
         -------
         dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS`
         """
-        n = len(modals)
-        order = np.stack([m.groups.ravel() for m in modals])  # mode order: rows 2 m, 2 m + 1 are mode m's pair
-        lam = np.take_along_axis(np.stack([m.eigenvalues for m in modals]), order, axis=1)
-        right = np.take_along_axis(np.stack([m.right for m in modals]), order[:, None, :], axis=2)
-        left = np.take_along_axis(np.stack([m.left for m in modals]), order[:, :, None], axis=1)
-        reliable = np.array([m.reliable for m in modals])
-        if self.method == "grid":
-            f = np.broadcast_to(self.frequency, (n, self.frequency.size))
-            wq = np.broadcast_to(self.quadrature, f.shape)
-        else:
-            f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam), self._delay)
-        # each design's nodes padded (zero weights at f_max) to a multiple of STACK_QUANTUM that depends on it
-        # alone, and designs of equal length evaluated together: a design's numbers do not depend on the others
-        # in the stack (the same bits whatever the chunking), and few lengths make large blocks
-        counts = -(-(wq > 0).sum(axis=1) // STACK_QUANTUM) * STACK_QUANTUM
-        if counts.max() > f.shape[1]:
-            extra = counts.max() - f.shape[1]
-            f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
-            wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
-        x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, len(self._channels))), np.empty((n, 7))
-        for count in np.unique(counts):
-            same = np.flatnonzero(counts == count)
-            for rows in (same[k : k + block] for k in range(0, same.size, block)):
-                x_var[rows], comfort_var[rows], energies[rows] = self._stack_variances(
-                    mass[rows],
-                    damping[rows],
-                    stiffness[rows],
-                    b[rows],
-                    lam[rows],
-                    right[rows],
-                    left[rows],
-                    reliable[rows],
-                    f[rows, :count],
-                    wq[rows, :count],
-                )
+        if responses is None:
+            responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
+        elif responses.basis != self.response_basis:
+            raise ValueError("the responses were computed for another band, method or comfort point")
+        n = responses.n
+        n_ch = len(self._channels)
+        x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, n_ch)), np.empty((n, 7))
+        delayed = self._delayed_weights(responses)
+        for k, blk in enumerate(responses.blocks):
+            variances, energy = self._road_variances(blk, None if delayed is None else delayed[k])
+            x_var[blk.rows], comfort_var[blk.rows] = variances[:, :10], variances[:, 10:]
+            energies[blk.rows] = np.where(blk.reliable[:, None], energy, np.nan)
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
             out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
@@ -391,14 +485,61 @@ class Evaluator:
         for short, label in BODY_MODES.items():
             out[f"D_{short}"] = out[f"D_{label}"]
         out["D_total"] = energies.sum(axis=1)
-        frequency = np.stack([m.frequency_hz for m in modals])
-        damping_ratio = np.stack([m.damping_ratio for m in modals])
         for j, label in enumerate(MODE_LABELS):
-            out[f"f_{label}"] = frequency[:, j]
-            out[f"zeta_{label}"] = damping_ratio[:, j]
+            out[f"f_{label}"] = responses.frequency_hz[:, j]
+            out[f"zeta_{label}"] = responses.damping_ratio[:, j]
         return out
 
-    def _stack_variances(
+    def _delayed_weights(self, responses: StackResponses) -> list[np.ndarray] | None:
+        """Weights of ``exp(2 pi j f tau)`` on each block's nodes (None: no delay): on the grid the plain
+        weights times the factor, on Gauss panels Filon weights, all panels of the stack at once."""
+        if self._delay <= 0.0:
+            return None
+        tau = self._delay
+        if self.method == "grid":
+            return [blk.weights * np.exp(2j * np.pi * tau * blk.frequency) for blk in responses.blocks]
+        nodes = np.concatenate([blk.frequency.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
+        weights = np.concatenate([blk.weights.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
+        flat = oscillatory_weights(nodes, weights, tau)
+        sizes = np.cumsum([blk.frequency.size // GAUSS_NODES for blk in responses.blocks])[:-1]
+        return [w.reshape(blk.frequency.shape) for w, blk in zip(np.split(flat, sizes), responses.blocks, strict=True)]
+
+    def _road_variances(self, blk: _Block, delayed: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Variances of a block's outputs (m, 10 + n_ch) and its modes' energies (m, 7) on this evaluator's road:
+        ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
+        source PSD times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of the rear delay's
+        ``exp(2 pi j f tau)`` (None: no delay)."""
+        f = blk.frequency
+        m, n_out = blk.power.shape[:2]
+        g = self.road.temporal_psd(f)
+        c = self.road.track_coherence(f)
+        psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (m, 2, n_f); coherent tracks: c = 1
+        plain = psd * blk.weights[:, None, :]
+        variances = (blk.power.reshape(m, n_out, -1) @ plain.reshape(m, -1, 1))[..., 0]
+        columns = [plain[:, 0], plain[:, 1]]
+        if delayed is not None:
+            weighted = psd * delayed[:, None, :]  # Re(X W) = Re X Re W - Im X Im W, as one real product
+            pairs = np.stack([weighted.real, -weighted.imag], axis=-1).reshape(m, -1, 1)
+            variances += 2.0 * (blk.cross.view(float).reshape(m, n_out, -1) @ pairs)[..., 0]
+            columns += [weighted[:, 0].real, weighted[:, 0].imag, weighted[:, 1].real, weighted[:, 1].imag]
+        # energies: each mode's basis products integrated against every weight, then its quadratic forms
+        sums = blk.products.reshape(m, -1, f.shape[1]) @ np.stack(columns, axis=2)
+        sums = sums.reshape(m, len(MODE_LABELS), 4, len(columns))  # (m, 7, |B0|^2 |B1|^2 Re Im c01, weight)
+        energies = np.zeros((m, len(MODE_LABELS)))
+        for s in range(2):
+            p0, p1, cr = sums[:, :, 0, s], sums[:, :, 1, s], sums[:, :, 2, s]
+            form = blk.forms[:, :, s, 0]
+            energies += form[..., 0, 0] * p0 + form[..., 1, 1] * p1 + 2.0 * form[..., 0, 1] * cr
+            if delayed is not None:  # Re sum W (h00 |B0|^2 + h11 |B1|^2 + h01 c01 + h10 conj(c01))
+                k = 2 + 2 * s
+                p0, p1 = sums[:, :, 0, k], sums[:, :, 1, k]
+                a, b = sums[:, :, 2, k], sums[:, :, 3, k + 1]  # sum Re W Re c01, sum Im W Im c01
+                h = blk.forms[:, :, s, 1]
+                energies += 2.0 * (h[..., 0, 0] * p0 + h[..., 1, 1] * p1)
+                energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
+        return variances, energies
+
+    def _block_responses(
         self,
         mass: np.ndarray,
         damping: np.ndarray,
@@ -409,53 +550,90 @@ class Evaluator:
         left: np.ndarray,
         reliable: np.ndarray,
         f: np.ndarray,
-        wq: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Variances of the displacement outputs (n, 10) and comfort channels (n, n_ch), and the modes'
-        energies (n, 7; NaN where the eigenvectors are ill-conditioned) of a block of designs, from their
-        eigenvalues ``lam`` (n, 14), eigenvectors ``right`` and ``left`` (n, 14, 14), all in mode order (roots and
-        columns 2 m, 2 m + 1 are mode m's), and whether each is ``reliable`` (n,), on nodes ``f`` with weights
-        ``wq`` (n, n_f; Hz)."""
-        n = lam.shape[0]
-        n_f = f.shape[1]
-        sources = self.road.sources(f.ravel(), self.vehicle.wheelbase)
-        n_src = sources.psd.shape[1]
-        directions = sources.directions.reshape(n, n_f, 4, n_src).transpose(0, 2, 1, 3).reshape(n, 4, -1)
-        gw = (sources.psd.reshape(n, n_f, n_src) * wq[:, :, None]).reshape(n, -1)
-        omega = 2.0 * np.pi * f
-        w2 = np.stack([weighting_power(w, f) for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
-        weighted = np.repeat(w2, n_src, axis=2)  # (n, n_ch, n_f * n_src): w^2 |W|^2 of each comfort channel
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Road-free responses of a block of designs at nodes ``f`` (m, n_f), per unit in-phase (``s = 0``) and
+        anti-phase (``s = 1``) source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's
+        (undelayed):
 
-        # 1 / (j w - lambda) once per frequency, for all sources
+        - ``power`` (m, R, 2, n_f) ``|F_s|^2 + |R_s|^2`` and ``cross`` (complex) ``F_s conj(R_s)`` of the R
+          outputs: 10 displacements, the comfort channels' velocities times ``w |W|``;
+        - the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) / 2``):
+          ``products`` (m, 7, 4, n_f), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
+          ``conj(B_0) B_1`` (below), and ``forms`` (m, 7, 2, 2, 2, 2), per source the real 2x2 matrices of
+          ``x_F^H E x_F + x_R^H E x_R`` and of ``x_R^H E x_F`` on ``(B_0, B_1)`` (zero where not ``reliable``).
+
+        Eigenvalues ``lam`` (m, 14), eigenvectors ``right`` and ``left`` (m, 14, 14) in mode order (roots and
+        columns 2 m, 2 m + 1 are mode m's); ill-conditioned designs (not ``reliable``) are solved directly.
+
+        A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
+        complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
+        with ``B_0 = r_0 + r_1`` and ``B_1 = j (r_0 - r_1)``, ``r_i = 1 / (j w - lambda_i)``; of real roots
+        ``Re(A_0) r_0 + Re(A_1) r_1``: real coefficients on two functions of frequency per mode, so the
+        outputs are one real matrix product and each mode's energy needs only ``|B_0|^2``, ``|B_1|^2`` and
+        ``conj(B_0) B_1``."""
+        m, n_f = f.shape
+        omega = 2.0 * np.pi * f
+        n_ch = len(self._channels)
+        n_modes = len(MODE_LABELS)
         decay = -lam.real[:, :, None]
         detune = omega[:, None, :] - lam.imag[:, :, None]
         scale = 1.0 / (decay**2 + detune**2)
-        resolvent = np.empty(detune.shape, dtype=complex)
-        resolvent.real = decay * scale
-        resolvent.imag = -detune * scale
-        forcing = ((left @ b) @ directions).reshape(n, 2 * N_DOF, n_f, n_src)
-        q = (forcing * resolvent[..., None]).reshape(n, 2 * N_DOF, -1)  # (n, 14, n_f * n_src)
-        # the displacement outputs (10 rows) and the comfort channels' velocities (the body-acceleration rows
-        # serve the spectra only), in one product
-        n_ch = len(self._channels)
-        rows = np.concatenate([self._x_rows @ right[:, :N_DOF], self._a_rows[:n_ch] @ right[:, N_DOF:]], axis=1)
-        y = rows @ q
+        r = np.empty(detune.shape, dtype=complex)  # 1 / (j w - lambda), (m, 14, n_f)
+        r.real = decay * scale
+        r.imag = -detune * scale
+        pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
+        r0, r1 = r[:, 0::2], r[:, 1::2]
+        basis = np.empty_like(r)  # (m, 14, n_f): B_0, B_1 of each mode
+        cp = pair[:, :, None]
+        basis[:, 0::2] = np.where(cp, r0 + r1, r0)
+        diff = r0 - r1
+        basis[:, 1::2] = np.where(cp, 1j * diff, r1)
+        # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis
+        forcing = (left @ b) @ _AXLE_INPUTS  # (m, 14, 4): columns front +, front -, rear +, rear -
+        a0 = right[:, :, 0::2, None] * forcing[:, None, 0::2, :]  # (m, 14 states, 7, 4)
+        a1 = right[:, :, 1::2, None] * forcing[:, None, 1::2, :]
+        mean = 0.5 * (a0 + a1.conj())
+        cp4 = pair[:, None, :, None]
+        coef = np.empty((m, 2 * N_DOF, n_modes, 2, 4))  # (state, mode, basis function, column)
+        coef[:, :, :, 0] = np.where(cp4, mean.real, a0.real)
+        coef[:, :, :, 1] = np.where(cp4, mean.imag, a1.real)
+        rows = np.zeros((10 + n_ch, 2 * N_DOF))
+        rows[:10, :N_DOF] = self._x_rows
+        rows[10:, N_DOF:] = self._a_rows[:n_ch]
+        res = (rows @ coef.reshape(m, 2 * N_DOF, -1)).reshape(m, 10 + n_ch, 2 * n_modes, 4)
+        res = res.transpose(0, 1, 3, 2).reshape(m, -1, 2 * n_modes)  # (m, rows x columns, 14) real
+        # the tyre deflection is wheel minus road: a constant term, the basis function 1 of every design
+        basis = np.concatenate([basis, np.ones((m, 1, n_f), dtype=complex)], axis=1)
+        road = np.zeros((10 + n_ch, 4))
+        road[6:10] = -_AXLE_INPUTS
+        res = np.concatenate([res, np.broadcast_to(road.reshape(1, -1, 1), (m, road.size, 1))], axis=2)
+        y = (res @ basis.view(float)).view(complex).reshape(m, 10 + n_ch, 4, n_f)
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
-            per_source = directions[i].reshape(4, n_f, n_src).transpose(1, 0, 2)
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
-            flat = direct_response(model, f[i], per_source).transpose(1, 0, 2).reshape(N_DOF, -1)
-            y[i, :10] = self._x_rows @ flat
-            y[i, 10:] = np.repeat(1j * omega[i], n_src) * (self._a_rows[:n_ch] @ flat)
-        y[:, 6:10] -= directions  # wheel minus road: tyre deflection
-        power = y.real**2 + y.imag**2
-        power[:, 10:] *= weighted
-        # stacked matrix products only (no einsum over the stack): each design's sums as on its own
-        column = gw[:, :, None]
-        variances = (power @ column)[..., 0]
-        x_var, comfort_var = variances[:, :10], variances[:, 10:]
-        energies = _energies_stack(right, mass, stiffness, q, column)
-        energies[~reliable] = np.nan
-        return x_var, comfort_var, energies
+            coords = direct_response(model, f[i], np.broadcast_to(_AXLE_INPUTS, (n_f, 4, 4)))  # (n_f, 7, 4)
+            y[i, :10] = np.einsum("od,fdc->ocf", self._x_rows, coords)
+            y[i, 10:] = 1j * omega[i] * np.einsum("od,fdc->ocf", self._a_rows[:n_ch], coords)
+            y[i, 6:10] -= _AXLE_INPUTS[:, :, None]
+        w2 = np.stack([weighting_power(w, f) for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
+        y[:, 10:] *= np.sqrt(w2)[:, :, None, :]
+        front, rear = y[:, :, 0:2], y[:, :, 2:4]  # (m, rows, 2 sources, n_f)
+        power = front.real**2 + front.imag**2 + rear.real**2 + rear.imag**2
+        cross = front * rear.conj()
+        # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
+        energy = np.zeros((m, 2 * N_DOF, 2 * N_DOF))
+        energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
+        energy[:, N_DOF:, N_DOF:] = 0.5 * mass
+        v = coef.reshape(m, 2 * N_DOF, n_modes, 8).transpose(0, 2, 3, 1)  # (m, 7, 8 = basis x column, states)
+        gram = (v @ (energy[:, None] @ v.transpose(0, 1, 3, 2))).reshape(m, n_modes, 2, 4, 2, 4)
+        forms = np.empty((m, n_modes, 2, 2, 2, 2))  # (mode, source, plain | cross, i, j)
+        for s, (fc, rc) in enumerate(((0, 2), (1, 3))):
+            forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
+            forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
+        forms[~reliable] = 0.0
+        b0, b1 = basis[:, 0 : 2 * n_modes : 2], basis[:, 1 : 2 * n_modes : 2]
+        c01 = b0.conj() * b1
+        products = np.stack([b0.real**2 + b0.imag**2, b1.real**2 + b1.imag**2, c01.real, c01.imag], axis=2)
+        return power, cross, products, forms
 
     def _indexes(
         self,
@@ -516,28 +694,6 @@ class Evaluator:
             mesd = np.einsum("mfs,fs->fm", density.reshape(len(MODE_LABELS), *g.shape), g)
         comfort = {name: comfort_psd[:, i] for i, (name, _, _) in enumerate(self._channels)}
         return Spectra(self.frequency, body_acc, mesd, comfort)
-
-
-def _energies_stack(
-    right: np.ndarray, mass: np.ndarray, stiffness: np.ndarray, q: np.ndarray, column: np.ndarray
-) -> np.ndarray:
-    """Integrated :func:`mode_energy_density` (J) of a stack whose eigenpairs are in mode order (columns and rows
-    2 m, 2 m + 1 are mode m's): shape (n, 7) from right (n, 14, 14), mass and stiffness (n, 7, 7), modal
-    coordinates q (n, 14, n_cols) and the columns' weights (n, n_cols, 1). With ``E`` the pair's 2x2 energy
-    matrix, ``D = e00 sum w |q0|^2 + e11 sum w |q1|^2 + 2 Re(e01 sum w conj(q0) q1)``."""
-    vx, vv = right[:, :N_DOF], right[:, N_DOF:]
-    energy = 0.5 * (
-        vv.conj().transpose(0, 2, 1) @ (mass @ vv) + vx.conj().transpose(0, 2, 1) @ (stiffness @ vx)
-    )  # (n, 14, 14); mode m's 2x2 block at rows and columns 2 m, 2 m + 1
-    diagonal = np.diagonal(energy, 0, 1, 2).real  # (n, 14)
-    e01 = np.diagonal(energy, 1, 1, 2)[:, 0::2]  # (n, 7)
-    power = ((q.real**2 + q.imag**2) @ column)[..., 0]  # (n, 14)
-    cross = ((q[:, 0::2].conj() * q[:, 1::2]) @ column.astype(complex))[..., 0]  # (n, 7)
-    return (
-        diagonal[:, 0::2] * power[:, 0::2]
-        + diagonal[:, 1::2] * power[:, 1::2]
-        + 2.0 * (e01.real * cross.real - e01.imag * cross.imag)
-    )
 
 
 def mode_energy_density(modal: ModalDecomposition, model: LinearModel, q: np.ndarray) -> np.ndarray:

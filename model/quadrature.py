@@ -1,14 +1,22 @@
-"""Design-adapted quadrature of the random-road band: Gauss-Legendre panels graded around the integrand's poles.
+"""Design-adapted quadrature of the random-road band: Gauss-Legendre panels graded around the integrand's poles,
+and Filon weights for the wheelbase-delay factor.
 
 Every index is an integral over ``[f_min, f_max]`` of a function that is analytic near the real axis except
 at known points of the complex frequency plane: the modes' poles (``f = (Im lambda - j Re lambda) / 2 pi``,
 a distance ``zeta f_n`` from the axis), the ISO 2631-1 weightings' poles, and the road PSD's singularity at
-``f = j n_c V`` (at 0 for a pure power law). The front/rear cross terms add the entire but oscillating factor
-``cos(2 pi f tau)``, ``tau`` the wheelbase delay. Gauss-Legendre on a panel converges geometrically with a
-rate set by the panel's length over its distance to the nearest singularity, so the panels are graded: each
-is at most ``ratio`` times the distance of its points to the nearest singularity, and at most ``ripple``
-periods of the delay long. The panel edges equidistribute that density (its cumulative trapezoid over
-candidate points placed uniformly in each singularity's own variable ``asinh((f - x) / y)``).
+``f = j n_c V`` (at 0 for a pure power law). Gauss-Legendre on a panel converges geometrically with a rate
+set by the panel's length over its distance to the nearest singularity, so the panels are graded: each is at
+most ``ratio`` times the distance of its points to the nearest singularity. The panel edges equidistribute
+that density (its cumulative trapezoid over candidate points placed uniformly in each singularity's own
+variable ``asinh((f - x) / y)``).
+
+The front/rear cross terms carry the entire but oscillating factor ``exp(2 pi j f tau)``, ``tau`` the wheelbase
+delay. They are integrated on the same nodes with Filon weights (:func:`oscillatory_weights`): the smooth
+factor is interpolated on each panel's nodes and the interpolant times the exponential integrated exactly
+(Legendre moments, spherical Bessel functions), so the nodes do not depend on the delay - nor on the speed -
+and every road on one band shares them. The interpolant is exact to degree ``GAUSS_NODES - 1`` only (half of
+Gauss-Legendre's), so the panels are graded with the smaller :data:`PANEL_RATIO` that gives the cross terms
+the accuracy the plain terms have.
 """
 
 from __future__ import annotations
@@ -18,18 +26,22 @@ import math
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-__all__ = ["GAUSS_NODES", "PANEL_RATIO", "RIPPLE_PERIODS", "gauss_panels", "second_order_poles", "weighting_poles"]
+__all__ = [
+    "GAUSS_NODES",
+    "PANEL_RATIO",
+    "gauss_panels",
+    "oscillatory_weights",
+    "second_order_poles",
+    "spherical_bessel",
+    "weighting_poles",
+]
 
 GAUSS_NODES = 16
 """Gauss-Legendre nodes per panel."""
 
-PANEL_RATIO = 2.5
+PANEL_RATIO = 1.75
 """Largest panel length over the distance of its points to the nearest singularity."""
 
-RIPPLE_PERIODS = 3.5
-"""Largest panel length in periods of the wheelbase-delay ripple ``cos(2 pi f tau)``."""
-
-_CANDIDATES_PER_PANEL = 3  # oversampling of the ripple's density when placing the panel edges
 _CANDIDATES = 32  # candidate points per singularity (asinh spacing <= 1 down to y = 1e-6 f_max)
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(GAUSS_NODES)
@@ -74,10 +86,8 @@ def gauss_panels(
     f_min: float,
     f_max: float,
     singularities: np.ndarray,
-    delay: float = 0.0,
     *,
     ratio: float = PANEL_RATIO,
-    ripple: float = RIPPLE_PERIODS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Nodes and weights of a Gauss-Legendre rule on ``[f_min, f_max]`` graded around ``singularities``.
 
@@ -87,16 +97,15 @@ def gauss_panels(
     singularities : numpy.ndarray, shape (m, 2) for one design or (n, m, 2) for a stack; ``(x, y)``, real
         part and distance from the real axis (Hz) of each singular point of the integrand in the complex
         frequency plane
-    delay : float, s; the wheelbase delay whose ripple the panels must follow (0: none)
     ratio : float; largest panel length over the distance to the nearest singularity
-    ripple : float; largest panel length in periods of ``cos(2 pi f delay)``
 
     Returns
     -------
     nodes, weights : numpy.ndarray, shape (n_panels * GAUSS_NODES,), or (n, N) for a stack; Hz and Hz.
         ``weights @ g(nodes)`` approximates the integral of ``g`` over the band. In a stack each design has
         its own panels; the rows are padded to a common length with zero-weight nodes at ``f_max``, and a
-        design's nodes are the same whatever stack it is in.
+        design's nodes are the same whatever stack it is in. The nodes come in whole panels of
+        :data:`GAUSS_NODES` (what :func:`oscillatory_weights` relies on).
     """
     single = singularities.ndim == 2
     sing = singularities[None] if single else singularities
@@ -108,17 +117,12 @@ def gauss_panels(
     t = np.linspace(0.0, 1.0, _CANDIDATES)
     u = u_lo[..., None] + t * (u_hi - u_lo)[..., None]  # (n, m, K)
     parts = [(x[..., None] + y[..., None] * np.sinh(u)).reshape(n, -1), np.tile([f_min, f_max], (n, 1))]
-    if delay > 0.0:
-        n_ripple = math.ceil((f_max - f_min) * delay * _CANDIDATES_PER_PANEL / ripple)
-        parts.append(np.tile(np.linspace(f_min, f_max, n_ripple + 1), (n, 1)))
     c = np.sort(np.clip(np.concatenate(parts, axis=1), f_min, f_max), axis=1)
     nearest = np.full(c.shape, np.inf)  # squared distance to the nearest singularity, one at a time (in cache)
     for k in range(x.shape[1]):
         nearest = np.minimum(nearest, (c - x[:, k : k + 1]) ** 2 + y[:, k : k + 1] ** 2)
     distance = np.sqrt(nearest)
     density = 1.0 / (ratio * distance)
-    if delay > 0.0:
-        density = np.maximum(density, delay / ripple)
     cumulative = cumulative_trapezoid(density, c, axis=1, initial=0.0)
     panels = np.maximum(1, np.ceil(cumulative[:, -1])).astype(int)
     edges = _equidistributed_edges(c, cumulative, panels, f_min, f_max)
@@ -146,3 +150,92 @@ def _equidistributed_edges(
     edges[:, 0] = f_min
     edges[k.repeat(n, axis=0) >= panels[:, None]] = f_max
     return edges
+
+
+# Filon weights on a Gauss-Legendre panel: the interpolant through the nodes t_k is sum_l a_l P_l(t) with
+# a_l = (2 l + 1) / 2 sum_k w_k P_l(t_k) p_k (exact to degree GAUSS_NODES - 1), and the integral of P_l(t)
+# exp(j kappa t) over [-1, 1] is 2 j^l j_l(kappa): the weight of node k is sum_l _FILON[k, l] j_l(kappa)
+_ORDERS = np.arange(GAUSS_NODES)
+_FILON = np.polynomial.legendre.legvander(_GL_X, GAUSS_NODES - 1) * _GL_W[:, None] * (2 * _ORDERS + 1)
+_FILON_EVEN = np.where(_ORDERS % 2 == 0, _FILON * (-1.0) ** (_ORDERS // 2), 0.0)  # real part of j^l
+_FILON_ODD = np.where(_ORDERS % 2 == 1, _FILON * (-1.0) ** (_ORDERS // 2), 0.0)  # imaginary part
+_SERIES_BELOW = 0.5  # kappa below which j_l comes from its power series (8 terms: converged to rounding)
+_MILLER_START = GAUSS_NODES + 36  # downward recurrence start (for kappa below GAUSS_NODES: j_52 / j_15 < 1e-17)
+
+
+def spherical_bessel(kappa: np.ndarray, orders: int = GAUSS_NODES) -> np.ndarray:
+    """Spherical Bessel functions ``j_0 .. j_{orders-1}`` of real arguments, vectorised (what
+    ``scipy.special.spherical_jn`` gives, at a tenth of its cost for a whole order range).
+
+    Series below 0.5, Miller's downward recurrence normalised by ``j_0 = sin(x)/x`` up to ``orders``, the
+    (then stable) upward recurrence above.
+
+    Parameters
+    ----------
+    kappa : numpy.ndarray, any shape, >= 0
+    orders : int
+
+    Returns
+    -------
+    numpy.ndarray, shape ``kappa.shape + (orders,)``
+    """
+    x = np.asarray(kappa, dtype=float)
+    flat = x.ravel()
+    out = np.empty((flat.size, orders))
+    small = flat < _SERIES_BELOW
+    up = flat >= orders
+    mid = ~small & ~up
+    if small.any():
+        z = flat[small][:, None]
+        l = np.arange(orders)[None, :]
+        lead = np.cumprod(np.concatenate([np.ones((z.shape[0], 1)), z / (2 * l[:, 1:] + 1)], axis=1), axis=1)
+        term, total = np.ones_like(lead), np.ones_like(lead)
+        for k in range(1, 9):
+            term = term * (-0.5 * z**2 / (k * (2 * l + 2 * k + 1)))
+            total += term
+        out[small] = lead * total
+    if up.any():
+        z = flat[up]
+        out[up, 0] = np.sin(z) / z
+        if orders > 1:
+            out[up, 1] = np.sin(z) / z**2 - np.cos(z) / z
+        for l in range(1, orders - 1):
+            out[up, l + 1] = (2 * l + 1) / z * out[up, l] - out[up, l - 1]
+    if mid.any():
+        z = flat[mid]
+        inv = 1.0 / z
+        values = np.empty((orders, z.size))
+        nxt, cur = np.zeros_like(z), np.full_like(z, 1e-300)
+        for l in range(_MILLER_START, 0, -1):  # j_{l-1} = (2 l + 1) / z j_l - j_{l+1}
+            if l < orders:
+                values[l] = cur
+            nxt, cur = cur, (2 * l + 1) * inv * cur - nxt
+        values[0] = cur
+        out[mid] = (values * (np.sin(z) * inv / cur)).T
+    return out.reshape(*x.shape, orders)
+
+
+def oscillatory_weights(nodes: np.ndarray, weights: np.ndarray, delay: float) -> np.ndarray:
+    """Filon weights ``W`` for ``exp(2 pi j f delay)`` on the panels of :func:`gauss_panels`:
+    ``W @ g(nodes)`` approximates the integral of ``g(f) exp(2 pi j f delay)`` over the band, exactly for a
+    ``g`` of degree below :data:`GAUSS_NODES` on each panel, whatever the delay.
+
+    Parameters
+    ----------
+    nodes, weights : numpy.ndarray, shape (..., n_panels * GAUSS_NODES); Hz, from :func:`gauss_panels`
+        (zero-length padding panels get zero weights)
+    delay : float, s
+
+    Returns
+    -------
+    numpy.ndarray, the shape of ``nodes``, complex; Hz
+    """
+    shape = nodes.shape
+    f = nodes.reshape(*shape[:-1], -1, GAUSS_NODES)
+    half = 0.5 * weights.reshape(f.shape).sum(axis=-1)  # the Gauss weights of a panel sum to its length
+    mid = f.mean(axis=-1)  # the nodes are symmetric about the panel's middle
+    theta = 2.0 * math.pi * delay
+    j = spherical_bessel(theta * half)
+    phase = half * np.exp(1j * theta * mid)
+    w = (j @ _FILON_EVEN.T + 1j * (j @ _FILON_ODD.T)) * phase[..., None]
+    return w.reshape(shape)

@@ -189,12 +189,14 @@ def _point_outputs(
     modals: list,
     capacity: np.ndarray,
     statics=None,
+    responses=None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Outputs by name of decomposed designs at ``ctx``'s operating point, and which of them the statics
     solved (the others fail); raises :class:`numpy.linalg.LinAlgError` for an exactly singular static
     stiffness in the stack. ``statics``: the designs' :func:`model.batch.statics_stack` if already solved (at
-    the same vehicle, limit roll angle and lateral acceleration)."""
-    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals)
+    the same vehicle, limit roll angle and lateral acceleration); ``responses``: their
+    :meth:`model.Evaluator.stack_responses` if already computed (same model, band and comfort point)."""
+    indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals, responses=responses)
     if statics is None:
         statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
     results = indexes | {
@@ -231,8 +233,10 @@ def _scenario_designs(
     ctx: DesignContext, xs: np.ndarray, values: np.ndarray, errors: list[str]
 ) -> tuple[np.ndarray, list[str]]:
     """:func:`evaluate_designs` of a scenario campaign: the operating points that share a model (all but the
-    load cases) share its matrices and its one eigendecomposition; each point then has its own road, comfort
-    and statics; a roughness-scaled point is not evaluated (:meth:`DesignContext.combine`)."""
+    load cases) share its matrices and its one eigendecomposition, and those that also share the band and
+    comfort point share its responses at the quadrature nodes (:meth:`model.Evaluator.stack_responses`: the
+    nodes do not depend on the road), so another road or speed costs only its weights; each point then has
+    its own statics; a roughness-scaled point is not evaluated (:meth:`DesignContext.combine`)."""
     n = len(xs)
     groups: dict[int, list[int]] = {}  # first point of each distinct model -> the points that share it
     for j, point in enumerate(ctx.points):
@@ -256,6 +260,7 @@ def _scenario_designs(
         solved = np.ones(rows.size, dtype=bool)
         statics: dict[tuple, object] = {}  # (model, limit roll angle, lateral acceleration) -> solved statics
         models: dict[int, tuple] = {}  # model -> its stack, input matrices and decompositions of the rows
+        responses: dict[tuple, object] = {}  # (model, response basis) -> road-free responses, shared by roads
 
         def point(j: int) -> dict[str, np.ndarray]:
             g, base = group_of[j], ctx.points[j].base
@@ -269,7 +274,13 @@ def _scenario_designs(
             key = (g, base.limit_roll_angle, base.lateral_acceleration)
             if key not in statics:
                 statics[key] = statics_stack(vehicle, sub, base.limit_roll_angle, base.lateral_acceleration)
-            results, good = _point_outputs(ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key])
+            evaluator = ctx.points[j].evaluator
+            basis = (g, evaluator.response_basis)
+            if basis not in responses:
+                responses[basis] = evaluator.stack_responses(sub.mass, sub.damping, sub.stiffness, b_rows, kept)
+            results, good = _point_outputs(
+                ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key], responses[basis]
+            )
             solved[~good] = False
             return results
 

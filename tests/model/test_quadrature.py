@@ -9,12 +9,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.special import spherical_jn
 
 from model import PRIHPS, Accumulator, ComfortPoint, Evaluator, FrequencyGrid, RoadInput, Vehicle
 from model.iso2631 import WEIGHTINGS
 from model.modal import modal_decomposition
 from model.paper import configuration
-from model.quadrature import gauss_panels, second_order_poles, weighting_poles
+from model.quadrature import gauss_panels, oscillatory_weights, second_order_poles, spherical_bessel, weighting_poles
 from model.system import conventional_model, interconnected_model
 
 from .test_response import _lyapunov_variances
@@ -42,12 +43,34 @@ def test_panels_integrate_a_lightly_damped_resonance_exactly():
     assert value == pytest.approx(exact, rel=1e-8)
 
 
-def test_panels_follow_the_wheelbase_ripple():
-    tau = 0.5
-    nodes, weights = gauss_panels(0.5, 80.0, np.array([[0.0, 0.0]]), tau)
-    exact = (np.sin(2 * np.pi * 80.0 * tau) - np.sin(2 * np.pi * 0.5 * tau)) / (2 * np.pi * tau)
-    assert weights @ np.cos(2 * np.pi * nodes * tau) == pytest.approx(exact, abs=1e-10)
-    assert weights.sum() == pytest.approx(79.5, rel=1e-13)
+@pytest.mark.parametrize("tau", [0.0, 0.01, 0.25, 1.26, 40.0])
+def test_filon_weights_integrate_the_delay_factor_exactly_at_any_delay(tau):
+    # the panels do not follow the ripple: the weights integrate g(f) exp(2 pi j f tau) exactly for g a
+    # polynomial of degree < GAUSS_NODES on each panel - here (f - 2)^3 - against the closed form
+    nodes, weights = gauss_panels(0.5, 80.0, np.array([[2.0, 0.01], [0.0, 0.0]]))
+    w = oscillatory_weights(nodes, weights, tau)
+    g = (nodes - 2.0) ** 3
+    if tau == 0.0:
+        exact = ((80.0 - 2.0) ** 4 - (0.5 - 2.0) ** 4) / 4
+    else:  # the antiderivative of u^3 exp(s f), u = f - 2: exp(s f) (u^3/s - 3u^2/s^2 + 6u/s^3 - 6/s^4)
+        s = 2j * np.pi * tau
+
+        def primitive(f):
+            u = f - 2.0
+            return np.exp(s * f) * (u**3 / s - 3 * u**2 / s**2 + 6 * u / s**3 - 6 / s**4)
+
+        exact = primitive(80.0) - primitive(0.5)
+    # rounding: relative to the terms' sizes, and to the phase 2 pi f tau (its rounding turns the exponential)
+    scale = (np.abs(w) @ np.abs(g)) * (1.0 + 2 * np.pi * tau * 80.0)
+    assert abs(w @ g - exact) < 1e-13 * scale
+    np.testing.assert_allclose(oscillatory_weights(nodes, weights, 0.0).real, weights, rtol=1e-13, atol=0)
+
+
+def test_spherical_bessel_matches_scipy():
+    x = np.concatenate([[0.0, 1e-12, 1e-3, 0.4999, 0.5, 15.99, 16.0, 16.01, 300.0], np.linspace(0.01, 60.0, 400)])
+    ours = spherical_bessel(x)
+    ref = spherical_jn(np.arange(ours.shape[1])[None, :], x[:, None])
+    np.testing.assert_allclose(ours, ref, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize(("frequency", "quality"), [(0.4, 1 / np.sqrt(2)), (12.5, 0.63), (3.35, 0.91), (2.0, 0.3)])

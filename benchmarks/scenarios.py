@@ -4,8 +4,10 @@ of a full evaluation, on the batched path a campaign runs (:func:`study.batch.ev
 The quick campaign's base is evaluated alone (the full evaluation: matrices, one batched eigendecomposition,
 labelling, every random-road index, the statics) and with scenarios added:
 
-* a road/speed scenario (class A at 90 km/h): the same model, so the same matrices and decomposition; only
-  its road's indexes are integrated (:meth:`model.Evaluator.evaluate_stack`) - target <= 0.3;
+* a road/speed scenario (class A at 90 km/h): the same model, so the same matrices, decomposition and
+  responses at the quadrature nodes (:meth:`model.Evaluator.stack_responses`; the nodes do not depend on the
+  speed); only its road's weights are applied - the PSD, the coherence and the Filon weights of its wheelbase
+  delay (:meth:`model.Evaluator.evaluate_stack` with ``responses``) - target <= 0.3;
 * three road/speed scenarios (class C at 30, A at 90, B at 70 km/h), per scenario;
 * a road-class scenario (class C at the base's speed): its indexes are the base's scaled by the roughness ratio
   (:mod:`study.scenarios`), nothing integrated;

@@ -145,7 +145,7 @@ class _Block:
     rows: np.ndarray  # (m,), the designs' places in the stack
     frequency: np.ndarray  # (m, n_f), Hz
     weights: np.ndarray  # (m, n_f), Hz; quadrature weights (0 on padding)
-    power: np.ndarray  # (m, R, 2, n_f); per output and source: |F|^2 + |R|^2
+    squares: np.ndarray  # (m, R, 4, 2 n_f); per output and column: squared real and imaginary parts
     cross: np.ndarray  # (m, R, 2, n_f), complex; per output and source: F conj(R)
     products: np.ndarray  # (m, 7, 4, n_f); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
     forms: np.ndarray  # (m, 7, 2, 2, 2, 2); per mode and source: the plain and cross energy forms
@@ -510,13 +510,16 @@ class Evaluator:
         source PSD times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of the rear delay's
         ``exp(2 pi j f tau)`` (None: no delay)."""
         f = blk.frequency
-        m, n_out = blk.power.shape[:2]
+        m, n_out = blk.squares.shape[:2]
         g = self.road.temporal_psd(f)
         c = self.road.track_coherence(f)
         psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (m, 2, n_f); coherent tracks: c = 1
         plain = psd * blk.weights[:, None, :]
-        variances = (blk.power.reshape(m, n_out, -1) @ plain.reshape(m, -1, 1))[..., 0]
-        columns = [plain[:, 0], plain[:, 1]]
+        # the squares' columns are front +, front -, rear +, rear - (sources 0, 1, 0, 1), real and imaginary parts
+        doubled = np.repeat(plain, 2, axis=2)  # (m, 2, 2 n_f)
+        columns = np.concatenate([doubled, doubled], axis=1).reshape(m, -1, 1)
+        variances = (blk.squares.reshape(m, n_out, -1) @ columns)[..., 0]
+        columns = [plain[:, 0], plain[:, 1]]  # the energies' weights
         if delayed is not None:
             weighted = psd * delayed[:, None, :]  # Re(X W) = Re X Re W - Im X Im W, as one real product
             pairs = np.stack([weighted.real, -weighted.imag], axis=-1).reshape(m, -1, 1)
@@ -555,8 +558,10 @@ class Evaluator:
         anti-phase (``s = 1``) source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's
         (undelayed):
 
-        - ``power`` (m, R, 2, n_f) ``|F_s|^2 + |R_s|^2`` and ``cross`` (complex) ``F_s conj(R_s)`` of the R
-          outputs: 10 displacements, the comfort channels' velocities times ``w |W|``;
+        - ``squares`` (m, R, 4, 2 n_f), the squared real and imaginary parts of the R outputs' responses to
+          the front +, front -, rear + and rear - inputs (``|F_s|^2 + |R_s|^2`` is their sum over a source's
+          two columns), and ``cross`` (m, R, 2, n_f, complex) ``F_s conj(R_s)``; the outputs are the 10
+          displacements and the comfort channels' accelerations, weighted;
         - the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) / 2``):
           ``products`` (m, 7, 4, n_f), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
           ``conj(B_0) B_1`` (below), and ``forms`` (m, 7, 2, 2, 2, 2), per source the real 2x2 matrices of
@@ -575,19 +580,26 @@ class Evaluator:
         omega = 2.0 * np.pi * f
         n_ch = len(self._channels)
         n_modes = len(MODE_LABELS)
-        decay = -lam.real[:, :, None]
-        detune = omega[:, None, :] - lam.imag[:, :, None]
-        scale = 1.0 / (decay**2 + detune**2)
-        r = np.empty(detune.shape, dtype=complex)  # 1 / (j w - lambda), (m, 14, n_f)
-        r.real = decay * scale
-        r.imag = -detune * scale
         pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
-        r0, r1 = r[:, 0::2], r[:, 1::2]
-        basis = np.empty_like(r)  # (m, 14, n_f): B_0, B_1 of each mode
-        cp = pair[:, :, None]
-        basis[:, 0::2] = np.where(cp, r0 + r1, r0)
-        diff = r0 - r1
-        basis[:, 1::2] = np.where(cp, 1j * diff, r1)
+        # B_0 = 2 p / D and B_1 = -2 nu / D with p = j w - sigma, D = p^2 + nu^2 (lambda_0 = sigma + j nu), in
+        # real arithmetic; D's real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
+        basis = np.empty((m, 2 * n_modes + 1, n_f), dtype=complex)  # B_0, B_1 of each mode, then 1
+        sigma, nu = lam[:, 0::2].real[:, :, None], lam[:, 0::2].imag[:, :, None]
+        w = omega[:, None, :]
+        d_re = sigma**2 + (nu - w) * (nu + w)
+        d_im = -2.0 * sigma * w
+        scale = 2.0 / (d_re**2 + d_im**2)
+        b0, b1 = basis[:, 0 : 2 * n_modes : 2], basis[:, 1 : 2 * n_modes : 2]
+        b0.real = (w * d_im - sigma * d_re) * scale
+        b0.imag = (w * d_re + sigma * d_im) * scale
+        b1.real = -nu * d_re * scale
+        b1.imag = nu * d_im * scale
+        basis[:, -1] = 1.0
+        if not pair.all():  # real roots: B_0 = 1 / (j w - lambda_0), B_1 = 1 / (j w - lambda_1)
+            i, k = np.nonzero(~pair)
+            for which in (0, 1):
+                root = lam[i, 2 * k + which][:, None]
+                basis[i, 2 * k + which] = 1.0 / (1j * omega[i] - root)
         # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis
         forcing = (left @ b) @ _AXLE_INPUTS  # (m, 14, 4): columns front +, front -, rear +, rear -
         a0 = right[:, :, 0::2, None] * forcing[:, None, 0::2, :]  # (m, 14 states, 7, 4)
@@ -602,8 +614,7 @@ class Evaluator:
         rows[10:, N_DOF:] = self._a_rows[:n_ch]
         res = (rows @ coef.reshape(m, 2 * N_DOF, -1)).reshape(m, 10 + n_ch, 2 * n_modes, 4)
         res = res.transpose(0, 1, 3, 2).reshape(m, -1, 2 * n_modes)  # (m, rows x columns, 14) real
-        # the tyre deflection is wheel minus road: a constant term, the basis function 1 of every design
-        basis = np.concatenate([basis, np.ones((m, 1, n_f), dtype=complex)], axis=1)
+        # the tyre deflection is wheel minus road: a constant term, on the basis function 1
         road = np.zeros((10 + n_ch, 4))
         road[6:10] = -_AXLE_INPUTS
         res = np.concatenate([res, np.broadcast_to(road.reshape(1, -1, 1), (m, road.size, 1))], axis=2)
@@ -614,10 +625,10 @@ class Evaluator:
             y[i, :10] = np.einsum("od,fdc->ocf", self._x_rows, coords)
             y[i, 10:] = 1j * omega[i] * np.einsum("od,fdc->ocf", self._a_rows[:n_ch], coords)
             y[i, 6:10] -= _AXLE_INPUTS[:, :, None]
-        w2 = np.stack([weighting_power(w, f) for _, w, _ in self._channels], axis=1) * (omega**2)[:, None]
-        y[:, 10:] *= np.sqrt(w2)[:, :, None, :]
+        gain = np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1)
+        y[:, 10:] *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]  # acceleration, weighted
+        squares = y.view(float) ** 2  # (m, rows, 4, 2 n_f): |y|^2 of each column is a pair's sum
         front, rear = y[:, :, 0:2], y[:, :, 2:4]  # (m, rows, 2 sources, n_f)
-        power = front.real**2 + front.imag**2 + rear.real**2 + rear.imag**2
         cross = front * rear.conj()
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((m, 2 * N_DOF, 2 * N_DOF))
@@ -630,10 +641,9 @@ class Evaluator:
             forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
             forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
         forms[~reliable] = 0.0
-        b0, b1 = basis[:, 0 : 2 * n_modes : 2], basis[:, 1 : 2 * n_modes : 2]
         c01 = b0.conj() * b1
         products = np.stack([b0.real**2 + b0.imag**2, b1.real**2 + b1.imag**2, c01.real, c01.imag], axis=2)
-        return power, cross, products, forms
+        return squares, cross, products, forms
 
     def _indexes(
         self,

@@ -240,3 +240,31 @@ def test_a_stack_solves_ill_conditioned_designs_directly(monkeypatch):
                 assert np.isnan(stack[key][i]), key
             else:
                 assert stack[key][i] == pytest.approx(value, rel=1e-8), key
+
+
+@pytest.mark.parametrize("name", sorted(LIGHT))
+@pytest.mark.parametrize("kmh", [10.0, 130.0])
+def test_lightly_damped_corners_match_the_fine_grid_at_any_speed(name, kmh):
+    # the nodes do not follow the delay: at 10 km/h the ripple has 30 periods per 10 Hz, at 130 km/h 3
+    worst, key = _worst(LIGHT[name][0], road=RoadInput(speed=kmh / 3.6, coherence="isotropic"))
+    assert worst < TOLERANCE, key
+
+
+def test_roads_on_one_band_share_a_designs_responses_exactly():
+    models = [configuration("acs"), configuration("apr_ihps_optimized"), *(m for m, _ in LIGHT.values())]
+    inputs = _stack_inputs(models)
+    first = Evaluator(RoadInput(), method="adaptive")
+    responses = first.stack_responses(*inputs)
+    for road in (
+        RoadInput.iso_class("C", speed=30 / 3.6),
+        RoadInput(speed=90 / 3.6, coherence="isotropic"),
+        RoadInput(coherence="independent_wheels"),
+    ):
+        other = Evaluator(road, method="adaptive")
+        shared = other.evaluate_stack(*inputs, responses=responses)
+        alone = other.evaluate_stack(*inputs)
+        for key, value in alone.items():
+            np.testing.assert_array_equal(shared[key], value, err_msg=key)
+    stretcher = Evaluator(comfort=ComfortPoint(kind="stretcher", height=0.4), method="adaptive")
+    with pytest.raises(ValueError, match="another band, method or comfort point"):
+        stretcher.evaluate_stack(*inputs, responses=responses)

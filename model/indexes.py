@@ -1,7 +1,8 @@
 """Random-road performance indexes of one design: the evaluator the optimiser calls.
 
-All indexes are integrals over the :class:`~model.response.FrequencyGrid` band (Simpson's rule) of one-sided
-PSDs of the responses to the :class:`~model.road.RoadInput`:
+All indexes are integrals over the :class:`~model.response.FrequencyGrid` band (Simpson's rule on the grid,
+or the design-adapted quadrature of :mod:`model.quadrature`) of one-sided PSDs of the responses to the
+:class:`~model.road.RoadInput`:
 
 ``R_I``                 comfort index, m/s^2 (definition: :mod:`model.comfort`)
 ``sigma_PAD, sigma_RAD``  RMS body pitch and roll angle, rad
@@ -190,6 +191,20 @@ class _Nodes:
     weights_comfort: np.ndarray  # (n_f, n_ch), |W|^2 of each comfort channel
 
 
+def _complex(real: np.ndarray, imag: np.ndarray) -> np.ndarray:
+    out = np.empty(np.broadcast_shapes(np.shape(real), np.shape(imag)), dtype=complex)
+    out.real, out.imag = real, imag
+    return out
+
+
+def _product(a: np.ndarray, b: np.ndarray, *, conjugate: bool = False) -> np.ndarray:
+    """``a * b`` (``a * conj(b)`` with ``conjugate``) in real arithmetic. numpy's complex multiply rounds an
+    element differently by its place in the array (its vector loop fuses multiply-adds, its remainder loop
+    does not), which would make a design's numbers depend on the other designs of its stack."""
+    sign = -1.0 if conjugate else 1.0
+    return _complex(a.real * b.real - sign * (a.imag * b.imag), sign * (a.real * b.imag) + a.imag * b.real)
+
+
 class Evaluator:
     """Evaluates designs on one road, grid and comfort definition; everything that does not depend on the
     design (grid, road sources, weightings, quadrature weights, output maps) is computed once here.
@@ -204,9 +219,11 @@ class Evaluator:
         passed to :meth:`__call__` must share its geometry.
     method : {"grid", "adaptive"}
         ``"grid"`` (default, the reference path): Simpson's rule on the grid's points. ``"adaptive"``:
-        Gauss-Legendre panels graded around each design's own poles, the weightings' poles and the
-        wheelbase-delay ripple (:func:`model.quadrature.gauss_panels`); converged to about 1e-8 whatever the
-        damping, and several times cheaper than the default grid.
+        Gauss-Legendre panels graded around each design's own poles and the weightings' poles
+        (:func:`model.quadrature.gauss_panels`), the wheelbase delay's cross terms with Filon weights
+        (:func:`model.quadrature.oscillatory_weights`); converged to about 3e-8 whatever the damping and the
+        speed, and several times cheaper than the default grid. Either way the nodes do not depend on the
+        road, so evaluators that differ only in their road share a design's :meth:`stack_responses`.
     """
 
     def __init__(
@@ -497,7 +514,11 @@ class Evaluator:
             return None
         tau = self._delay
         if self.method == "grid":
-            return [blk.weights * np.exp(2j * np.pi * tau * blk.frequency) for blk in responses.blocks]
+            out = []
+            for blk in responses.blocks:
+                phase = 2.0 * np.pi * tau * blk.frequency
+                out.append(_complex(blk.weights * np.cos(phase), blk.weights * np.sin(phase)))
+            return out
         nodes = np.concatenate([blk.frequency.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
         weights = np.concatenate([blk.weights.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
         flat = oscillatory_weights(nodes, weights, tau)
@@ -521,10 +542,10 @@ class Evaluator:
         variances = (blk.squares.reshape(m, n_out, -1) @ columns)[..., 0]
         columns = [plain[:, 0], plain[:, 1]]  # the energies' weights
         if delayed is not None:
-            weighted = psd * delayed[:, None, :]  # Re(X W) = Re X Re W - Im X Im W, as one real product
-            pairs = np.stack([weighted.real, -weighted.imag], axis=-1).reshape(m, -1, 1)
+            w_re, w_im = psd * delayed.real[:, None, :], psd * delayed.imag[:, None, :]
+            pairs = np.stack([w_re, -w_im], axis=-1).reshape(m, -1, 1)  # Re(X W) = Re X Re W - Im X Im W
             variances += 2.0 * (blk.cross.view(float).reshape(m, n_out, -1) @ pairs)[..., 0]
-            columns += [weighted[:, 0].real, weighted[:, 0].imag, weighted[:, 1].real, weighted[:, 1].imag]
+            columns += [w_re[:, 0], w_im[:, 0], w_re[:, 1], w_im[:, 1]]
         # energies: each mode's basis products integrated against every weight, then its quadratic forms
         sums = blk.products.reshape(m, -1, f.shape[1]) @ np.stack(columns, axis=2)
         sums = sums.reshape(m, len(MODE_LABELS), 4, len(columns))  # (m, 7, |B0|^2 |B1|^2 Re Im c01, weight)
@@ -598,12 +619,13 @@ class Evaluator:
         if not pair.all():  # real roots: B_0 = 1 / (j w - lambda_0), B_1 = 1 / (j w - lambda_1)
             i, k = np.nonzero(~pair)
             for which in (0, 1):
-                root = lam[i, 2 * k + which][:, None]
-                basis[i, 2 * k + which] = 1.0 / (1j * omega[i] - root)
+                root = lam[i, 2 * k + which].real[:, None]  # 1 / (j w - x) = -(x + j w) / (x^2 + w^2)
+                size = root**2 + omega[i] ** 2
+                basis[i, 2 * k + which] = _complex(-root / size, -omega[i] / size)
         # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis
         forcing = (left @ b) @ _AXLE_INPUTS  # (m, 14, 4): columns front +, front -, rear +, rear -
-        a0 = right[:, :, 0::2, None] * forcing[:, None, 0::2, :]  # (m, 14 states, 7, 4)
-        a1 = right[:, :, 1::2, None] * forcing[:, None, 1::2, :]
+        a0 = _product(right[:, :, 0::2, None], forcing[:, None, 0::2, :])  # (m, 14 states, 7, 4)
+        a1 = _product(right[:, :, 1::2, None], forcing[:, None, 1::2, :])
         mean = 0.5 * (a0 + a1.conj())
         cp4 = pair[:, None, :, None]
         coef = np.empty((m, 2 * N_DOF, n_modes, 2, 4))  # (state, mode, basis function, column)
@@ -626,10 +648,12 @@ class Evaluator:
             y[i, 10:] = 1j * omega[i] * np.einsum("od,fdc->ocf", self._a_rows[:n_ch], coords)
             y[i, 6:10] -= _AXLE_INPUTS[:, :, None]
         gain = np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1)
-        y[:, 10:] *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]  # acceleration, weighted
+        comfort = y[:, 10:]  # times w |W|: the weighted acceleration
+        comfort.real *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]
+        comfort.imag *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]
         squares = y.view(float) ** 2  # (m, rows, 4, 2 n_f): |y|^2 of each column is a pair's sum
         front, rear = y[:, :, 0:2], y[:, :, 2:4]  # (m, rows, 2 sources, n_f)
-        cross = front * rear.conj()
+        cross = _product(front, rear, conjugate=True)
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((m, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -641,7 +665,7 @@ class Evaluator:
             forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
             forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
         forms[~reliable] = 0.0
-        c01 = b0.conj() * b1
+        c01 = _product(b1, b0, conjugate=True)
         products = np.stack([b0.real**2 + b0.imag**2, b1.real**2 + b1.imag**2, c01.real, c01.imag], axis=2)
         return squares, cross, products, forms
 

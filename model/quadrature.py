@@ -157,8 +157,8 @@ def _equidistributed_edges(
 # exp(j kappa t) over [-1, 1] is 2 j^l j_l(kappa): the weight of node k is sum_l _FILON[k, l] j_l(kappa)
 _ORDERS = np.arange(GAUSS_NODES)
 _FILON = np.polynomial.legendre.legvander(_GL_X, GAUSS_NODES - 1) * _GL_W[:, None] * (2 * _ORDERS + 1)
-_FILON_EVEN = np.where(_ORDERS % 2 == 0, _FILON * (-1.0) ** (_ORDERS // 2), 0.0)  # real part of j^l
-_FILON_ODD = np.where(_ORDERS % 2 == 1, _FILON * (-1.0) ** (_ORDERS // 2), 0.0)  # imaginary part
+_FILON_EVEN = (_FILON * (-1.0) ** (_ORDERS // 2))[:, 0::2]  # j^l of the even orders: the real part
+_FILON_ODD = (_FILON * (-1.0) ** (_ORDERS // 2))[:, 1::2]  # of the odd orders: the imaginary part
 _SERIES_BELOW = 0.5  # kappa below which j_l comes from its power series (8 terms: converged to rounding)
 _MILLER_START = GAUSS_NODES + 36  # downward recurrence start (for kappa below GAUSS_NODES: j_52 / j_15 < 1e-17)
 
@@ -235,7 +235,15 @@ def oscillatory_weights(nodes: np.ndarray, weights: np.ndarray, delay: float) ->
     half = 0.5 * weights.reshape(f.shape).sum(axis=-1)  # the Gauss weights of a panel sum to its length
     mid = f.mean(axis=-1)  # the nodes are symmetric about the panel's middle
     theta = 2.0 * math.pi * delay
-    j = spherical_bessel(theta * half)
-    phase = half * np.exp(1j * theta * mid)
-    w = (j @ _FILON_EVEN.T + 1j * (j @ _FILON_ODD.T)) * phase[..., None]
+    j = spherical_bessel(theta * half)[..., None, :]  # (..., panels, 1, orders)
+    angle = theta * mid
+    # elementwise products summed over the orders, not a matrix product: a panel's weights must not depend on
+    # how many other panels are computed with it (BLAS kernels round differently at a tile's edge)
+    # (and complex products in real arithmetic: numpy's complex multiply rounds by an element's place)
+    w_re = (j[..., 0::2] * _FILON_EVEN).sum(axis=-1)
+    w_im = (j[..., 1::2] * _FILON_ODD).sum(axis=-1)
+    c, s = (half * np.cos(angle))[..., None], (half * np.sin(angle))[..., None]
+    w = np.empty(f.shape, dtype=complex)
+    w.real = w_re * c - w_im * s
+    w.imag = w_re * s + w_im * c
     return w.reshape(shape)

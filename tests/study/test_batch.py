@@ -186,10 +186,10 @@ def test_field_checks_follow_the_declared_intervals():
 
 def test_the_numbers_do_not_depend_on_the_chunking(apr_context):
     # the engine promises the same front bit for bit whatever n_jobs: a design's outputs must not depend on
-    # the other designs of its chunk
-    xs = _apr_designs(np.random.default_rng(7), 24)
+    # the other designs of its chunk (numpy's complex multiply broke this: it rounds by an element's place)
+    xs = _apr_designs(np.random.default_rng(7), 96)
     whole, errors = evaluate_designs(apr_context, xs)
-    for parts in (2, 5, 24):
+    for parts in (2, 7, 19, 96):
         pieces = [evaluate_designs(apr_context, part) for part in np.array_split(xs, parts)]
         np.testing.assert_array_equal(np.vstack([p[0] for p in pieces]), whole)
         assert [e for p in pieces for e in p[1]] == errors

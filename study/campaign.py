@@ -364,11 +364,6 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
     """The ``[[scenarios]]`` entries: name, ``share`` of the mission time and overrides of ``[base]``."""
     if not items:
         return ()
-    if base.manoeuvres:
-        raise CampaignError(
-            f"{path}: [scenarios] cannot be combined with [[manoeuvres]]: scenarios of transient manoeuvres (and "
-            "their VDV aggregate) are not supported; drop one of the two"
-        )
     out, names = [], set()
     kinds = {"road_class": str, "coherence": str, "comfort": dict, "vehicle": dict}
     allowed = {"road_class": tuple(ISO8608_CLASSES), "coherence": COHERENCE_MODELS}
@@ -388,7 +383,8 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
         r.used.update(OVERRIDES)
         r.done()
         scenario = Scenario(name, share, overrides)
-        _checked(r, scenario.apply(base))
+        applied = _checked(r, scenario.apply(base))
+        _manoeuvres_at_speed(r, applied)
         out.append(scenario)
     total = sum(s.share for s in out)
     if not total > 0:
@@ -398,6 +394,21 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
     return tuple(out)
 
 
+def _manoeuvres_at_speed(r: _Reader, base: BaseConfig) -> None:
+    """Check that a scenario's manoeuvres build and fit their window at its speed and on its vehicle (a bump
+    without a speed of its own is crossed at the scenario's, :func:`study.scenarios.with_speed`)."""
+    if "speed_kmh" not in r.table:
+        return
+    wheelbase = base.vehicle_parameters().wheelbase
+    for spec in base.manoeuvres:
+        try:
+            manoeuvre_from_dict({k: v for k, v in spec.items() if k not in ("name", "solver")}).inputs(wheelbase)
+        except (ParameterError, TypeError) as error:
+            raise r.fail(
+                "speed_kmh", f"= {base.speed_kmh:g} km/h: manoeuvre {spec['name']!r} ({spec['kind']}) {error}"
+            ) from None
+
+
 class _Outputs:
     """What an objective or a constraint may name: every output of the base and of each scenario
     (``<scenario>.<output>``), and aggregates over the scenarios (``over = "scenarios"``, ``aggregate``)."""
@@ -405,7 +416,10 @@ class _Outputs:
     def __init__(self, base: BaseConfig, scenarios: tuple[Scenario, ...]) -> None:
         self.scenarios = scenarios
         self.base = output_units(base.comfort_point(), base.manoeuvre_objects())
-        self.per_scenario = {s.name: output_units(s.apply(base).comfort_point()) for s in scenarios}
+        self.per_scenario = {}
+        for s in scenarios:
+            applied = s.apply(base)
+            self.per_scenario[s.name] = output_units(applied.comfort_point(), applied.manoeuvre_objects())
         self.names = dict(self.base)
         for s, units in self.per_scenario.items():
             self.names |= {f"{s}.{k}": u for k, u in units.items()}
@@ -454,8 +468,9 @@ class _Outputs:
         if aggregate == "exposure" and not exposure_allowed(index):
             raise r.fail(
                 "aggregate",
-                f"= 'exposure' (ISO 2631-1 energy-equivalent RMS) applies to the frequency-weighted accelerations "
-                f"R_I and a_w_<channel> only; got index = {index!r}; use 'mean' or 'max'",
+                f"= 'exposure' (ISO 2631-1 combined exposure) applies to the frequency-weighted RMS accelerations "
+                f"R_I and a_w_<channel> (energy-equivalent RMS) and to a manoeuvre's vibration dose values "
+                f"<manoeuvre>.<channel>_vdv (fourth-power sum) only; got index = {index!r}; use 'mean' or 'max'",
             )
         if aggregate == "all":
             return [f"{s.name}.{index}" for s in self.scenarios if not subset or s.name in subset]

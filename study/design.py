@@ -253,7 +253,7 @@ class DesignContext:
             chosen = [s for s in self.scenarios if not subset or s.name in subset]
             raw = [per[self.point_of[s.name]][index] for s in chosen]
             columns = np.column_stack([np.atleast_1d(np.asarray(v, dtype=float)) for v in raw])
-            combined = aggregate_values(kind, columns, np.array([s.share for s in chosen]))
+            combined = aggregate_values(kind, columns, np.array([s.share for s in chosen]), index)
             values[aggregate_column(kind, index, subset)] = combined if np.ndim(raw[0]) else float(combined[0])
         return values
 
@@ -322,11 +322,12 @@ class DesignContext:
         exception is a programming error and propagates.
         """
         where = [""]
+        transients: dict = {}
 
         def point(j: int) -> dict[str, float]:
             where[0] = f" (scenario {self.point_names[j]})" if j else ""
             c = self.points[j]
-            return c._outputs(c.model(x))
+            return c._outputs(c.model(x), transients)
 
         try:
             values = self.combine(point) if self.scenarios else self._outputs(self.model(x))
@@ -334,20 +335,28 @@ class DesignContext:
         except FAILURES as error:
             return np.full(len(self.columns), np.nan), f"{type(error).__name__}{where[0]}: {error}"
 
-    def _outputs(self, model: LinearModel) -> dict[str, float]:
+    def _outputs(self, model: LinearModel, transients: dict | None = None) -> dict[str, float]:
+        """Every output of ``model`` under this base. ``transients`` (shared by the operating points of one
+        design or one reference) keeps each manoeuvre's metrics by what determines them - the vehicle (load
+        case), the manoeuvre (a scenario's speed may change it), the solver, the patient's points - so that
+        scenarios differing only in road, speed or weighting simulate a manoeuvre once."""
         values = dict(self.evaluator(model).indexes)
         values["M_roll_limit"] = suspension_roll_moment(model, self.base.limit_roll_angle)
         roll = steady_roll(model, self.base.lateral_acceleration)
         values["phi_static"], values["phi_static_suspension"] = roll.body, roll.suspension
         values["C_a"] = model.prihps.accumulator.capacity if model.prihps is not None else float("nan")
+        transients = {} if transients is None else transients
         for name, solver, manoeuvre in self.manoeuvres:
-            response = simulate(model, manoeuvre, self.transient_comfort, solver=solver)
-            values |= {f"{name}.{k}": v for k, v in transient_metrics(response).items()}
+            key = (self._vehicle, manoeuvre, solver, self.transient_comfort)
+            if key not in transients:
+                transients[key] = transient_metrics(simulate(model, manoeuvre, self.transient_comfort, solver=solver))
+            values |= {f"{name}.{k}": v for k, v in transients[key].items()}
         return values
 
     def reference(self, name: str) -> dict[str, float]:
         """Outputs of one of the paper's configurations under this base (road, grid, comfort, statics) and,
         with scenarios, under each scenario (every column of :attr:`columns`)."""
         if self.scenarios:
-            return self.combine(lambda j: self.points[j].reference(name))
+            transients: dict = {}
+            return self.combine(lambda j: self.points[j]._outputs(self.points[j].base.paper_model(name), transients))
         return self._outputs(self.base.paper_model(name))

@@ -7,8 +7,14 @@ stays evaluated under its plain names (the nominal operating point the report's 
 columns ``<kind>(<output>)`` (over every scenario) or ``<kind>(<output> over <a>+<b>)`` (over the scenarios a
 campaign's ``scenarios = [...]`` names, e.g. the patient's exposure over the runs that carry one):
 
-- ``exposure``: the ISO 2631-1 energy-equivalent RMS ``sqrt(sum_i w_i a_i^2)`` with ``w_i = t_i / sum t``; only
-  for the frequency-weighted RMS accelerations (:func:`exposure_allowed`: ``R_I`` and ``a_w_<channel>``);
+- ``exposure``: the ISO 2631-1 combined exposure (:func:`exposure_rule`), with ``w_i = t_i / sum t``: for the
+  frequency-weighted RMS accelerations (``R_I``, ``a_w_<channel>``) the energy-equivalent RMS
+  ``sqrt(sum_i w_i a_i^2)``; for a manoeuvre's vibration dose values (``<manoeuvre>.<channel>_vdv``) the
+  fourth-power sum ``(sum_i w_i VDV_i^4)^(1/4)`` (ISO 2631-1 6.3.2: the VDVs of the periods or events that make
+  up an exposure combine by their fourth powers). The shares enter a VDV as relative numbers of events: an
+  event that recurs at a steady rate during a scenario occurs ``n_i = N w_i`` times in ``N`` events, so the
+  mission's dose ``(sum_i n_i VDV_i^4)^(1/4)`` is ``N^(1/4)`` times this per-event value (a constant factor: the
+  same ranking and Pareto front; a constraint on it is a bound on one representative event);
 - ``mean``: the time-share weighted mean ``sum_i w_i a_i``;
 - ``max`` / ``min``: the largest / smallest value over the scenarios (a campaign's ``aggregate = "max"`` is the
   *worst case*: the largest of a minimised objective or an upper-bounded constraint, the smallest of a
@@ -38,8 +44,10 @@ __all__ = [
     "aggregate_column",
     "aggregate_values",
     "exposure_allowed",
+    "exposure_rule",
     "roughness_ratio",
     "scaled_outputs",
+    "with_speed",
 ]
 
 AGGREGATES = ("exposure", "mean", "max", "all")  # what a campaign may ask for (aggregate = ...)
@@ -71,7 +79,8 @@ class Scenario:
     def apply(self, base):
         """``base`` (a :class:`study.design.BaseConfig` without scenarios) with this scenario's overrides;
         ``vehicle`` overrides are merged over the base's, a road class replaces a base roughness and a
-        roughness a base road class."""
+        roughness a base road class, and a ``speed_kmh`` drives the manoeuvres that take it
+        (:func:`with_speed`)."""
         changes = dict(self.overrides)
         if "vehicle" in changes:
             changes["vehicle"] = dict(base.vehicle) | dict(changes["vehicle"])
@@ -79,7 +88,19 @@ class Scenario:
             changes["roughness"] = None
         if "roughness" in changes and "road_class" not in changes:
             changes["road_class"] = None
+        if "speed_kmh" in changes and base.manoeuvres:
+            changes["manoeuvres"] = tuple(with_speed(spec, changes["speed_kmh"]) for spec in base.manoeuvres)
         return replace(base, **changes)
+
+
+def with_speed(spec: dict[str, Any], speed_kmh: float) -> dict[str, Any]:
+    """A ``[[manoeuvres]]`` entry driven at a scenario's ``speed_kmh``: a bump whose entry gives no speed of
+    its own is crossed at it; every other entry is returned unchanged (a double lane change always fixes its
+    speed: from its peak lateral acceleration on the course, or its own ``speed_kmh``; braking and steering
+    have none)."""
+    if spec.get("kind") == "bump" and "speed_kmh" not in spec:
+        return dict(spec) | {"speed_kmh": speed_kmh}
+    return spec
 
 
 def aggregate_column(kind: str, index: str, subset: tuple[str, ...] = ()) -> str:
@@ -88,13 +109,32 @@ def aggregate_column(kind: str, index: str, subset: tuple[str, ...] = ()) -> str
     return f"{kind}({index} over {'+'.join(subset)})" if subset else f"{kind}({index})"
 
 
+def exposure_rule(index: str) -> str | None:
+    """How ISO 2631-1 combines output ``index`` over the periods of an exposure: ``"rms"`` (energy-equivalent,
+    the frequency-weighted RMS accelerations ``R_I`` and ``a_w_<channel>``), ``"vdv"`` (fourth-power sum, a
+    manoeuvre's vibration dose values ``<manoeuvre>.<channel>_vdv``), or None (no exposure defined)."""
+    if index == "R_I" or index.startswith("a_w_"):
+        return "rms"
+    if "." in index and index.endswith("_vdv"):
+        return "vdv"
+    return None
+
+
 def exposure_allowed(index: str) -> bool:
-    """Whether the ISO 2631-1 energy-equivalent exposure applies: frequency-weighted RMS accelerations only
-    (``R_I``, ``a_w_<channel>``)."""
-    return index == "R_I" or index.startswith("a_w_")
+    """Whether an ISO 2631-1 combined exposure applies to ``index`` (:func:`exposure_rule`)."""
+    return exposure_rule(index) is not None
 
 
-def aggregate_values(kind: str, values: np.ndarray, shares: np.ndarray) -> np.ndarray:
+def _fourth_power_sum(values: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``(sum_i w_i v_i^4)^(1/4)`` per row, scaled by the row's largest value (no overflow, and one scenario of
+    weight 1 gives its value bit for bit)."""
+    top = np.max(values, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        total = top * (((values / top[:, None]) ** 4) @ w) ** 0.25
+    return np.where(top == 0.0, 0.0, total)
+
+
+def aggregate_values(kind: str, values: np.ndarray, shares: np.ndarray, index: str = "R_I") -> np.ndarray:
     """Aggregate ``kind`` over scenarios.
 
     Parameters
@@ -102,6 +142,7 @@ def aggregate_values(kind: str, values: np.ndarray, shares: np.ndarray) -> np.nd
     kind : one of :data:`COLUMN_KINDS`
     values : numpy.ndarray, shape (n, n_scenarios); one output of n designs in each scenario
     shares : numpy.ndarray, shape (n_scenarios,); time shares (>= 0, positive sum)
+    index : str; the output's name, which decides how ``"exposure"`` combines it (:func:`exposure_rule`)
 
     Returns
     -------
@@ -110,6 +151,11 @@ def aggregate_values(kind: str, values: np.ndarray, shares: np.ndarray) -> np.nd
     values = np.asarray(values, dtype=float)
     w = np.asarray(shares, dtype=float) / float(np.sum(shares))
     if kind == "exposure":
+        rule = exposure_rule(index)
+        if rule == "vdv":
+            return _fourth_power_sum(values, w)
+        if rule is None:
+            raise ValueError(f"output {index!r} has no ISO 2631-1 exposure; see exposure_rule")
         return np.sqrt((values**2) @ w)
     if kind == "mean":
         return values @ w
@@ -136,7 +182,7 @@ def scaled_outputs(values: dict[str, Any], ratio: float) -> dict[str, Any] | Non
     root = math.sqrt(ratio)
     out = {}
     for name, value in values.items():
-        if name in _ROAD_FREE or name.startswith(("f_", "zeta_")):
+        if name in _ROAD_FREE or name.startswith(("f_", "zeta_")) or "." in name:  # "." : a manoeuvre's, road-free
             out[name] = value
         elif name.startswith("D_"):
             out[name] = value * ratio

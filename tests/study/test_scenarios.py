@@ -275,11 +275,6 @@ BAD = [
         OBJECTIVES.replace('over = "scenarios"\naggregate = "exposure"', 'aggregate = "exposure"'),
         ["[objectives.1.over]", "is required"],
     ),
-    (
-        SCENARIOS + '[[manoeuvres]]\nname = "stop"\nkind = "braking"\n',
-        OBJECTIVES,
-        ["[scenarios]", "[[manoeuvres]]", "not supported"],
-    ),
 ]
 
 

@@ -23,7 +23,7 @@ from model.road import COHERENCE_MODELS, ISO8608_CLASSES
 from model.suspension import ARB_CONVENTIONS
 
 from .design import VARIABLES, BaseConfig, output_units
-from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed
+from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
@@ -337,7 +337,7 @@ def _new_name(r: _Reader, names: set[str], twice: str = "") -> str:
     return name
 
 
-def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
+def _manoeuvres(path: Path, items: list, base: BaseConfig) -> tuple[dict[str, Any], ...]:
     out = []
     names = set()
     for i, item in enumerate(items):
@@ -351,11 +351,12 @@ def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
         kind = r.get("kind", str, allowed=tuple(MANOEUVRES))
         r.get("solver", str, "linear", allowed=("linear", "nonlinear"))
         spec = dict(item)
-        params = {k: v for k, v in spec.items() if k not in ("name", "solver")}
+        params = {k: v for k, v in with_speed(spec, base.speed_kmh).items() if k not in ("name", "solver")}
         try:
-            manoeuvre_from_dict(params)
+            manoeuvre_from_dict(params).inputs(base.vehicle_parameters().wheelbase)
         except (ParameterError, TypeError) as error:
-            raise CampaignError(f"{path}: [{where}] ({kind}) {error}") from None
+            at = f" (crossed at [base] speed_kmh = {base.speed_kmh:g} km/h)" if "speed_kmh" not in spec else ""
+            raise CampaignError(f"{path}: [{where}] ({kind}){at} {error}") from None
         out.append(spec)
     return tuple(out)
 
@@ -397,15 +398,18 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
 def _manoeuvres_at_speed(r: _Reader, base: BaseConfig) -> None:
     """Check that a scenario's manoeuvres build and fit their window at its speed and on its vehicle (a bump
     without a speed of its own is crossed at the scenario's, :func:`study.scenarios.with_speed`)."""
-    if "speed_kmh" not in r.table:
+    if "speed_kmh" not in r.table and "vehicle" not in r.table:
         return
     wheelbase = base.vehicle_parameters().wheelbase
     for spec in base.manoeuvres:
+        params = {k: v for k, v in with_speed(spec, base.speed_kmh).items() if k not in ("name", "solver")}
         try:
-            manoeuvre_from_dict({k: v for k, v in spec.items() if k not in ("name", "solver")}).inputs(wheelbase)
+            manoeuvre_from_dict(params).inputs(wheelbase)
         except (ParameterError, TypeError) as error:
+            key = "speed_kmh" if "speed_kmh" in r.table else "vehicle"
             raise r.fail(
-                "speed_kmh", f"= {base.speed_kmh:g} km/h: manoeuvre {spec['name']!r} ({spec['kind']}) {error}"
+                key,
+                f"= {r.table[key]!r}: manoeuvre {spec['name']!r} ({spec['kind']}) at {base.speed_kmh:g} km/h: {error}",
             ) from None
 
 
@@ -548,7 +552,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     base = replace(
         base,
         fixed=_fixed(top.table_at("fixed"), base, variables),
-        manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, [])),
+        manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, []), base),
     )
     scenarios = _scenarios(path, top.get("scenarios", list, []), base)
     named = _Outputs(base, scenarios)

@@ -134,10 +134,13 @@ class BaseConfig:
         )
 
     def manoeuvre_objects(self) -> list[tuple[str, str, Manoeuvre]]:
-        """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry."""
+        """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry; a bump whose entry gives no
+        ``speed_kmh`` is crossed at this base's (:func:`study.scenarios.with_speed`)."""
+        from .scenarios import with_speed
+
         out = []
         for spec in self.manoeuvres:
-            params = {k: v for k, v in spec.items() if k not in ("name", "solver")}
+            params = {k: v for k, v in with_speed(spec, self.speed_kmh).items() if k not in ("name", "solver")}
             out.append((spec["name"], spec.get("solver", "linear"), manoeuvre_from_dict(params)))
         return out
 

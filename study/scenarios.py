@@ -10,11 +10,12 @@ campaign's ``scenarios = [...]`` names, e.g. the patient's exposure over the run
 - ``exposure``: the ISO 2631-1 combined exposure (:func:`exposure_rule`), with ``w_i = t_i / sum t``: for the
   frequency-weighted RMS accelerations (``R_I``, ``a_w_<channel>``) the energy-equivalent RMS
   ``sqrt(sum_i w_i a_i^2)``; for a manoeuvre's vibration dose values (``<manoeuvre>.<channel>_vdv``) the
-  fourth-power sum ``(sum_i w_i VDV_i^4)^(1/4)`` (ISO 2631-1 6.3.2: the VDVs of the periods or events that make
-  up an exposure combine by their fourth powers). The shares enter a VDV as relative numbers of events: an
-  event that recurs at a steady rate during a scenario occurs ``n_i = N w_i`` times in ``N`` events, so the
-  mission's dose ``(sum_i n_i VDV_i^4)^(1/4)`` is ``N^(1/4)`` times this per-event value (a constant factor: the
-  same ranking and Pareto front; a constraint on it is a bound on one representative event);
+  fourth-power sum ``(sum_i w_i VDV_i^4)^(1/4)`` (ISO 2631-1's fourth-power vibration dose method: the VDVs
+  of the periods or events that make up an exposure combine by their fourth powers). The shares enter a VDV as
+  relative numbers of events: an event that recurs at a steady rate during a scenario occurs ``n_i = N w_i``
+  times in ``N`` events, so the mission's dose ``(sum_i n_i VDV_i^4)^(1/4)`` is ``N^(1/4)`` times this
+  per-event value (a constant factor: the same ranking and Pareto front; a constraint on it is a bound on one
+  representative event);
 - ``mean``: the time-share weighted mean ``sum_i w_i a_i``;
 - ``max`` / ``min``: the largest / smallest value over the scenarios (a campaign's ``aggregate = "max"`` is the
   *worst case*: the largest of a minimised objective or an upper-bounded constraint, the smallest of a
@@ -79,8 +80,8 @@ class Scenario:
     def apply(self, base):
         """``base`` (a :class:`study.design.BaseConfig` without scenarios) with this scenario's overrides;
         ``vehicle`` overrides are merged over the base's, a road class replaces a base roughness and a
-        roughness a base road class, and a ``speed_kmh`` drives the manoeuvres that take it
-        (:func:`with_speed`)."""
+        roughness a base road class (its ``speed_kmh`` also drives a bump without a speed of its own:
+        :meth:`study.design.BaseConfig.manoeuvre_objects`)."""
         changes = dict(self.overrides)
         if "vehicle" in changes:
             changes["vehicle"] = dict(base.vehicle) | dict(changes["vehicle"])
@@ -88,16 +89,14 @@ class Scenario:
             changes["roughness"] = None
         if "roughness" in changes and "road_class" not in changes:
             changes["road_class"] = None
-        if "speed_kmh" in changes and base.manoeuvres:
-            changes["manoeuvres"] = tuple(with_speed(spec, changes["speed_kmh"]) for spec in base.manoeuvres)
         return replace(base, **changes)
 
 
 def with_speed(spec: dict[str, Any], speed_kmh: float) -> dict[str, Any]:
-    """A ``[[manoeuvres]]`` entry driven at a scenario's ``speed_kmh``: a bump whose entry gives no speed of
-    its own is crossed at it; every other entry is returned unchanged (a double lane change always fixes its
-    speed: from its peak lateral acceleration on the course, or its own ``speed_kmh``; braking and steering
-    have none)."""
+    """A ``[[manoeuvres]]`` entry driven at an operating point's ``speed_kmh`` (``[base]``'s or a scenario's):
+    a bump whose entry gives no speed of its own is crossed at it; every other entry is returned unchanged (a
+    double lane change always fixes its speed: from its peak lateral acceleration on the course, or its own
+    ``speed_kmh``; braking and steering have none)."""
     if spec.get("kind") == "bump" and "speed_kmh" not in spec:
         return dict(spec) | {"speed_kmh": speed_kmh}
     return spec

@@ -149,7 +149,7 @@ def test_a_scenario_speed_drives_a_bump_only_and_load_cases_change_every_manoeuv
     # rough keeps the base's manoeuvres (road class only): the base's values, bit for bit
     for name in ("brake.pitch_peak", "bump.pelvis_vertical_vdv", "dlc.roll_peak"):
         np.testing.assert_array_equal(col[f"rough.{name}"], col[name])
-    # urban drives at 20 km/h: the bump (no speed of its own; 30 km/h in the base) is crossed at 20, the
+    # urban drives at 20 km/h: the bump (no speed of its own; [base]'s 50 km/h) is crossed at 20, the
     # lane change (speed fixed by its peak lateral acceleration) and the stop are the base's
     assert not np.allclose(col["urban.bump.pelvis_vertical_vdv"], col["bump.pelvis_vertical_vdv"], rtol=1e-3)
     np.testing.assert_array_equal(col["urban.dlc.roll_peak"], col["dlc.roll_peak"])
@@ -182,7 +182,7 @@ def test_each_load_case_simulates_each_manoeuvre_once(monkeypatch):
     monkeypatch.setattr(study.design, "simulate", counted)
     _, error = ctx.evaluate(DESIGNS[0])
     assert error == ""
-    # empty: the stop and the lane change once, the bump at 30 km/h (base, rough) and at 20 (urban); loaded:
+    # empty: the stop and the lane change once, the bump at 50 km/h (base, rough) and at 20 (urban); loaded:
     # all three once (the bump at 70 km/h)
     assert len(calls) == len(set(calls)) == 7
     calls.clear()
@@ -206,6 +206,19 @@ def test_one_scenario_is_the_plain_transient_campaign_bit_for_bit():
     )
 
 
+def test_a_bump_without_a_speed_is_crossed_at_the_base_speed():
+    given = MANOEUVRES.replace("height = 0.03", "height = 0.03\nspeed_kmh = 40.0")
+    one, other = (
+        campaign(scenarios="", objectives='[[objectives]]\nindex = "R_I"', base="speed_kmh = 40.0", manoeuvres=m)
+        for m in (MANOEUVRES, given)
+    )
+    a, b = (DesignContext(c.base, c.variable_names) for c in (one, other))
+    assert a.manoeuvres == b.manoeuvres and a.manoeuvres[1][2].speed_kmh == 40.0
+    np.testing.assert_array_equal(a.evaluate(DESIGNS[0])[0], b.evaluate(DESIGNS[0])[0])
+    with pytest.raises(CampaignError, match=r"\[manoeuvres.2\] \(bump\) \(crossed at \[base\] speed_kmh = 150 km/h\)"):
+        campaign(scenarios="", objectives='[[objectives]]\nindex = "R_I"', base="speed_kmh = 150.0")
+
+
 BAD = [
     (
         SCENARIOS,
@@ -220,7 +233,7 @@ BAD = [
     (
         SCENARIOS.replace("speed_kmh = 70.0", "speed_kmh = 150.0"),
         OBJECTIVES,
-        ["[scenarios.3.speed_kmh]", "= 150 km/h", "manoeuvre 'bump'", "does not resolve the bump crossing"],
+        ["[scenarios.3.speed_kmh]", "manoeuvre 'bump' (bump) at 150 km/h", "does not resolve the bump crossing"],
     ),
     (
         SCENARIOS.replace("speed_kmh = 20.0", "speed_kmh = 2.0"),

@@ -63,6 +63,12 @@ def _parser() -> argparse.ArgumentParser:
     cmp = commands.add_parser("compare", help="compare finished runs: fronts, radar and changes against the ACS")
     cmp.add_argument("run_dirs", type=Path, nargs="+")
     cmp.add_argument("--out", type=Path, required=True, help="output directory (report.pdf, PNGs, data/*.csv)")
+    cmp.add_argument(
+        "--scenarios",
+        type=Path,
+        metavar="CAMPAIGN",
+        help="also evaluate each run's selected designs at the operating points of this scenario campaign",
+    )
     val = commands.add_parser("validate", help="check campaign files without running them")
     val.add_argument("campaigns", type=Path, nargs="+")
     rep = commands.add_parser(
@@ -240,7 +246,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         from .compare import CompareError, build_comparison
 
         try:
-            paths = build_comparison(args.run_dirs, args.out)
+            paths = build_comparison(args.run_dirs, args.out, args.scenarios)
         except CompareError as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT

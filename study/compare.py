@@ -13,22 +13,48 @@ Writes ``DIR/report.pdf`` (bookmarked, numbered A4 pages), one PNG per page and 
 Runs may differ in variables, objectives, constraints and outputs: only the indexes every run has are compared
 (:func:`shared_indexes`), and the summary page says so. The relative changes refer to each run's own ACS
 reference; when those differ (another road or comfort point), the summary page says that too.
+
+Across scenarios (a page *Across the scenarios* and ``data/scenario_changes.csv``, ``data/scenario_designs.csv``):
+
+- with ``--scenarios FILE`` (:func:`evaluate_in_scenarios`), each run's selected designs are evaluated at the
+  operating points of campaign ``FILE`` - its ``[base]`` and ``[[scenarios]]`` (road, speed, comfort point,
+  grid, vehicle and load cases, handling, manoeuvres) and its aggregates - while the *design* stays the run's:
+  its suspension, start configuration, conventions, ``[fixed]`` values and variables. The ACS is evaluated in
+  the same scenarios, and each design is checked against ``FILE``'s constraints;
+- without it, when the runs share scenario columns (``<scenario>.<index>`` or aggregates, e.g. two runs of one
+  scenario campaign), those are compared from the runs' own results (:func:`shared_scenario_columns`).
+
+Changes are percent against the ACS in the same scenario (or its aggregate).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .campaign import Campaign, parse_campaign
+from .campaign import Campaign, CampaignError, load_campaign, parse_campaign
 from .report_data import CHANGE_INDEXES, RADAR_INDEXES, select_designs
 from .results import RunResults, load_run
 
-__all__ = ["CompareError", "ComparedRun", "build_comparison", "comparison_tables", "load_runs", "shared_indexes"]
+__all__ = [
+    "CompareError",
+    "ComparedRun",
+    "ScenarioComparison",
+    "build_comparison",
+    "comparison_tables",
+    "evaluate_in_scenarios",
+    "load_runs",
+    "scenario_tables",
+    "shared_indexes",
+    "shared_scenario_columns",
+]
+
+# the per-scenario indexes a scenario comparison's page shows (data/scenario_changes.csv has every CHANGE_INDEXES)
+PAGE_INDEXES = ("R_I", "D_pitch", "D_roll", "phi_static")
 
 
 class CompareError(ValueError):
@@ -46,6 +72,7 @@ class ComparedRun:
     front: pd.DataFrame
     compromise: pd.Series
     acs: pd.Series
+    selected: pd.DataFrame = field(default_factory=pd.DataFrame)  # select_designs: compromise first, with "label"
 
 
 def load_runs(directories: list[str | os.PathLike[str]]) -> list[ComparedRun]:
@@ -89,6 +116,7 @@ def load_runs(directories: list[str | os.PathLike[str]]) -> list[ComparedRun]:
                 run.pareto.rename(columns=lambda c: c.split(" [")[0]),
                 selected.iloc[0],
                 refs.loc["acs"],
+                selected,
             )
         )
     return runs
@@ -204,6 +232,220 @@ def comparison_tables(runs: list[ComparedRun]) -> dict[str, pd.DataFrame]:
     return tables
 
 
+@dataclass(frozen=True)
+class ScenarioComparison:
+    """The runs' selected designs across one set of scenarios.
+
+    Attributes
+    ----------
+    source : str; the scenario campaign file, or "the runs' own scenarios"
+    scenarios : tuple of (name, share) of the scenarios compared
+    values : dict of run label -> pandas.DataFrame; one row per selected design (``label`` column, compromise
+        first), one column per output
+    acs : dict of run label -> pandas.Series; the ACS in the same scenarios (each run's own conventions)
+    columns : list of str; the compared outputs: aggregates first, then ``<scenario>.<index>``
+    notes : list of str; what the reader must know (which designs, where they were optimised, constraints met)
+    """
+
+    source: str
+    scenarios: tuple[tuple[str, float], ...]
+    values: dict[str, pd.DataFrame]
+    acs: dict[str, pd.Series]
+    columns: list[str]
+    notes: list[str]
+
+
+def _scenario_columns(names: list[str], scenarios: tuple[str, ...], available) -> list[str]:
+    """Of ``available`` (column names), the aggregates (``kind(...)``) and then ``<scenario>.<index>`` for each
+    index of :data:`CHANGE_INDEXES` and each scenario, in that order."""
+    aggregates = [c for c in names if "(" in c and c in available]
+    per = [f"{s}.{i}" for i in CHANGE_INDEXES for s in scenarios if f"{s}.{i}" in available]
+    return list(dict.fromkeys(aggregates + per))
+
+
+def shared_scenario_columns(runs: list[ComparedRun]) -> list[str]:
+    """Scenario columns every run has for its compromise and its ACS (finite): aggregates, then
+    ``<scenario>.<index>`` of the scenarios all runs share by name (empty if any run has no scenarios)."""
+    if any(not r.campaign.base.scenarios for r in runs):
+        return []
+    names = [s.name for s in runs[0].campaign.base.scenarios]
+    common = tuple(n for n in names if all(n in {s.name for s in r.campaign.base.scenarios} for r in runs))
+
+    def finite(r: ComparedRun, c: str) -> bool:
+        return c in r.acs.index and np.isfinite(float(r.compromise.get(c, np.nan))) and np.isfinite(float(r.acs[c]))
+
+    objectives_first = [c for r in runs for c in r.campaign.objectives] + list(runs[0].compromise.index)
+    columns = _scenario_columns(objectives_first, common, set(runs[0].compromise.index))
+    return [c for c in columns if all(finite(r, c) for r in runs)]
+
+
+def _stored_scenarios(runs: list[ComparedRun]) -> ScenarioComparison | None:
+    columns = shared_scenario_columns(runs)
+    if not columns:
+        return None
+    shares = {s.name: s.share for s in runs[0].campaign.base.scenarios}
+    used = tuple((n, shares[n]) for n in shares if any(c.startswith(f"{n}.") for c in columns))
+    notes = [
+        "Each run's compromise from its own results, in the scenarios the runs share by name "
+        f"({', '.join(n for n, _ in used)}); changes against each run's own ACS in the same scenario."
+    ]
+    first = runs[0].campaign.base
+    for r in runs[1:]:
+        if r.campaign.base.scenarios != first.scenarios or r.campaign.base.aggregates != first.aggregates:
+            notes.append(
+                f"{r.label}'s scenarios or aggregates are not defined as {runs[0].label}'s: columns of the same "
+                "name may mean different operating points (use --scenarios FILE to evaluate both in one set)."
+            )
+    values = {r.label: r.compromise.to_frame().T.assign(label="compromise") for r in runs}
+    return ScenarioComparison("the runs' own scenarios", used, values, {r.label: r.acs for r in runs}, columns, notes)
+
+
+def _context_for(run: ComparedRun, scenarios: Campaign):
+    """A :class:`study.design.DesignContext` of ``run``'s design (suspension, start, conventions, fixed values,
+    variables) at the operating points of campaign ``scenarios`` (its base, scenarios and aggregates)."""
+    from .design import DesignContext
+
+    r = run.campaign.base
+    base = replace(
+        scenarios.base,
+        suspension=r.suspension,
+        start=r.start,
+        arb_convention=r.arb_convention,
+        original_reading=r.original_reading,
+        fixed=dict(r.fixed),
+    )
+    return DesignContext(base, run.campaign.variable_names)
+
+
+def evaluate_in_scenarios(runs: list[ComparedRun], path: str | os.PathLike[str]) -> ScenarioComparison:
+    """Evaluate every run's selected designs at the operating points of the scenario campaign ``path`` (module
+    docstring), with the ACS there and ``path``'s constraints checked.
+
+    Raises
+    ------
+    CompareError
+        If ``path`` is not a valid campaign, has no ``[[scenarios]]``, or a run's design cannot be placed in it.
+    """
+    from .design import FAILURES
+
+    try:
+        scenarios = load_campaign(path)
+    except CampaignError as error:
+        raise CompareError(f"--scenarios: {error}") from None
+    if not scenarios.base.scenarios:
+        raise CompareError(f"--scenarios: {path}: [scenarios] the campaign has no [[scenarios]] entries to compare in")
+    contexts = {}
+    for r in runs:
+        try:
+            contexts[r.label] = _context_for(r, scenarios)
+        except (*FAILURES, ValueError) as error:
+            raise CompareError(
+                f"--scenarios: {path}: run {r.label!r} ({r.run.directory}) cannot be evaluated in its scenarios: "
+                f"{error}"
+            ) from None
+    values, acs, notes = {}, {}, []
+    base = scenarios.base
+    for r in runs:
+        ctx = contexts[r.label]
+        designs = r.selected
+        rows = []
+        for _, design in designs.iterrows():
+            x = design[list(r.campaign.variable_names)].to_numpy(float)
+            out, error = ctx.evaluate(x)
+            rows.append(dict(zip(ctx.columns, out, strict=True)) | {"label": design["label"]})
+            if error:
+                notes.append(f"{r.label} {design['label']} failed in {path}'s scenarios: {error}")
+        values[r.label] = pd.DataFrame(rows)
+        references = {name: ctx.reference(name) for name in scenarios.references_needed()}
+        acs[r.label] = pd.Series(references["acs"])
+        violated = []
+        for c in scenarios.constraints:
+            value = float(values[r.label].iloc[0][c.index])
+            for side, bound in (("upper", c.upper), ("lower", c.lower)):
+                if bound is None:
+                    continue
+                limit = bound.resolve(c.index, references)
+                if not np.isfinite(value) or (value > limit if side == "upper" else value < limit):
+                    violated.append(f"{c.index} {'<=' if side == 'upper' else '>='} {limit:.4g} (is {value:.4g})")
+        if scenarios.constraints:
+            notes.append(
+                f"{r.label}'s compromise meets every constraint of {scenarios.name}"
+                if not violated
+                else f"{r.label}'s compromise violates {len(violated)} constraint(s) of {scenarios.name}: "
+                + "; ".join(violated)
+            )
+        own = r.campaign.base
+        differ = [
+            what
+            for what, a, b in (
+                ("road and speed", own.road(), base.road()),
+                ("comfort point", own.comfort_point(), base.comfort_point()),
+                ("vehicle", own.vehicle_parameters(), base.vehicle_parameters()),
+            )
+            if a != b
+        ]
+        if differ or own.scenarios != base.scenarios:
+            notes.append(
+                f"{r.label} was optimised at other operating points (its {', '.join(differ or ['scenarios'])}); "
+                f"here it is evaluated at {scenarios.name}'s."
+            )
+    notes.insert(
+        0,
+        f"Each run's selected designs (its variables and fixed values, its suspension and start) evaluated at the "
+        f"operating points of {path} ({scenarios.name}: [base] and {len(base.scenarios)} scenarios), the ACS in the "
+        "same scenarios; changes against the ACS in the same scenario.",
+    )
+    first = next(iter(contexts.values()))
+    columns = _scenario_columns(
+        list(scenarios.objectives) + [c.index for c in scenarios.constraints] + list(first.columns),
+        tuple(s.name for s in base.scenarios),
+        set.intersection(*(set(c.columns) for c in contexts.values())),
+    )
+    shares = tuple((s.name, s.share) for s in base.scenarios)
+    return ScenarioComparison(str(path), shares, values, acs, columns, notes)
+
+
+def scenario_tables(comparison: ScenarioComparison, labels: list[str]) -> dict[str, pd.DataFrame]:
+    """``scenario_changes`` (one row per compared output: the ACS, each run's compromise and its change against
+    the ACS in percent; with two runs, the second against the first) and ``scenario_designs`` (every selected
+    design of every run, long format)."""
+    rows = []
+    for column in comparison.columns:
+        ref = float(comparison.acs[labels[0]][column])
+        row = {"index": column, "acs": ref}
+        for label in labels:
+            value = float(comparison.values[label].iloc[0][column])
+            own = float(comparison.acs[label][column])
+            row[label] = value
+            row[f"{label} vs ACS [%]"] = 100 * (value - own) / abs(own) if own else np.nan
+        if len(labels) == 2:
+            a, b = row[labels[0]], row[labels[1]]
+            row[f"{labels[1]} vs {labels[0]} [%]"] = 100 * (b - a) / abs(a) if a else np.nan
+        rows.append(row)
+    designs = []
+    for label in labels:
+        frame = comparison.values[label]
+        acs = comparison.acs[label]
+        for _, design in frame.iterrows():
+            for column in comparison.columns:
+                ref, value = float(acs[column]), float(design[column])
+                designs.append(
+                    {
+                        "run": label,
+                        "design": design["label"],
+                        "index": column,
+                        "value": value,
+                        "acs": ref,
+                        "vs ACS [%]": 100 * (value - ref) / abs(ref) if ref else np.nan,
+                    }
+                )
+    return {
+        "scenario_changes": pd.DataFrame(rows),
+        "scenario_designs": pd.DataFrame(designs),
+        "scenario_notes": pd.DataFrame({"note": comparison.notes}),
+    }
+
+
 def _pages(runs: list[ComparedRun], tables: dict[str, pd.DataFrame]):
     from . import figures
 
@@ -221,17 +463,38 @@ def _pages(runs: list[ComparedRun], tables: dict[str, pd.DataFrame]):
             lambda: figures.radar_figure(tables["radar"], tables["radar_range"], scope="all runs' feasible designs"),
         )
     )
+    if "scenario_changes" in tables:
+        shown = tables["scenario_changes"]
+        keep = shown["index"].map(lambda c: "(" in c or c.split(".", 1)[-1] in PAGE_INDEXES)
+        pages.append(
+            (
+                "scenarios",
+                "Across the scenarios",
+                lambda: figures.scenario_comparison_figure(
+                    shown[keep], labels, list(tables["scenario_notes"]["note"]), len(shown) - int(keep.sum())
+                ),
+            )
+        )
     return [(f"{k + 1:02d}-{stem}", title, factory) for k, (stem, title, factory) in enumerate(pages)]
 
 
-def build_comparison(directories: list[str | os.PathLike[str]], out: str | os.PathLike[str]) -> list[Path]:
-    """Compare the runs in ``directories`` into ``out`` (module docstring); returns the PNG paths and the PDF
-    path (last). Every run is checked before anything is written (:func:`load_runs`)."""
+def build_comparison(
+    directories: list[str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    scenarios: str | os.PathLike[str] | None = None,
+) -> list[Path]:
+    """Compare the runs in ``directories`` into ``out`` (module docstring), across the scenarios of campaign
+    ``scenarios`` if given; returns the PNG paths and the PDF path (last). Every run and the scenario campaign
+    are checked, and every design evaluated, before anything is written (:func:`load_runs`,
+    :func:`evaluate_in_scenarios`)."""
     from .atomic import write_csv
     from .report import write_pages
 
     runs = load_runs(directories)
+    across = evaluate_in_scenarios(runs, scenarios) if scenarios is not None else _stored_scenarios(runs)
     tables = comparison_tables(runs)
+    if across is not None:
+        tables |= scenario_tables(across, [r.label for r in runs])
     out = Path(out)
     (out / "data").mkdir(parents=True, exist_ok=True)
     for name, frame in tables.items():

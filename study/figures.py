@@ -1095,6 +1095,32 @@ def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Fig
     return fig
 
 
+def scenario_comparison_figure(changes: pd.DataFrame, labels: list[str], notes: list[str], left_out: int) -> Figure:
+    """A comparison's page across scenarios: each run's compromise in every compared output (aggregates, then
+    ``<scenario>.<index>``) against the ACS in the same scenario, and with two runs the second against the first;
+    ``left_out`` rows are only in ``data/scenario_changes.csv``."""
+    fig = _page()
+    fig.text(0.06, 0.975, "Across the scenarios: " + " vs ".join(labels), fontsize=14, weight="bold", va="top")
+    y = _text_block(fig, 0.945, "What is compared", notes, width=125, size=7)
+    shown = _versus_table(changes, labels)
+    pair = f"{labels[-1]} vs {labels[0]} [%]"
+    if pair in changes.columns:
+        shown[pair.replace(" [%]", "")] = [f"{v:+.1f} %" if np.isfinite(v) else "-" for v in changes[pair]]
+    title = "Each run's compromise (change against the ACS in the same scenario)"
+    fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
+    h = _rows_height(len(shown), 7)
+    _table(fig.add_axes([0.06, max(0.05, y - 0.02 - h), 0.88, min(h, y - 0.07)]), shown)
+    if left_out:
+        fig.text(
+            0.06,
+            0.035,
+            f"{left_out} more rows (every index in every scenario) in data/scenario_changes.csv; every selected "
+            "design in data/scenario_designs.csv.",
+            fontsize=7,
+        )
+    return fig
+
+
 def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]) -> Figure:
     """The runs' fronts overlaid in every pair of objectives, each index divided by its run's ACS value (the ACS
     is at 1, 1), ISO 2631-1 bands noted on R_I axes."""

@@ -247,7 +247,8 @@ def scenario_tables(
     -------
     changes : DataFrame; ``design, scenario, share, index, value, acs, change, higher_is_better`` (``change`` =
         value / ACS - 1 in the same scenario, a fraction; ``higher_is_better`` for the index of a maximised
-        objective and for the roll-moment limit), one row per selected design, scenario and index
+        objective, a lower-bounded constraint and the roll-moment limit), one row per selected design,
+        scenario and index
     worst : DataFrame; ``objective, index, unit, design, scenario, value, acs_in_that_scenario,
         acs_worst_scenario, acs_worst``: for each
         objective over the scenarios (those it is taken over), the scenario where each selected design (and the
@@ -259,9 +260,11 @@ def scenario_tables(
     acs = references.loc["acs"]
     designs = [(row["label"], row) for _, row in selected.iterrows()]
     senses = campaign.objective_senses
-    higher = {"M_roll_limit"} | {
-        _base_index(o, names) for o, sense in zip(campaign.objectives, senses, strict=True) if sense == "max"
-    }
+    higher = (
+        {"M_roll_limit"}
+        | {_base_index(o, names) for o, sense in zip(campaign.objectives, senses, strict=True) if sense == "max"}
+        | {_base_index(c.index, names) for c in campaign.constraints if c.lower is not None and c.upper is None}
+    )  # maximised objectives and lower-bounded constraints (e.g. a tyre's smallest load >= 0)
     rows = []
     for label, row in designs:
         for s in scenarios:

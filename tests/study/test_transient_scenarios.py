@@ -259,3 +259,25 @@ def test_bad_transient_scenarios_are_rejected_with_file_and_key(scenarios, objec
     assert message.startswith("t.toml: ")
     for fragment in fragments:
         assert fragment in message, message
+
+
+def test_the_scenario_page_reads_manoeuvre_outputs_and_lower_bounds_as_higher_is_better(run):
+    import pandas as pd
+
+    from study.report_data import scenario_tables
+
+    _, ctx, col = run
+    extra = campaign(
+        objectives=OBJECTIVES + '[[constraints]]\nindex = "bump.tyre_load_min"\nlower = 0.0\n'
+        'over = "scenarios"\naggregate = "all"\n'
+    )
+    selected = pd.DataFrame([{k: v[0] for k, v in col.items()} | {"label": "compromise"}])
+    references = pd.DataFrame([ctx.reference("acs")], index=pd.Index(["acs"], name="configuration"))
+    changes, worst = scenario_tables(extra, selected, references, ctx.outputs)
+    higher = changes.drop_duplicates("index").set_index("index").higher_is_better
+    assert higher["bump.tyre_load_min"] and not higher["bump.pelvis_vertical_vdv"] and higher["M_roll_limit"]
+    row = changes[(changes["index"] == "bump.pelvis_vertical_vdv") & (changes.scenario == "loaded")].iloc[0]
+    assert row.value == col["loaded.bump.pelvis_vertical_vdv"][0]
+    assert row.change == pytest.approx(row.value / references.loc["acs", "loaded.bump.pelvis_vertical_vdv"] - 1)
+    vdv = worst[worst.objective == "exposure(bump.pelvis_vertical_vdv)"]
+    assert set(vdv.scenario) <= set(SHARES) and len(vdv) == 1

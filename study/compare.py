@@ -372,7 +372,8 @@ def evaluate_in_scenarios(runs: list[ComparedRun], path: str | os.PathLike[str])
                 f"{r.label}'s compromise meets every constraint of {scenarios.name}"
                 if not violated
                 else f"{r.label}'s compromise violates {len(violated)} constraint(s) of {scenarios.name}: "
-                + "; ".join(violated)
+                + "; ".join(violated[:6])
+                + (f"; and {len(violated) - 6} more" if len(violated) > 6 else "")
             )
         own = r.campaign.base
         differ = [

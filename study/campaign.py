@@ -23,7 +23,7 @@ from model.road import COHERENCE_MODELS, ISO8608_CLASSES
 from model.suspension import ARB_CONVENTIONS
 
 from .design import VARIABLES, BaseConfig, output_units
-from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed
+from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
@@ -337,7 +337,7 @@ def _new_name(r: _Reader, names: set[str], twice: str = "") -> str:
     return name
 
 
-def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
+def _manoeuvres(path: Path, items: list, base: BaseConfig) -> tuple[dict[str, Any], ...]:
     out = []
     names = set()
     for i, item in enumerate(items):
@@ -351,11 +351,12 @@ def _manoeuvres(path: Path, items: list) -> tuple[dict[str, Any], ...]:
         kind = r.get("kind", str, allowed=tuple(MANOEUVRES))
         r.get("solver", str, "linear", allowed=("linear", "nonlinear"))
         spec = dict(item)
-        params = {k: v for k, v in spec.items() if k not in ("name", "solver")}
+        params = {k: v for k, v in with_speed(spec, base.speed_kmh).items() if k not in ("name", "solver")}
         try:
-            manoeuvre_from_dict(params)
+            manoeuvre_from_dict(params).inputs(base.vehicle_parameters().wheelbase)
         except (ParameterError, TypeError) as error:
-            raise CampaignError(f"{path}: [{where}] ({kind}) {error}") from None
+            at = f" (crossed at [base] speed_kmh = {base.speed_kmh:g} km/h)" if "speed_kmh" not in spec else ""
+            raise CampaignError(f"{path}: [{where}] ({kind}){at} {error}") from None
         out.append(spec)
     return tuple(out)
 
@@ -364,11 +365,6 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
     """The ``[[scenarios]]`` entries: name, ``share`` of the mission time and overrides of ``[base]``."""
     if not items:
         return ()
-    if base.manoeuvres:
-        raise CampaignError(
-            f"{path}: [scenarios] cannot be combined with [[manoeuvres]]: scenarios of transient manoeuvres (and "
-            "their VDV aggregate) are not supported; drop one of the two"
-        )
     out, names = [], set()
     kinds = {"road_class": str, "coherence": str, "comfort": dict, "vehicle": dict}
     allowed = {"road_class": tuple(ISO8608_CLASSES), "coherence": COHERENCE_MODELS}
@@ -388,7 +384,8 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
         r.used.update(OVERRIDES)
         r.done()
         scenario = Scenario(name, share, overrides)
-        _checked(r, scenario.apply(base))
+        applied = _checked(r, scenario.apply(base))
+        _manoeuvres_at_speed(r, applied)
         out.append(scenario)
     total = sum(s.share for s in out)
     if not total > 0:
@@ -398,6 +395,24 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
     return tuple(out)
 
 
+def _manoeuvres_at_speed(r: _Reader, base: BaseConfig) -> None:
+    """Check that a scenario's manoeuvres build and fit their window at its speed and on its vehicle (a bump
+    without a speed of its own is crossed at the scenario's, :func:`study.scenarios.with_speed`)."""
+    if "speed_kmh" not in r.table and "vehicle" not in r.table:
+        return
+    wheelbase = base.vehicle_parameters().wheelbase
+    for spec in base.manoeuvres:
+        params = {k: v for k, v in with_speed(spec, base.speed_kmh).items() if k not in ("name", "solver")}
+        try:
+            manoeuvre_from_dict(params).inputs(wheelbase)
+        except (ParameterError, TypeError) as error:
+            key = "speed_kmh" if "speed_kmh" in r.table else "vehicle"
+            raise r.fail(
+                key,
+                f"= {r.table[key]!r}: manoeuvre {spec['name']!r} ({spec['kind']}) at {base.speed_kmh:g} km/h: {error}",
+            ) from None
+
+
 class _Outputs:
     """What an objective or a constraint may name: every output of the base and of each scenario
     (``<scenario>.<output>``), and aggregates over the scenarios (``over = "scenarios"``, ``aggregate``)."""
@@ -405,7 +420,10 @@ class _Outputs:
     def __init__(self, base: BaseConfig, scenarios: tuple[Scenario, ...]) -> None:
         self.scenarios = scenarios
         self.base = output_units(base.comfort_point(), base.manoeuvre_objects())
-        self.per_scenario = {s.name: output_units(s.apply(base).comfort_point()) for s in scenarios}
+        self.per_scenario = {}
+        for s in scenarios:
+            applied = s.apply(base)
+            self.per_scenario[s.name] = output_units(applied.comfort_point(), applied.manoeuvre_objects())
         self.names = dict(self.base)
         for s, units in self.per_scenario.items():
             self.names |= {f"{s}.{k}": u for k, u in units.items()}
@@ -454,8 +472,9 @@ class _Outputs:
         if aggregate == "exposure" and not exposure_allowed(index):
             raise r.fail(
                 "aggregate",
-                f"= 'exposure' (ISO 2631-1 energy-equivalent RMS) applies to the frequency-weighted accelerations "
-                f"R_I and a_w_<channel> only; got index = {index!r}; use 'mean' or 'max'",
+                f"= 'exposure' (ISO 2631-1 combined exposure) applies to the frequency-weighted RMS accelerations "
+                f"R_I and a_w_<channel> (energy-equivalent RMS) and to a manoeuvre's vibration dose values "
+                f"<manoeuvre>.<channel>_vdv (fourth-power sum) only; got index = {index!r}; use 'mean' or 'max'",
             )
         if aggregate == "all":
             return [f"{s.name}.{index}" for s in self.scenarios if not subset or s.name in subset]
@@ -533,7 +552,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     base = replace(
         base,
         fixed=_fixed(top.table_at("fixed"), base, variables),
-        manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, [])),
+        manoeuvres=_manoeuvres(path, top.get("manoeuvres", list, []), base),
     )
     scenarios = _scenarios(path, top.get("scenarios", list, []), base)
     named = _Outputs(base, scenarios)

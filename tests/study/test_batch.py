@@ -8,7 +8,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from model import Accumulator, Vehicle
+from model import Accumulator, Vehicle, modal_decomposition
 from model.batch import accumulator_stack, field_ok, statics_stack
 from model.paper import configuration
 from model.statics import steady_roll, suspension_roll_moment
@@ -22,10 +22,13 @@ ACS_VARIABLES = ("k_s_front", "k_s_rear", "c_s_front", "c_s_rear", "k_arb_front"
 
 # The two paths assemble M, C and K with different formulas (dataclasses against stacked arrays), so their
 # matrices differ by rounding (e.g. K[0, 1] 29084.296009129837 against ...129610, an exactly cancelling
-# coupling -2.3e-13 against 7.0e-13 N/m). A design's MESD amplifies that: seed 378 of the random chunks has
-# D_pitch 1.38e-12 apart (every other output of it within 1e-13). 1e-12 holds for nearly every design and
-# output; the test allows 1e-11 so that it does not fail at random on rounding.
-RTOL = 1e-11
+# coupling -2.3e-13 against 7.0e-13 N/m). A design's eigenvectors, and with them how its MESD splits between
+# close modes, amplify that by their condition number: over 200 random chunks the two paths differ by at most
+# 3e-16 to 1e-15 times the condition number (seed 90: D_wheel_pitch 3.5e-11 apart at a condition of 3.3e4;
+# seed 378: D_pitch 1.4e-12 at 1e3), and by under 1e-13 in nearly every output. The tolerance is 1e-12, or
+# 1e-14 times the design's condition number where that is larger.
+RTOL = 1e-12
+CONDITION_RTOL = 1e-14
 
 
 def assert_same(ctx, xs):
@@ -34,7 +37,11 @@ def assert_same(ctx, xs):
         one, error = ctx.evaluate(x)
         assert errors[i] == error, i
         np.testing.assert_array_equal(np.isnan(values[i]), np.isnan(one), err_msg=str(i))
-        np.testing.assert_allclose(values[i], one, rtol=RTOL, atol=0, equal_nan=True, err_msg=str(i))
+        rtol = RTOL
+        if not error:
+            model = ctx.model(x)
+            rtol = max(RTOL, CONDITION_RTOL * modal_decomposition(model.state_space()[0], model.mass).condition)
+        np.testing.assert_allclose(values[i], one, rtol=rtol, atol=0, equal_nan=True, err_msg=str(i))
     return values, errors
 
 
@@ -126,6 +133,7 @@ def test_contexts_with_manoeuvres_are_evaluated_design_by_design():
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**32 - 1))
 @example(378)  # the chunk whose D_pitch is 1.38e-12 apart
+@example(90)  # D_wheel_pitch 3.5e-11 apart at a condition number of 3.3e4
 def test_random_chunks_match_the_per_design_path(seed):
     ctx = DesignContext(BaseConfig(start="apr_ihps_original"), APR_VARIABLES)
     assert_same(ctx, _apr_designs(np.random.default_rng(seed), 6))

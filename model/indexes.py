@@ -146,8 +146,8 @@ class _Block:
     rows: np.ndarray  # (m,), the designs' places in the stack
     frequency: np.ndarray  # (m, n_f), Hz
     weights: np.ndarray  # (m, n_f), Hz; quadrature weights (0 on padding)
-    squares: np.ndarray  # (m, R, 4, 2 n_f); per output and column: squared real and imaginary parts
-    cross: np.ndarray  # (m, R, 2, n_f), complex; per output and source: F conj(R)
+    power: np.ndarray  # (m, 2, R, n_f); per source and output: |F|^2 + |R|^2
+    cross: np.ndarray  # (m, 2, 2, R, n_f); per source: the real and imaginary parts of F conj(R) per output
     products: np.ndarray  # (m, 7, 4, n_f); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
     forms: np.ndarray  # (m, 7, 2, 2, 2, 2); per mode and source: the plain and cross energy forms
     reliable: np.ndarray  # (m,), bool; False: the energies are not defined (NaN)
@@ -531,20 +531,18 @@ class Evaluator:
         source PSD times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of the rear delay's
         ``exp(2 pi j f tau)`` (None: no delay)."""
         f = blk.frequency
-        m, n_out = blk.squares.shape[:2]
+        m = blk.power.shape[0]
         g = self.road.temporal_psd(f)
         c = self.road.track_coherence(f)
         psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (m, 2, n_f); coherent tracks: c = 1
         plain = psd * blk.weights[:, None, :]
-        # the squares' columns are front +, front -, rear +, rear - (sources 0, 1, 0, 1), real and imaginary parts
-        doubled = np.repeat(plain, 2, axis=2)  # (m, 2, 2 n_f)
-        columns = np.concatenate([doubled, doubled], axis=1).reshape(m, -1, 1)
-        variances = (blk.squares.reshape(m, n_out, -1) @ columns)[..., 0]
+        variances = (blk.power[:, 0] @ plain[:, 0, :, None] + blk.power[:, 1] @ plain[:, 1, :, None])[..., 0]
         columns = [plain[:, 0], plain[:, 1]]  # the energies' weights
         if delayed is not None:
             w_re, w_im = psd * delayed.real[:, None, :], psd * delayed.imag[:, None, :]
-            pairs = np.stack([w_re, -w_im], axis=-1).reshape(m, -1, 1)  # Re(X W) = Re X Re W - Im X Im W
-            variances += 2.0 * (blk.cross.view(float).reshape(m, n_out, -1) @ pairs)[..., 0]
+            for s in range(2):  # Re(X W) = Re X Re W - Im X Im W
+                cross = blk.cross[:, s, 0] @ w_re[:, s, :, None] - blk.cross[:, s, 1] @ w_im[:, s, :, None]
+                variances += 2.0 * cross[..., 0]
             columns += [w_re[:, 0], w_im[:, 0], w_re[:, 1], w_im[:, 1]]
         # energies: each mode's basis products integrated against every weight, then its quadratic forms
         sums = blk.products.reshape(m, -1, f.shape[1]) @ np.stack(columns, axis=2)
@@ -579,10 +577,9 @@ class Evaluator:
         anti-phase (``s = 1``) source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's
         (undelayed):
 
-        - ``squares`` (m, R, 4, 2 n_f), the squared real and imaginary parts of the R outputs' responses to
-          the front +, front -, rear + and rear - inputs (``|F_s|^2 + |R_s|^2`` is their sum over a source's
-          two columns), and ``cross`` (m, R, 2, n_f, complex) ``F_s conj(R_s)``; the outputs are the 10
-          displacements and the comfort channels' accelerations, weighted;
+        - ``power`` (m, 2, R, n_f), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, n_f), the
+          real and imaginary parts of ``F_s conj(R_s)``; the outputs are the 10 displacements and the comfort
+          channels' accelerations, weighted;
         - the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) / 2``):
           ``products`` (m, 7, 4, n_f), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
           ``conj(B_0) B_1`` (below), and ``forms`` (m, 7, 2, 2, 2, 2), per source the real 2x2 matrices of
@@ -595,33 +592,39 @@ class Evaluator:
         complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
         with ``B_0 = r_0 + r_1`` and ``B_1 = j (r_0 - r_1)``, ``r_i = 1 / (j w - lambda_i)``; of real roots
         ``Re(A_0) r_0 + Re(A_1) r_1``: real coefficients on two functions of frequency per mode, so the
-        outputs are one real matrix product and each mode's energy needs only ``|B_0|^2``, ``|B_1|^2`` and
-        ``conj(B_0) B_1``."""
+        outputs are two real matrix products (real and imaginary parts) and each mode's energy needs only
+        ``|B_0|^2``, ``|B_1|^2`` and ``conj(B_0) B_1``. Everything at the nodes is real arithmetic on separate
+        real and imaginary parts: numpy's complex multiply rounds an element differently by its place in the
+        array, which would make a design's numbers depend on the other designs of its block."""
         m, n_f = f.shape
         omega = 2.0 * np.pi * f
         n_ch = len(self._channels)
+        n_out = 10 + n_ch
         n_modes = len(MODE_LABELS)
         pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
-        # B_0 = 2 p / D and B_1 = -2 nu / D with p = j w - sigma, D = p^2 + nu^2 (lambda_0 = sigma + j nu), in
-        # real arithmetic; D's real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
-        basis = np.empty((m, 2 * n_modes + 1, n_f), dtype=complex)  # B_0, B_1 of each mode, then 1
+        # B_0 = 2 p / D and B_1 = -2 nu / D with p = j w - sigma, D = p^2 + nu^2 (lambda_0 = sigma + j nu); D's
+        # real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
+        re = np.empty((m, 2 * n_modes + 1, n_f))  # B_0, B_1 of each mode, then 1: real parts
+        im = np.empty((m, 2 * n_modes + 1, n_f))  # and imaginary parts
         sigma, nu = lam[:, 0::2].real[:, :, None], lam[:, 0::2].imag[:, :, None]
         w = omega[:, None, :]
         d_re = sigma**2 + (nu - w) * (nu + w)
         d_im = -2.0 * sigma * w
         scale = 2.0 / (d_re**2 + d_im**2)
-        b0, b1 = basis[:, 0 : 2 * n_modes : 2], basis[:, 1 : 2 * n_modes : 2]
-        b0.real = (w * d_im - sigma * d_re) * scale
-        b0.imag = (w * d_re + sigma * d_im) * scale
-        b1.real = -nu * d_re * scale
-        b1.imag = nu * d_im * scale
-        basis[:, -1] = 1.0
+        d_re *= scale
+        d_im *= scale
+        re[:, 0 : 2 * n_modes : 2] = w * d_im - sigma * d_re
+        im[:, 0 : 2 * n_modes : 2] = w * d_re + sigma * d_im
+        re[:, 1 : 2 * n_modes : 2] = -nu * d_re
+        im[:, 1 : 2 * n_modes : 2] = nu * d_im
+        re[:, -1], im[:, -1] = 1.0, 0.0
         if not pair.all():  # real roots: B_0 = 1 / (j w - lambda_0), B_1 = 1 / (j w - lambda_1)
             i, k = np.nonzero(~pair)
             for which in (0, 1):
                 root = lam[i, 2 * k + which].real[:, None]  # 1 / (j w - x) = -(x + j w) / (x^2 + w^2)
                 size = root**2 + omega[i] ** 2
-                basis[i, 2 * k + which] = _complex(-root / size, -omega[i] / size)
+                re[i, 2 * k + which] = -root / size
+                im[i, 2 * k + which] = -omega[i] / size
         # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis
         forcing = (left @ b) @ _AXLE_INPUTS  # (m, 14, 4): columns front +, front -, rear +, rear -
         a0 = _product(right[:, :, 0::2, None], forcing[:, None, 0::2, :])  # (m, 14 states, 7, 4)
@@ -631,29 +634,41 @@ class Evaluator:
         coef = np.empty((m, 2 * N_DOF, n_modes, 2, 4))  # (state, mode, basis function, column)
         coef[:, :, :, 0] = np.where(cp4, mean.real, a0.real)
         coef[:, :, :, 1] = np.where(cp4, mean.imag, a1.real)
-        rows = np.zeros((10 + n_ch, 2 * N_DOF))
+        rows = np.zeros((n_out, 2 * N_DOF))
         rows[:10, :N_DOF] = self._x_rows
         rows[10:, N_DOF:] = self._a_rows[:n_ch]
-        res = (rows @ coef.reshape(m, 2 * N_DOF, -1)).reshape(m, 10 + n_ch, 2 * n_modes, 4)
-        res = res.transpose(0, 1, 3, 2).reshape(m, -1, 2 * n_modes)  # (m, rows x columns, 14) real
-        # the tyre deflection is wheel minus road: a constant term, on the basis function 1
-        road = np.zeros((10 + n_ch, 4))
-        road[6:10] = -_AXLE_INPUTS
-        res = np.concatenate([res, np.broadcast_to(road.reshape(1, -1, 1), (m, road.size, 1))], axis=2)
-        y = (res @ basis.view(float)).view(complex).reshape(m, 10 + n_ch, 4, n_f)
+        res = np.empty((m, 4, n_out, 2 * n_modes + 1))  # (column, output, basis function)
+        res[..., :-1] = (rows @ coef.reshape(m, 2 * N_DOF, -1)).reshape(m, n_out, 2 * n_modes, 4).transpose(0, 3, 1, 2)
+        res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
+        res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
+        res = res.reshape(m, 4 * n_out, -1)
+        y_re, y_im = res @ re, res @ im  # (m, 4 columns x R outputs, n_f)
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
             coords = direct_response(model, f[i], np.broadcast_to(_AXLE_INPUTS, (n_f, 4, 4)))  # (n_f, 7, 4)
-            y[i, :10] = np.einsum("od,fdc->ocf", self._x_rows, coords)
-            y[i, 10:] = 1j * omega[i] * np.einsum("od,fdc->ocf", self._a_rows[:n_ch], coords)
-            y[i, 6:10] -= _AXLE_INPUTS[:, :, None]
-        gain = np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1)
-        comfort = y[:, 10:]  # times w |W|: the weighted acceleration
-        comfort.real *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]
-        comfort.imag *= (omega[:, None] * np.sqrt(gain))[:, :, None, :]
-        squares = y.view(float) ** 2  # (m, rows, 4, 2 n_f): |y|^2 of each column is a pair's sum
-        front, rear = y[:, :, 0:2], y[:, :, 2:4]  # (m, rows, 2 sources, n_f)
-        cross = _product(front, rear, conjugate=True)
+            direct = np.concatenate(
+                [
+                    np.einsum("od,fdc->cof", self._x_rows, coords),
+                    1j * omega[i] * np.einsum("od,fdc->cof", self._a_rows[:n_ch], coords),
+                ],
+                axis=1,
+            )
+            direct[:, 6:10] -= _AXLE_INPUTS.T[:, :, None]  # wheel minus road
+            y_re[i], y_im[i] = direct.real.reshape(4 * n_out, n_f), direct.imag.reshape(4 * n_out, n_f)
+        y_re, y_im = y_re.reshape(m, 4, n_out, n_f), y_im.reshape(m, 4, n_out, n_f)
+        gain = omega[:, None] * np.sqrt(np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1))
+        y_re[:, :, 10:] *= gain[:, None]  # the weighted acceleration
+        y_im[:, :, 10:] *= gain[:, None]
+        f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, n_f)
+        power = f_re * f_re
+        power += f_im * f_im
+        power += r_re * r_re
+        power += r_im * r_im
+        cross = np.empty((m, 2, 2, n_out, n_f))  # (source, real | imaginary, output)
+        np.multiply(f_re, r_re, out=cross[:, :, 0])
+        cross[:, :, 0] += f_im * r_im
+        np.multiply(f_im, r_re, out=cross[:, :, 1])
+        cross[:, :, 1] -= f_re * r_im
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((m, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -665,9 +680,13 @@ class Evaluator:
             forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
             forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
         forms[~reliable] = 0.0
-        c01 = _product(b1, b0, conjugate=True)
-        products = np.stack([b0.real**2 + b0.imag**2, b1.real**2 + b1.imag**2, c01.real, c01.imag], axis=2)
-        return squares, cross, products, forms
+        b0_re, b0_im, b1_re, b1_im = re[:, 0:-1:2], im[:, 0:-1:2], re[:, 1:-1:2], im[:, 1:-1:2]
+        products = np.empty((m, n_modes, 4, n_f))  # |B_0|^2, |B_1|^2, conj(B_0) B_1
+        products[:, :, 0] = b0_re * b0_re + b0_im * b0_im
+        products[:, :, 1] = b1_re * b1_re + b1_im * b1_im
+        products[:, :, 2] = b0_re * b1_re + b0_im * b1_im
+        products[:, :, 3] = b0_re * b1_im - b0_im * b1_re
+        return power, cross, products, forms
 
     def _indexes(
         self,

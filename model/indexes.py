@@ -221,7 +221,7 @@ class Evaluator:
         ``"grid"`` (default, the reference path): Simpson's rule on the grid's points. ``"adaptive"``:
         Gauss-Legendre panels graded around each design's own poles and the weightings' poles
         (:func:`model.quadrature.gauss_panels`), the wheelbase delay's cross terms with Filon weights
-        (:func:`model.quadrature.oscillatory_weights`); converged to about 3e-8 whatever the damping and the
+        (:func:`model.quadrature.oscillatory_weights`); converged to about 5e-8 whatever the damping and the
         speed, and several times cheaper than the default grid. Either way the nodes do not depend on the
         road, so evaluators that differ only in their road share a design's :meth:`stack_responses`.
     """

@@ -142,7 +142,9 @@ def _equidistributed_edges(
     n, m = c.shape
     k = np.arange(panels.max() + 1)[None, :]
     levels = np.minimum(k, panels[:, None]) / panels[:, None] * cumulative[:, -1:]  # (n, P + 1)
-    j = np.clip((cumulative[:, None, :] <= levels[:, :, None]).sum(axis=2) - 1, 0, m - 2)
+    # the last candidate at or below each level (the cumulative density does not decrease), row by row
+    j = np.stack([np.searchsorted(row, level, side="right") for row, level in zip(cumulative, levels, strict=True)])
+    j = np.clip(j - 1, 0, m - 2)
     lo, hi = np.take_along_axis(cumulative, j, axis=1), np.take_along_axis(cumulative, j + 1, axis=1)
     c_lo, c_hi = np.take_along_axis(c, j, axis=1), np.take_along_axis(c, j + 1, axis=1)
     share = np.where(hi > lo, (levels - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)

@@ -1,4 +1,4 @@
-"""Dispatch of design evaluations to workers: in process, a loky pool, or a dask cluster.
+"""Dispatch of design evaluations to workers: in process, a local process pool, or a dask cluster.
 
 Evaluations cost under a millisecond, far below joblib's or dask's per-task overhead, so designs travel in
 chunks (``chunks_per_worker`` per worker per generation, as large as that allows: a stacked evaluation of 10
@@ -10,7 +10,13 @@ Workers keep one :class:`~study.design.DesignContext` per namespace, built on fi
 workers) evaluate while the calling process does the bookkeeping of the previous step (:func:`study.engine.
 execute`); the calling process itself evaluates only with ``n_jobs = 1``.
 
-BLAS: every process that evaluates (the parent, each loky and each dask worker) limits its BLAS pools to one
+The local pool (backend ``"loky"``, the name campaigns know it by) is :class:`LocalPool`: one pipe per worker,
+written and read by the calling thread alone, workers forked on Linux (they start at once) and spawned
+elsewhere. It replaced joblib's loky executor, whose queue-feeder and management threads had to win the
+interpreter lock from the bookkeeping before a chunk left or its result was taken, and whose workers took
+about a second to spawn and import.
+
+BLAS: every process that evaluates (the parent, each pool and each dask worker) limits its BLAS pools to one
 thread with ``threadpoolctl`` before its first evaluation; environment variables alone do nothing once numpy
 is loaded.
 
@@ -22,16 +28,28 @@ on another worker; the results, a pure function of the chunk, are the same bit f
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from .batch import evaluate_designs
 from .design import BaseConfig, DesignContext
 
-__all__ = ["ClusterLost", "Executor", "Pending", "Task", "evaluate_chunk", "limit_blas_threads"]
+__all__ = [
+    "ClusterLost",
+    "Executor",
+    "LocalPool",
+    "Pending",
+    "Task",
+    "WorkerLost",
+    "evaluate_chunk",
+    "limit_blas_threads",
+]
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
 DASK_RETRIES = 3
@@ -101,6 +119,270 @@ class Task:
     xs: np.ndarray
 
 
+class WorkerLost(RuntimeError):
+    """A process of the local pool ended while the run needed it."""
+
+
+def _worker_main(conn, inherited: list) -> None:
+    """A local pool process: say it is ready, then evaluate what comes through ``conn`` until it closes.
+
+    Messages in: 8 bytes of call id, then the pickled ``(fn, args)``; out: ``(call_id, True, result)`` or
+    ``(call_id, False, error)``. ``inherited``: the parent's ends of the pipes made before this process was
+    forked, closed here so that a pipe closes (and its worker ends) as soon as the parent is gone."""
+    import pickle
+
+    for other in inherited:
+        other.close()
+    limit_blas_threads()
+    conn.send((None, True, None))
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except (EOFError, OSError):  # the parent is gone or shut the pool down
+            return
+        call_id = int.from_bytes(data[:8], "little")
+        try:
+            fn, args = pickle.loads(data[8:])
+            result = (call_id, True, fn(*args))
+        except BaseException as error:  # every error goes back to the parent, which raises it
+            import traceback
+
+            trace = "".join(traceback.format_exception(error)).rstrip()
+            error.add_note(f"in a pool worker:\n{trace}")
+            try:
+                pickle.dumps(error)
+            except Exception:  # an error that does not pickle goes back as its text
+                error = RuntimeError(f"{type(error).__name__}: {error}\n{trace}")
+            result = (call_id, False, error)
+        try:
+            conn.send(result)
+        except (BrokenPipeError, OSError):
+            return
+
+
+class _Call:
+    """A call sent to one pool worker (:meth:`LocalPool.submit`)."""
+
+    def __init__(self, pool: LocalPool, worker: int, call_id: int) -> None:
+        self._pool, self.worker, self.call_id = pool, worker, call_id
+
+    def result(self):
+        """Wait for the call's result; its error is raised here."""
+        return self._pool.wait(self)
+
+
+class LocalPool:
+    """``n`` worker processes on this machine, each behind its own pipe, driven only from the calling thread.
+
+    The calling thread pickles each call into its worker's pipe and reads the results itself: no feeder or
+    queue-management thread stands between a chunk and its worker (such threads wait for the interpreter lock
+    while the calling thread does the run's bookkeeping: up to a switch interval, 5 ms, per hop, every
+    generation). On Linux, while this process has a single thread, the workers are forked: they start at once,
+    with every module already imported and BLAS already limited; otherwise (another platform, or other threads
+    alive, where a fork could inherit a held lock) they are spawned and import for about a second, and
+    :meth:`ready` says when they can take work. Each worker is born ignoring SIGINT (a Ctrl-C interrupts this
+    process, which kills them) and ends by itself when this process goes (its pipe closes).
+    """
+
+    def __init__(self, n: int) -> None:
+        self.method = "fork" if sys.platform == "linux" and _fork_safe() else "spawn"
+        self._conns: list = []
+        self._procs: list = []
+        self._ready: list[bool] = []
+        self._calls: list[int | None] = []  # the call each worker has under way
+        self._results: dict[int, tuple[bool, object]] = {}
+        self._next_id = 0
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+        try:
+            for _ in range(n):
+                self._start_worker()
+        except BaseException:
+            self.shutdown(kill=True)
+            raise
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+
+    def _start_worker(self) -> None:
+        import multiprocessing
+        from multiprocessing.connection import Connection
+
+        if self.method == "fork":
+            ctx = multiprocessing.get_context("fork")
+            parent_end, child_end = ctx.Pipe(duplex=True)
+            proc = ctx.Process(target=_worker_main, args=(child_end, [*self._conns, parent_end]), daemon=True)
+            proc.start()
+            child_end.close()
+            worker = _Forked(proc)
+        else:
+            import socket
+            import subprocess
+
+            parent_sock, child_sock = socket.socketpair()
+            code = (
+                f"import sys; sys.path[:] = {sys.path!r}; from multiprocessing.connection import Connection; "
+                f"from study.parallel import _worker_main; _worker_main(Connection({child_sock.fileno()}), [])"
+            )
+            proc = subprocess.Popen([sys.executable, "-c", code], pass_fds=[child_sock.fileno()])
+            child_sock.close()
+            parent_end = Connection(parent_sock.detach())
+            worker = _Spawned(proc)
+        self._conns.append(parent_end)
+        self._procs.append(worker)
+        self._ready.append(False)
+        self._calls.append(None)
+
+    @property
+    def n_workers(self) -> int:
+        """The pool's processes."""
+        return len(self._procs)
+
+    def ready(self) -> bool:
+        """Whether every worker has started (without waiting)."""
+        for i, conn in enumerate(self._conns):
+            if not self._ready[i] and conn.poll():
+                self._receive(i)
+        return all(self._ready)
+
+    def idle(self) -> list[int]:
+        """The workers that are ready and have no call under way."""
+        self.ready()
+        return [i for i in range(len(self._procs)) if self._ready[i] and self._calls[i] is None]
+
+    def submit(self, fn, *args, worker: int | None = None) -> _Call:
+        """Send ``fn(*args)`` to ``worker`` (default: the first idle one, else the first), at once."""
+        if worker is None:
+            idle = self.idle()
+            worker = idle[0] if idle else 0
+        while self._calls[worker] is not None or not self._ready[worker]:  # one call per worker at a time
+            self._receive(worker)
+        call_id, self._next_id = self._next_id, self._next_id + 1
+        payload = call_id.to_bytes(8, "little") + _cloudpickle().dumps((fn, args))
+        try:
+            self._conns[worker].send_bytes(payload)
+        except (BrokenPipeError, OSError) as error:
+            raise self._lost(worker) from error
+        self._calls[worker] = call_id
+        return _Call(self, worker, call_id)
+
+    def _lost(self, worker: int) -> WorkerLost:
+        proc = self._procs[worker]
+        proc.join(timeout=1)
+        return WorkerLost(f"pool worker {worker} (pid {proc.pid}) ended unexpectedly (exit code {proc.exitcode})")
+
+    def _receive(self, worker: int) -> None:
+        """Read the next message of ``worker`` (blocking)."""
+        try:
+            call_id, ok, value = self._conns[worker].recv()
+        except (EOFError, OSError) as error:
+            raise self._lost(worker) from error
+        if call_id is None:
+            self._ready[worker] = True
+            return
+        self._calls[worker] = None
+        self._results[call_id] = (ok, value)
+
+    def wait_any(self) -> int:
+        """Wait until a worker with a call under way returns it; that worker's index."""
+        from multiprocessing.connection import wait
+
+        busy = [i for i in range(len(self._procs)) if self._calls[i] is not None]
+        if not busy:
+            raise RuntimeError("no call under way")
+        ready = wait([self._conns[i] for i in busy])
+        worker = busy[[self._conns[i] for i in busy].index(ready[0])]
+        self._receive(worker)
+        return worker
+
+    def wait(self, call: _Call):
+        """The result of ``call`` (its error raised here)."""
+        while call.call_id not in self._results:
+            self._receive(call.worker)
+        ok, value = self._results.pop(call.call_id)
+        if not ok:
+            raise value
+        return value
+
+    def shutdown(self, kill: bool = False) -> None:
+        """End the workers: close their pipes (they return) or, with ``kill``, kill them; wait for them."""
+        for conn in self._conns:
+            conn.close()
+        for proc in self._procs:
+            if kill:
+                proc.kill()
+            proc.join(timeout=None if kill else 10)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+        self._conns, self._procs = [], []
+
+
+def _cloudpickle():
+    """cloudpickle (functions of ``__main__`` too, by value): joblib's dependency, or its bundled copy."""
+    try:
+        import cloudpickle
+    except ImportError:  # joblib < 1.5 bundles it
+        from joblib.externals import cloudpickle
+    return cloudpickle
+
+
+def _fork_safe() -> bool:
+    """Whether this process may fork its workers: no thread but the main one, except jemalloc's background
+    threads (pyarrow's allocator, which is fork-safe), so that a child inherits no lock another thread holds
+    (Linux: ``/proc/self/task``)."""
+    if threading.active_count() > 1:
+        return False
+    try:
+        tasks = os.listdir("/proc/self/task")
+        names = [Path(f"/proc/self/task/{t}/comm").read_text().strip() for t in tasks if int(t) != os.getpid()]
+    except (OSError, ValueError):
+        return False
+    return all(name == "jemalloc_bg_thd" for name in names)
+
+
+class _Forked:
+    """A forked worker (``multiprocessing.Process``)."""
+
+    def __init__(self, proc) -> None:
+        self.proc, self.pid = proc, proc.pid
+
+    def kill(self) -> None:
+        self.proc.kill()
+
+    def join(self, timeout: float | None = None) -> None:
+        self.proc.join(timeout)
+
+    def is_alive(self) -> bool:
+        return self.proc.is_alive()
+
+    @property
+    def exitcode(self) -> int | None:
+        return self.proc.exitcode
+
+
+class _Spawned:
+    """A spawned worker (``subprocess.Popen`` of ``python -c``)."""
+
+    def __init__(self, proc) -> None:
+        self.proc, self.pid = proc, proc.pid
+
+    def kill(self) -> None:
+        self.proc.kill()
+
+    def join(self, timeout: float | None = None) -> None:
+        import subprocess
+
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.proc.wait(timeout)
+
+    def is_alive(self) -> bool:
+        return self.proc.poll() is None
+
+    @property
+    def exitcode(self) -> int | None:
+        return self.proc.poll()
+
+
 class Executor:
     """A pool of workers for the whole run (context manager).
 
@@ -112,7 +394,7 @@ class Executor:
         processes, otherwise the address of a running scheduler (e.g. ``tcp://10.0.0.5:8786``)
     chunks_per_worker : int; chunks per worker per dispatch
 
-    With loky, ``n_jobs`` pool processes evaluate; the calling process keeps the bookkeeping.
+    With loky, ``n_jobs`` :class:`LocalPool` processes evaluate; the calling process keeps the bookkeeping.
     """
 
     def __init__(
@@ -125,10 +407,8 @@ class Executor:
             chunks_per_worker,
         )
         self._stack = contextlib.ExitStack()
-        self._parallel = None
-        self._pool = None
+        self._pool: LocalPool | None = None
         self._client = None
-        self._warming: list = []
         self.workers = n_jobs
 
     def __enter__(self) -> Executor:
@@ -161,26 +441,13 @@ class Executor:
             self._client = client
             self.workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_jobs)
         elif self.n_jobs > 1:
-            from joblib.externals.loky import get_reusable_executor
-
-            # the workers are born ignoring SIGINT (an ignored signal stays ignored across exec, and Python then
-            # installs no KeyboardInterrupt handler): a Ctrl-C interrupts this process, which kills them, instead
-            # of printing the traceback of every worker it catches in its imports
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
-            try:
-                self._pool = get_reusable_executor(max_workers=self.n_jobs, reuse=False, initializer=_warm_up)
-                # start the workers' imports while the runs are set up; until they are done, this process evaluates
-                self._warming = [self._pool.submit(_warm_up) for _ in range(self.n_jobs)]
-            finally:
-                if previous is not None:
-                    signal.signal(signal.SIGINT, previous)
-            self._parallel = self._pool
+            self._pool = LocalPool(self.n_jobs)
         return self
 
     def __exit__(self, exc_type: object = None, *exc: object) -> None:
         if self._pool is not None:
             # after an error or Ctrl-C, kill the pool's workers rather than wait for their chunks
-            self._pool.shutdown(wait=exc_type is None, kill_workers=exc_type is not None)
+            self._pool.shutdown(kill=exc_type is not None)
             self._pool = None
         self._stack.close()
 
@@ -188,11 +455,10 @@ class Executor:
         """Start evaluating every task (split into chunks across the workers); :meth:`Pending.result` gives the
         results in task order. With ``n_jobs = 1``, and with loky while the pool's workers are still starting,
         the evaluation happens in this process, in ``result``."""
-        if self._warming and all(f.done() for f in self._warming):
-            self._warming = []
-        if (self._parallel is None and self._client is None) or self._warming or not any(len(t.xs) for t in tasks):
-            # in this process: n_jobs = 1, nothing to do, or the pool's workers are still starting (about a
-            # second of imports; a chunk's results do not depend on where or in how many chunks it is evaluated)
+        local = self._client is None
+        if (local and (self._pool is None or not self._pool.ready())) or not any(len(t.xs) for t in tasks):
+            # in this process: n_jobs = 1, nothing to do, or the pool's spawned workers are still starting (about
+            # a second of imports; a chunk's results do not depend on where or in how many chunks it is evaluated)
             return Pending(lambda: [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks])
         total = sum(len(t.xs) for t in tasks)
         n_chunks = max(1, self.workers * self.chunks_per_worker)
@@ -208,8 +474,8 @@ class Executor:
             futures = [self._client.submit(evaluate_chunk, *c, pure=True, retries=DASK_RETRIES) for c in chunks]
             gather = self._dask_gather
         else:
-            futures = [self._pool.submit(evaluate_chunk, *c) for c in chunks]
-            gather = self._loky_gather
+            futures = self._pool_dispatch(chunks)
+            gather = self._pool_gather
 
         def collect() -> list[tuple[np.ndarray, list[str]]]:
             results = gather(futures)
@@ -224,15 +490,36 @@ class Executor:
 
         return Pending(collect)
 
-    @staticmethod
-    def _loky_gather(futures: list) -> list[tuple[np.ndarray, list[str]]]:
-        return [f.result() for f in futures]
+    def _pool_dispatch(self, chunks: list[tuple]) -> dict:
+        """Send one chunk to each idle pool worker now; the rest go as workers return (:meth:`_pool_gather`)."""
+        state = {"chunks": chunks, "sent": 0, "calls": {}}
+        for worker in self._pool.idle():
+            if state["sent"] == len(chunks):
+                break
+            self._pool_send(state, worker)
+        return state
+
+    def _pool_send(self, state: dict, worker: int) -> None:
+        k = state["sent"]
+        state["calls"][k] = self._pool.submit(evaluate_chunk, *state["chunks"][k], worker=worker)
+        state["sent"] = k + 1
+
+    def _pool_gather(self, state: dict) -> list[tuple[np.ndarray, list[str]]]:
+        """Every chunk's result, in order: each worker that returns a chunk gets the next one not yet sent."""
+        pool, calls, n = self._pool, state["calls"], len(state["chunks"])
+        while state["sent"] < n:
+            if not pool.idle():
+                pool.wait_any()
+            for worker in pool.idle():
+                if state["sent"] < n:
+                    self._pool_send(state, worker)
+        return [calls[k].result() for k in range(n)]
 
     def release(self) -> None:
         """Stop the workers now (their memory is freed before, say, a report is drawn); the executor cannot
         evaluate in parallel afterwards."""
         self.__exit__(None)
-        self._parallel = self._client = None
+        self._client = None
 
     def _dask_gather(self, futures: list) -> list[tuple[np.ndarray, list[str]]]:
         """Gather pure tasks submitted with retries, in order; a lost cluster is :class:`ClusterLost`."""

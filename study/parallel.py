@@ -28,12 +28,10 @@ on another worker; the results, a pure function of the chunk, are the same bit f
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import sys
 import threading
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -134,7 +132,10 @@ def _worker_main(conn, inherited: list) -> None:
     for other in inherited:
         other.close()
     limit_blas_threads()
-    conn.send((None, True, None))
+    try:
+        conn.send((None, True, None))
+    except (BrokenPipeError, OSError):  # the pool was shut down before this worker was ready
+        return
     while True:
         try:
             data = conn.recv_bytes()
@@ -177,11 +178,11 @@ class LocalPool:
     The calling thread pickles each call into its worker's pipe and reads the results itself: no feeder or
     queue-management thread stands between a chunk and its worker (such threads wait for the interpreter lock
     while the calling thread does the run's bookkeeping: up to a switch interval, 5 ms, per hop, every
-    generation). On Linux, while this process has a single thread, the workers are forked: they start at once,
-    with every module already imported and BLAS already limited; otherwise (another platform, or other threads
-    alive, where a fork could inherit a held lock) they are spawned and import for about a second, and
-    :meth:`ready` says when they can take work. Each worker is born ignoring SIGINT (a Ctrl-C interrupts this
-    process, which kills them) and ends by itself when this process goes (its pipe closes).
+    generation). On Linux, while this process runs no other Python thread, the workers are forked: they start at
+    once, with every module already imported and BLAS already limited; otherwise (another platform, or another
+    Python thread alive, which could hold a lock the child inherits) they are spawned and import for about a
+    second, and :meth:`ready` says when they can take work. Each worker is born ignoring SIGINT (a Ctrl-C
+    interrupts this process, which kills them) and ends by itself when this process goes (its pipe closes).
     """
 
     def __init__(self, n: int) -> None:
@@ -327,17 +328,10 @@ def _cloudpickle():
 
 
 def _fork_safe() -> bool:
-    """Whether this process may fork its workers: no thread but the main one, except jemalloc's background
-    threads (pyarrow's allocator, which is fork-safe), so that a child inherits no lock another thread holds
-    (Linux: ``/proc/self/task``)."""
-    if threading.active_count() > 1:
-        return False
-    try:
-        tasks = os.listdir("/proc/self/task")
-        names = [Path(f"/proc/self/task/{t}/comm").read_text().strip() for t in tasks if int(t) != os.getpid()]
-    except (OSError, ValueError):
-        return False
-    return all(name == "jemalloc_bg_thd" for name in names)
+    """Whether this process may fork its workers: no Python thread but the main one, so that a child inherits
+    no interpreter-level lock another thread holds. Native threads are allowed: OpenBLAS, jemalloc and Arrow's
+    thread pools (pyarrow starts two once it has written a table) reset themselves in a forked child."""
+    return threading.active_count() == 1
 
 
 class _Forked:

@@ -24,10 +24,14 @@ Failures (:data:`study.design.FAILURES`) are recorded designs; any other excepti
 
 from __future__ import annotations
 
+import pickle
 import platform
+import signal
 import socket
 import sys
+import threading
 import time
+import traceback
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +45,7 @@ from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
 from .observers import Observer, default_observers, now
-from .parallel import Executor, Task
+from .parallel import Executor, Task, _fork_safe
 from .plan import RunPlan, clear_run
 from .results import RunResults
 from .scoring import Scoring, normalised_hypervolume
@@ -89,6 +93,9 @@ class Step:
     population : numpy.ndarray, shape (m, n_var); the driver's population after the step
     computed, cached : int; designs computed by workers and taken from the stores so far, this invocation
     elapsed_s : float; seconds since the run started, at the end of the step
+    population_values : numpy.ndarray, shape (m, n_out), or None; the population's outputs (None: ``values``, the
+        population being the step's designs)
+    population_errors : list of str or None; their error messages
     """
 
     generation: int
@@ -99,6 +106,8 @@ class Step:
     computed: int
     cached: int
     elapsed_s: float
+    population_values: np.ndarray | None = None
+    population_errors: list[str] | None = None
 
 
 class Run:
@@ -134,6 +143,10 @@ class Run:
         self.last_step: Step | None = None  # the step whose bookkeeping is under way or done last
         self._pending: Step | None = None
         self._front: dict | None = None  # feasible non-dominated evaluations so far, as arrays (evaluation order)
+        self._population: dict[bytes, tuple[np.ndarray, str]] = {}  # the driver's population's outputs, by design
+        self._book: _Bookkeeper | None = None  # the process doing this run's bookkeeping, if not this one
+        self._index = 0  # this run's number in the bookkeeper
+        self._mirror: dict | None = None  # in the bookkeeper: generation and counts as the parent last said
         self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
@@ -169,16 +182,20 @@ class Run:
     @property
     def generation(self) -> int:
         """Finished steps."""
-        return self.driver.step
+        return self._mirror["generation"] if self._mirror is not None else self.driver.step
 
     @property
     def computed(self) -> int:
         """Designs evaluated by workers in this invocation."""
+        if self._mirror is not None:
+            return self._mirror["computed"]
         return self.evaluator.computed if self.evaluator else 0
 
     @property
     def cached(self) -> int:
         """Designs taken from the stores in this invocation."""
+        if self._mirror is not None:
+            return self._mirror["cached"]
         return self.evaluator.cached if self.evaluator else 0
 
     def ask(self) -> np.ndarray:
@@ -191,27 +208,69 @@ class Run:
 
     def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
         """Record the step's outputs (in memory) and advance the driver; the step's bookkeeping waits for
-        :meth:`flush`."""
+        :meth:`flush` (with a bookkeeper, its in-memory part starts there at once)."""
         self.flush()
         self.evaluator.record(xs, values, errors, computed)
         self.driver.tell(xs, values, errors)
+        population = self.driver.population()
+        pop_values, pop_errors = self._population_outputs(xs, values, errors, population)
         self._pending = Step(
             self.generation,
             xs,
             values,
             list(errors),
-            self.driver.population(),
+            population,
             self.computed,
             self.cached,
             time.perf_counter() - self.t0,
+            pop_values,
+            pop_errors,
         )
+        if self._book is not None:
+            self._book.send(("step", self._index, self._pending))
+
+    def _population_outputs(
+        self, xs: np.ndarray, values: np.ndarray, errors: list[str], population: np.ndarray
+    ) -> tuple[np.ndarray | None, list[str] | None]:
+        """The outputs and errors of the driver's population after a step: None if it is the step's designs (a
+        grid's batch), else from the last population and the step (an optimiser's survivors), or the run store."""
+        if population is xs or (population.shape == xs.shape and np.array_equal(population, xs)):
+            self._population = {}
+            return None, None
+        known = self._population
+        rows = np.ascontiguousarray(np.reshape(xs, (len(xs), -1)), dtype="<f8")
+        fresh = {row.tobytes(): (values[i], errors[i]) for i, row in enumerate(rows)}
+        out_values, out_errors, current = [], [], {}
+        for x in np.ascontiguousarray(population, dtype="<f8"):
+            key = x.tobytes()
+            hit = known.get(key) or fresh.get(key)
+            if hit is None:
+                hit = self.evaluator.get(x)
+            current[key] = hit
+            out_values.append(hit[0])
+            out_errors.append(hit[1])
+        self._population = current
+        return np.array(out_values).reshape(len(population), len(self.columns)), out_errors
 
     def flush(self) -> None:
         """The bookkeeping of the last told step, if not done yet: counts, the history entry, the front, the
-        stores' fsync, then the observers."""
+        stores' fsync, then the observers. With a bookkeeper, this process fsyncs the stores and the bookkeeper,
+        told so, runs the observers."""
         step, self._pending = self._pending, None
         if step is None:
             return
+        self.last_step = step
+        if self._book is not None:
+            self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
+            self._book.send(("durable", self._index, step.generation))
+            self._book.raise_error()
+            return
+        self._prepare(step)
+        self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
+        self._notify("step")
+
+    def _prepare(self, step: Step) -> None:
+        """The in-memory bookkeeping of a step: counts, its evaluations' rows, the front, the history entry."""
         self.last_step = step
         self.n_evaluations += len(step.xs)
         failed = [e for e in step.errors if e]
@@ -223,28 +282,43 @@ class Run:
         self._update_front(step, frame)
         self.history.append(self._history_entry(step))
         self.step_evaluations = frame
-        self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
-        self._notify("step")
 
     def finish(self) -> RunResults:
         """Build the front, tell the observers (which write the results), close the run store."""
         self.flush()
-        self.pareto = self.pareto_frame()
-        self._notify("finish")
+        if self._book is not None:
+            state = self._book.request(("finish", self._index))
+            for name, value in state.items():
+                setattr(self, name, value)
+            manifest = state["final_manifest"]
+        else:
+            self.pareto = self.pareto_frame()
+            self._notify("finish")
+            manifest = self.manifest("finished")
         self.evaluator.close()
         refs = pd.DataFrame([{"configuration": n} | v for n, v in self.references.items()])
-        return RunResults(self.directory, self.manifest("finished"), self.pareto, pd.DataFrame(self.history), refs)
+        return RunResults(self.directory, manifest, self.pareto, pd.DataFrame(self.history), refs)
 
     def stop(self, error: BaseException) -> None:
         """The run ends early: tell the observers, close the run store."""
         if self.evaluator is None:
             return
+        if self._book is not None:
+            try:
+                counts = {"generation": self.generation, "computed": self.computed, "cached": self.cached}
+                self._book.request(("stop", self._index, _forwarded(error), counts))
+            except Exception as inner:  # the bookkeeper failing while stopping must not hide the first error
+                self.log(f"the bookkeeper failed while stopping: {type(inner).__name__}: {inner}")
+        else:
+            self._stop_observers(error)
+        self.evaluator.close()
+
+    def _stop_observers(self, error: BaseException) -> None:
         for observer in self.observers:
             try:
                 observer.stop(self, error)
             except Exception as inner:  # an observer failing while stopping must not hide the first error
                 self.log(f"observer {type(observer).__name__} failed while stopping: {inner}")
-        self.evaluator.close()
 
     # ----- bookkeeping ---------------------------------------------------------------------------------
     @staticmethod
@@ -257,13 +331,11 @@ class Run:
         return f"{message} ({n} times)"
 
     def _history_entry(self, step: Step) -> dict[str, float]:
-        population, errors = step.population, step.errors
-        if population is step.xs or (population.shape == step.xs.shape and np.array_equal(population, step.xs)):
+        errors = step.errors
+        if step.population_values is None:
             values, pop_errors = step.values, step.errors  # a grid's population is its last batch
         else:
-            hits = [self.evaluator.get(x) for x in population]
-            values = np.array([v for v, _ in hits]).reshape(len(population), len(self.columns))
-            pop_errors = [e for _, e in hits]
+            values, pop_errors = step.population_values, step.population_errors
         feasible = self.scoring.feasible(values, pop_errors)
         entry = {
             "generation": step.generation,
@@ -435,10 +507,13 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
     AllDesignsFailed
         After the results are written, if every design of a run failed.
     """
+    book = None
     try:
         for run in runs:
             run.start()
             run.log(f"{executor.n_jobs} job(s), backend {executor.backend}")
+        if executor.forks and all(r.campaign.kind != "grid" for r in runs) and _fork_safe():
+            book = _Bookkeeper(runs, executor.inherited_pipes())
         while True:
             active = [r for r in runs if not r.done]
             if not active:
@@ -464,6 +539,9 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
         for run in runs:
             run.stop(error)
         raise
+    finally:
+        if book is not None:
+            book.close()
     if report:
         from .report import build_report
 
@@ -483,3 +561,154 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
             f"{message} ({n} times)"
         )
     return out
+
+
+def _picklable(error: BaseException) -> BaseException:
+    """``error`` if it pickles, else a RuntimeError with its type and message."""
+    try:
+        pickle.dumps(error)
+    except Exception:
+        fallback = RuntimeError(str(error))
+        fallback.original_type = type(error).__name__
+        fallback.formatted_traceback = getattr(error, "formatted_traceback", None)
+        return fallback
+    return error
+
+
+def _forwarded(error: BaseException) -> BaseException:
+    """``error`` as the bookkeeper gets it: its traceback formatted here (a traceback does not pickle)."""
+    if getattr(error, "formatted_traceback", None) is None:
+        error.formatted_traceback = "".join(traceback.format_exception(error)).rstrip()
+    return _picklable(error)
+
+
+def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
+    """The bookkeeper process (:class:`_Bookkeeper`): serve the parent's messages until its pipe closes.
+
+    ``("step", i, step)``: the in-memory bookkeeping of run ``i``'s step; ``("durable", i, generation)``: the
+    stores hold the step on disk, so the observers run; ``("finish", i, id)`` and ``("stop", i, error, counts,
+    id)``: the observers' last hooks, answered with ``("reply", id, value)`` or ``("error", id, error)``. The
+    first error of a step is sent at once as ``("error", None, error)``, and nothing is done for any later
+    step (a finish is answered with that error)."""
+    for other in inherited:
+        other.close()
+    failed: BaseException | None = None
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):  # the parent is gone (or done)
+            return
+        kind, run = message[0], runs[message[1]]
+        request = message[-1] if kind in ("finish", "stop") else None
+        try:
+            if kind == "step":
+                if failed is None:
+                    step = message[2]
+                    run._mirror = {"generation": step.generation, "computed": step.computed, "cached": step.cached}
+                    run._prepare(step)
+                continue
+            if kind == "durable":
+                if failed is None:
+                    run._notify("step")
+                continue
+            if kind == "finish":
+                if failed is not None:
+                    raise failed
+                run.pareto = run.pareto_frame()
+                run._notify("finish")
+                names = ["pareto", "history", "n_evaluations", "n_failed", "n_feasible", "error_counts", "last_errors"]
+                reply = {name: getattr(run, name) for name in names} | {"final_manifest": run.manifest("finished")}
+            else:  # stop
+                run._mirror = message[3]
+                run._stop_observers(message[2])
+                reply = None
+            conn.send(("reply", request, reply))
+        except BaseException as error:
+            if failed is not None and request is None:
+                continue
+            failed = failed or error
+            try:
+                conn.send(("error", request, _forwarded(error)))
+            except (BrokenPipeError, OSError):
+                return
+
+
+class _Bookkeeper:
+    """A forked process that does the runs' bookkeeping (:meth:`Run.flush`'s counts, front, history entry and
+    observers) while this process runs the optimisers' ask and tell, between generations, when no worker has
+    anything to evaluate: the bookkeeping then fills a core that would be idle instead of sharing the workers'
+    cores while they compute. Only with a forked local pool (the bookkeeper is forked too: it takes over each
+    run's state as it stands after :meth:`Run.start`) and only for optimisation runs (a grid's ask and tell
+    cost nothing). This process still records every evaluation in the stores and fsyncs them before it tells
+    the bookkeeper that a step is durable, so the checkpoint never counts a step the stores could lose.
+
+    Ctrl-C reaches only this process (the bookkeeper is born ignoring SIGINT), which sends each run's ``stop``
+    to the bookkeeper; if this process dies, the bookkeeper's pipe closes and it ends, writing nothing more.
+    """
+
+    def __init__(self, runs: list[Run], inherited: list) -> None:
+        import multiprocessing
+
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe(duplex=True)
+        for stream in (sys.stdout, sys.stderr):  # so that the child inherits no unwritten output
+            stream.flush()
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            self._proc = ctx.Process(target=_bookkeeper_main, args=(child, runs, [*inherited, self._conn]), daemon=True)
+            self._proc.start()
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        child.close()
+        self._requests = 0
+        for i, run in enumerate(runs):
+            run._book, run._index = self, i
+
+    def send(self, message: tuple) -> None:
+        """Send a message (a step, or that it is durable) without waiting."""
+        try:
+            self._conn.send(message)
+        except (BrokenPipeError, OSError) as error:
+            raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
+
+    def _receive(self, timeout: float | None) -> tuple:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self._conn.poll(0.5):
+            if not self._proc.is_alive():
+                raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})")
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"the bookkeeper did not answer within {timeout:.0f} s")
+        try:
+            return self._conn.recv()
+        except (EOFError, OSError) as error:
+            raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
+
+    def raise_error(self) -> None:
+        """Raise the error the bookkeeper reported for a step, if any (without waiting)."""
+        while self._conn.poll():
+            kind, request, value = self._receive(None)
+            if kind == "error" and request is None:
+                raise value
+
+    def request(self, message: tuple, timeout: float | None = None):
+        """Send a message and wait for its answer (an error is raised here); an error reported for a step and
+        not yet raised is superseded (a finish is answered with it, a stop needs no more)."""
+        self._requests += 1
+        self.send((*message, self._requests))
+        while True:
+            kind, request, value = self._receive(timeout)
+            if request == self._requests:
+                break
+        if kind == "error":
+            raise value
+        return value
+
+    def close(self) -> None:
+        """Close the pipe (the bookkeeper ends) and wait for the process."""
+        self._conn.close()
+        self._proc.join(timeout=30)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()

@@ -209,6 +209,8 @@ class LocalPool:
         from multiprocessing.connection import Connection
 
         if self.method == "fork":
+            for stream in (sys.stdout, sys.stderr):  # so that a child inherits no unwritten output
+                stream.flush()
             ctx = multiprocessing.get_context("fork")
             parent_end, child_end = ctx.Pipe(duplex=True)
             proc = ctx.Process(target=_worker_main, args=(child_end, [*self._conns, parent_end]), daemon=True)
@@ -437,6 +439,15 @@ class Executor:
         elif self.n_jobs > 1:
             self._pool = LocalPool(self.n_jobs)
         return self
+
+    @property
+    def forks(self) -> bool:
+        """Whether the workers are forked local pool processes."""
+        return self._pool is not None and self._pool.method == "fork"
+
+    def inherited_pipes(self) -> list:
+        """This process's ends of the pool's pipes (a process forked from here closes them)."""
+        return list(self._pool._conns) if self._pool is not None else []
 
     def __exit__(self, exc_type: object = None, *exc: object) -> None:
         if self._pool is not None:

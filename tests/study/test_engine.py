@@ -127,14 +127,16 @@ def test_rerun_continues_the_run_and_another_campaign_is_refused(tiny_campaign, 
 
 
 @pytest.mark.slow
-def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path):
+@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: forked pool workers and the bookkeeper process write for the parent
+def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path, n_jobs):
     path = tiny_campaign(population=24, generations=40)
     nocache = tmp_path / "nocache.toml"
     nocache.write_text(path.read_text().replace(f'cache = "{(tmp_path / "cache").as_posix()}"', "cache = false"))
     run_cli("run", nocache, "--out", tmp_path / "whole")
     killed = tmp_path / "killed"
+    args = ["--no-progress", "--no-report", "--n-jobs", str(n_jobs)]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), "--no-progress", "--no-report"],
+        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), *args],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
@@ -150,8 +152,14 @@ def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path):
             if finished_before_kill >= 24 * 5:
                 break
         time.sleep(0.02)
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+    assert len(children) == (3 if n_jobs == 2 else 0)  # two workers and the bookkeeper
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    deadline = time.time() + 20  # the parent's pipes close: its children end by themselves
+    while any(Path(f"/proc/{pid}").exists() for pid in children) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in children), "orphaned children"
     assert finished_before_kill >= 24 * 5, "the run finished too fast to be killed"
     assert not (killed / "evaluations.csv").exists() or manifest(killed)["status"] == "running"
     run_cli("run", nocache, "--out", killed, "--resume")

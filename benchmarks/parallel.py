@@ -2,7 +2,8 @@
 
 Every run starts from an empty cache (the cache is disabled), so each evaluates the same designs; the runs are
 timed in this process from the start of the campaign to its last generation (pool start-up included). The last
-line ends with the n_jobs=2 speed-up. Run: ``python benchmarks/parallel.py [--generations N]``.
+line ends with the n_jobs=2 speed-up (the median of ``--repeat`` pairs of runs). Run:
+``python benchmarks/parallel.py [--generations N] [--repeat N] [--no-dask]``.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import study  # noqa: F401  (first: one BLAS thread per process, before numpy lo
 
 import argparse
 import dataclasses
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -22,9 +24,9 @@ from study.plan import plan_batch
 QUICK = Path(__file__).resolve().parents[1] / "campaigns" / "quick.toml"
 
 
-def timed_run(generations: int | None, n_jobs: int, backend: str = "loky") -> tuple[float, float, int]:
-    """Wall time of the whole run (planning included), the mean time per generation after the first, and the
-    number of evaluations."""
+def timed_run(generations: int | None, n_jobs: int, backend: str = "loky") -> tuple[float, float, int, float]:
+    """Wall time of the whole run (planning included), the mean time per generation after the first, the
+    number of evaluations, and the time from the run's start to the end of its first generation."""
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         plan = plan_batch(
@@ -45,27 +47,41 @@ def timed_run(generations: int | None, n_jobs: int, backend: str = "loky") -> tu
         elapsed = time.perf_counter() - start
         assert run.cached == 0
         steps = [h["elapsed_s"] for h in run.history]
-    return elapsed, (steps[-1] - steps[0]) / (len(steps) - 1), run.computed
+    return elapsed, (steps[-1] - steps[0]) / (len(steps) - 1), run.computed, steps[0]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--generations", type=int, help="override the quick campaign's generations")
-    args = parser.parse_args()
-    one, _, n_eval = timed_run(args.generations, 1)
-    two, _, _ = timed_run(args.generations, 2)
-    print(f"quick campaign: {n_eval} evaluations")
-    print(f"n_jobs=1: {one:.2f} s ({one / n_eval * 1e3:.2f} ms per evaluation)")
-    print(f"n_jobs=2: {two:.2f} s")
-    (loky_total, loky_step, _), (dask_total, dask_step, _) = timed_run(10, 2, "loky"), timed_run(10, 2, "dask")
-    startup = dask_total - loky_total - 9 * (dask_step - loky_step)
-    print(
-        f"10 generations on 2 workers: loky {loky_total:.2f} s ({loky_step * 1e3:.0f} ms per generation), dask "
-        f"LocalCluster {dask_total:.2f} s ({dask_step * 1e3:.0f} ms per generation): the dask backend costs "
-        f"{(dask_step - loky_step) * 1e3:.0f} ms more per generation, plus {startup:.1f} s "
-        "to start the cluster"
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="pairs of runs (n_jobs=1 then 2); the last line is the median"
     )
-    print(f"speed-up of n_jobs=2 over n_jobs=1 on the quick campaign: {one / two:.2f}x")
+    parser.add_argument("--no-dask", action="store_true", help="skip the dask comparison")
+    args = parser.parse_args()
+    ratios = []
+    for _ in range(args.repeat):
+        one, one_step, n_eval, one_first = timed_run(args.generations, 1)
+        two, two_step, _, two_first = timed_run(args.generations, 2)
+        ratios.append(one / two)
+        print(f"quick campaign: {n_eval} evaluations")
+        print(
+            f"n_jobs=1: {one:.2f} s ({one / n_eval * 1e3:.2f} ms per evaluation, "
+            f"{one_step * 1e3:.1f} ms per generation, first generation after {one_first * 1e3:.0f} ms)"
+        )
+        print(
+            f"n_jobs=2: {two:.2f} s ({two_step * 1e3:.1f} ms per generation, first generation after "
+            f"{two_first * 1e3:.0f} ms): {one / two:.2f}x"
+        )
+    if not args.no_dask:
+        (loky_total, loky_step, *_), (dask_total, dask_step, *_) = timed_run(10, 2, "loky"), timed_run(10, 2, "dask")
+        startup = dask_total - loky_total - 9 * (dask_step - loky_step)
+        print(
+            f"10 generations on 2 workers: local pool {loky_total:.2f} s ({loky_step * 1e3:.0f} ms per generation), "
+            f"dask LocalCluster {dask_total:.2f} s ({dask_step * 1e3:.0f} ms per generation): the dask backend costs "
+            f"{(dask_step - loky_step) * 1e3:.0f} ms more per generation, plus {startup:.1f} s "
+            "to start the cluster"
+        )
+    print(f"speed-up of n_jobs=2 over n_jobs=1 on the quick campaign: {statistics.median(ratios):.2f}x")
 
 
 if __name__ == "__main__":

@@ -307,3 +307,51 @@ def test_unreachable_dask_scheduler_is_reported(tiny_campaign, tmp_path):
     )
     assert proc.returncode == 2 and "cannot reach the dask scheduler" in proc.stderr
     assert not (tmp_path / "d").exists()
+
+
+def _nocache(tiny_campaign, tmp_path, **kwargs):
+    path = tiny_campaign(**kwargs)
+    nocache = tmp_path / "nocache.toml"
+    nocache.write_text(path.read_text().replace(f'cache = "{(tmp_path / "cache").as_posix()}"', "cache = false"))
+    return nocache
+
+
+def test_a_failed_replay_check_is_refused_when_the_bookkeeper_process_checks_it(tiny_campaign, tmp_path):
+    path = _nocache(tiny_campaign, tmp_path, generations=5)
+    out = tmp_path / "r"
+    run_cli("run", path, "--out", out, "--n-jobs", "2")
+    checkpoint = out / "checkpoint.json"
+    record = json.loads(checkpoint.read_text())
+    record["populations"][2] = "0" * 16  # as if generation 3 had given another population
+    checkpoint.write_text(json.dumps(record))
+    proc = run_cli("run", path, "--out", out, "--n-jobs", "2", "--resume", check=False)
+    assert proc.returncode == 2 and "replaying generation 3 gave another population" in proc.stderr, proc.stderr
+    assert json.loads(checkpoint.read_text()) == record
+    assert manifest(out)["status"] == "stopped" and "ReplayMismatch" in manifest(out)["reason"]
+    assert "Traceback" in (out / "run.log").read_text()
+
+
+def test_spawned_pool_workers_where_forking_is_unsafe_give_the_same_front(tiny_campaign, tmp_path, monkeypatch):
+    import study.parallel
+    from study.engine import Run, execute
+    from study.parallel import Executor
+    from study.plan import plan_batch
+
+    path = _nocache(tiny_campaign, tmp_path, generations=3)
+
+    def run(n_jobs, out):
+        plan = plan_batch([path], out=out, per_campaign_out=False, n_jobs=n_jobs, backend="loky", scheduler="local")
+        with Executor(n_jobs) as executor:
+            if n_jobs > 1:
+                assert executor._pool.method == "spawn" and not executor.forks
+                deadline = time.time() + 60
+                while not executor._pool.ready():  # so that the workers, not the parent, evaluate every generation
+                    assert time.time() < deadline
+                    time.sleep(0.05)
+            return execute([Run(plan.runs[0], {})], executor, report=False)[0]
+
+    one = run(1, tmp_path / "one")
+    monkeypatch.setattr(study.parallel, "_fork_safe", lambda: False)  # as with another Python thread running
+    two = run(2, tmp_path / "two")
+    pd.testing.assert_frame_equal(one.pareto, two.pareto)
+    assert (tmp_path / "one" / "evaluations.csv").read_bytes() == (tmp_path / "two" / "evaluations.csv").read_bytes()

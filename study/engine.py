@@ -24,6 +24,7 @@ Failures (:data:`study.design.FAILURES`) are recorded designs; any other excepti
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import platform
 import signal
@@ -306,7 +307,7 @@ class Run:
         if self._book is not None:
             try:
                 counts = {"generation": self.generation, "computed": self.computed, "cached": self.cached}
-                self._book.request(("stop", self._index, _forwarded(error), counts))
+                self._book.request(("stop", self._index, _forwarded(error), counts), timeout=60)
             except Exception as inner:  # the bookkeeper failing while stopping must not hide the first error
                 self.log(f"the bookkeeper failed while stopping: {type(inner).__name__}: {inner}")
         else:
@@ -563,6 +564,24 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
     return out
 
 
+@contextlib.contextmanager
+def _sigint_deferred():
+    """Hold a Ctrl-C (SIGINT) back until the block is done, then raise it as usual (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and callable(previous):
+            previous(signal.SIGINT, caught[0])
+        elif caught and previous == signal.SIG_DFL:
+            signal.raise_signal(signal.SIGINT)
+
+
 def _picklable(error: BaseException) -> BaseException:
     """``error`` if it pickles, else a RuntimeError with its type and message."""
     try:
@@ -669,7 +688,8 @@ class _Bookkeeper:
     def send(self, message: tuple) -> None:
         """Send a message (a step, or that it is durable) without waiting."""
         try:
-            self._conn.send(message)
+            with _sigint_deferred():  # a message cut in two by Ctrl-C would garble the ones after it
+                self._conn.send(message)
         except (BrokenPipeError, OSError) as error:
             raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
 
@@ -681,7 +701,8 @@ class _Bookkeeper:
             if deadline is not None and time.monotonic() > deadline:
                 raise TimeoutError(f"the bookkeeper did not answer within {timeout:.0f} s")
         try:
-            return self._conn.recv()
+            with _sigint_deferred():  # the message has begun to arrive: read all of it
+                return self._conn.recv()
         except (EOFError, OSError) as error:
             raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
 

@@ -46,7 +46,7 @@ from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
 from .observers import Observer, default_observers, now
-from .parallel import Executor, Task, _fork_safe
+from .parallel import Executor, Task, _fork_safe, lower_priority
 from .plan import RunPlan, clear_run
 from .results import RunResults
 from .scoring import Scoring, normalised_hypervolume
@@ -611,6 +611,7 @@ def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
     step (a finish is answered with that error)."""
     for other in inherited:
         other.close()
+    lower_priority()
     failed: BaseException | None = None
     while True:
         try:

@@ -28,6 +28,7 @@ on another worker; the results, a pure function of the chunk, are the same bit f
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -51,6 +52,10 @@ __all__ = [
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
 DASK_RETRIES = 3
+# The local pool's workers (and the bookkeeper, study.engine) run at this much lower CPU priority than the
+# parent, whose ask, tell and dispatch are the serial part of every generation: a worker woken by its chunk
+# then does not preempt the parent before the other worker has its chunk (3-5 ms a generation otherwise).
+CHILD_NICE = 5
 _LIMITED = False
 
 
@@ -74,6 +79,12 @@ def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
     if ctx is None:
         ctx = _CONTEXTS[key] = DesignContext(base, variables)
     return ctx
+
+
+def lower_priority() -> None:
+    """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX; elsewhere nothing)."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.nice(CHILD_NICE)
 
 
 def _main_thread() -> bool:
@@ -131,6 +142,7 @@ def _worker_main(conn, inherited: list) -> None:
 
     for other in inherited:
         other.close()
+    lower_priority()
     limit_blas_threads()
     try:
         conn.send((None, True, None))

@@ -46,7 +46,7 @@ from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
 from .observers import Observer, default_observers, now
-from .parallel import Executor, Task, _fork_safe, lower_priority
+from .parallel import Executor, Task, _fork_safe, forking, lower_priority
 from .plan import RunPlan, clear_run
 from .results import RunResults
 from .scoring import Scoring, normalised_hypervolume
@@ -677,7 +677,8 @@ class _Bookkeeper:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
         try:
             self._proc = ctx.Process(target=_bookkeeper_main, args=(child, runs, [*inherited, self._conn]), daemon=True)
-            self._proc.start()
+            with forking():
+                self._proc.start()
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)

@@ -81,6 +81,19 @@ def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
     return ctx
 
 
+@contextlib.contextmanager
+def forking():
+    """Around a fork that :func:`_fork_safe` allowed: Python 3.12+ warns of any thread, native ones included
+    (OpenBLAS, jemalloc and Arrow reset theirs in a child)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore", message=".*use of fork\\(\\) may lead to deadlocks", category=DeprecationWarning
+        )
+        yield
+
+
 def lower_priority() -> None:
     """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX; elsewhere nothing)."""
     with contextlib.suppress(AttributeError, OSError):
@@ -226,7 +239,8 @@ class LocalPool:
             ctx = multiprocessing.get_context("fork")
             parent_end, child_end = ctx.Pipe(duplex=True)
             proc = ctx.Process(target=_worker_main, args=(child_end, [*self._conns, parent_end]), daemon=True)
-            proc.start()
+            with forking():
+                proc.start()
             child_end.close()
             worker = _Forked(proc)
         else:

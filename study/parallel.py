@@ -28,7 +28,6 @@ on another worker; the results, a pure function of the chunk, are the same bit f
 from __future__ import annotations
 
 import contextlib
-import os
 import signal
 import sys
 import threading
@@ -52,9 +51,11 @@ __all__ = [
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
 DASK_RETRIES = 3
-# The local pool's workers (and the bookkeeper, study.engine) run at this much lower CPU priority than the
-# parent, whose ask, tell and dispatch are the serial part of every generation: a worker woken by its chunk
-# then does not preempt the parent before the other worker has its chunk (3-5 ms a generation otherwise).
+# The local pool's workers and the bookkeeper (study.engine) run this much lower in CPU priority than the parent,
+# whose ask, tell and dispatch are the serial part of every generation: a worker woken by its chunk then does not
+# preempt the parent before the other worker has its chunk (the dispatch took 3-5 ms a generation, 0.3-0.7 ms
+# so; SCHED_BATCH, tried instead, did worse). Where the scheduler groups processes by session (Linux autogroup),
+# this weighs only against the run's own processes.
 CHILD_NICE = 5
 _LIMITED = False
 
@@ -95,7 +96,9 @@ def forking():
 
 
 def lower_priority() -> None:
-    """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX; elsewhere nothing)."""
+    """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX ``nice``; elsewhere nothing)."""
+    import os
+
     with contextlib.suppress(AttributeError, OSError):
         os.nice(CHILD_NICE)
 

@@ -25,6 +25,7 @@ Failures (:data:`study.design.FAILURES`) are recorded designs; any other excepti
 from __future__ import annotations
 
 import contextlib
+import functools
 import pickle
 import platform
 import signal
@@ -63,20 +64,26 @@ class AllDesignsFailed(RuntimeError):
     """Every design of a run failed."""
 
 
+@functools.cache
 def _versions() -> dict[str, str]:
-    import joblib
-    import matplotlib
-    import pymoo
-    import scipy
+    """The libraries' versions from their installed metadata: importing them here (matplotlib, lazily) could
+    be cut by a Ctrl-C and leave a half-imported module behind for the stop that follows."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    def installed(name: str) -> str:
+        try:
+            return version(name)
+        except PackageNotFoundError:
+            return "unknown"
 
     return {
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "scipy": scipy.__version__,
+        "scipy": installed("scipy"),
         "pandas": pd.__version__,
-        "pymoo": pymoo.__version__,
-        "joblib": joblib.__version__,
-        "matplotlib": matplotlib.__version__,
+        "pymoo": installed("pymoo"),
+        "joblib": installed("joblib"),
+        "matplotlib": installed("matplotlib"),
         "model": MODEL_VERSION,
     }
 
@@ -310,6 +317,9 @@ class Run:
                 self._book.request(("stop", self._index, _forwarded(error), counts), timeout=60)
             except Exception as inner:  # the bookkeeper failing while stopping must not hide the first error
                 self.log(f"the bookkeeper failed while stopping: {type(inner).__name__}: {inner}")
+                # it wrote neither the manifest's status nor the traceback: this process does (its counts
+                # are the true ones; the front and history it does not hold are the checkpoint's to restore)
+                self._stop_observers(error)
         else:
             self._stop_observers(error)
         self.evaluator.close()
@@ -565,21 +575,29 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
 
 
 @contextlib.contextmanager
-def _sigint_deferred():
-    """Hold a Ctrl-C (SIGINT) back until the block is done, then raise it as usual (main thread only)."""
+def _sigint_deferred(second_interrupts: bool = False):
+    """Hold a Ctrl-C (SIGINT) back until the block is done, then raise it as usual (main thread only); with
+    ``second_interrupts``, a second Ctrl-C raises at once (for a block that may wait on another process)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     caught = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(frame))
+
+    def hold(signum, frame):
+        caught.append(frame)
+        if second_interrupts and len(caught) > 1:
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
-        if caught and callable(previous):
-            previous(signal.SIGINT, caught[0])
-        elif caught and previous == signal.SIG_DFL:
-            signal.raise_signal(signal.SIGINT)
+        if len(caught) == 1 or (caught and not second_interrupts):
+            if callable(previous):
+                previous(signal.SIGINT, caught[0])
+            elif previous == signal.SIG_DFL:
+                signal.raise_signal(signal.SIGINT)
 
 
 def _picklable(error: BaseException) -> BaseException:
@@ -684,29 +702,46 @@ class _Bookkeeper:
                 signal.signal(signal.SIGINT, previous)
         child.close()
         self._requests = 0
+        self._cut = False  # a second Ctrl-C cut a message in two: the pipe is unusable
         for i, run in enumerate(runs):
             run._book, run._index = self, i
 
+    def _ended(self) -> RuntimeError:
+        self._proc.join(timeout=1.0)  # reaped, so that its exit code is known
+        return RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})")
+
     def send(self, message: tuple) -> None:
-        """Send a message (a step, or that it is durable) without waiting."""
+        """Send a message (a step, or that it is durable) without waiting. A Ctrl-C is held back until the
+        message is sent (one cut in two would garble the ones after it); a second Ctrl-C while a stalled
+        bookkeeper blocks the send stops at once, and the pipe is given up."""
+        if self._cut:
+            raise RuntimeError("the bookkeeper's pipe was cut by a second Ctrl-C")
         try:
-            with _sigint_deferred():  # a message cut in two by Ctrl-C would garble the ones after it
+            with _sigint_deferred(second_interrupts=True):
                 self._conn.send(message)
+        except KeyboardInterrupt:
+            self._cut = True
+            raise
         except (BrokenPipeError, OSError) as error:
-            raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
+            raise self._ended() from error
 
     def _receive(self, timeout: float | None) -> tuple:
         deadline = None if timeout is None else time.monotonic() + timeout
         while not self._conn.poll(0.5):
             if not self._proc.is_alive():
-                raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})")
+                raise self._ended()
             if deadline is not None and time.monotonic() > deadline:
                 raise TimeoutError(f"the bookkeeper did not answer within {timeout:.0f} s")
+        if self._cut:
+            raise RuntimeError("the bookkeeper's pipe was cut by a second Ctrl-C")
         try:
-            with _sigint_deferred():  # the message has begun to arrive: read all of it
+            with _sigint_deferred(second_interrupts=True):  # the message has begun to arrive: read all of it
                 return self._conn.recv()
+        except KeyboardInterrupt:
+            self._cut = True
+            raise
         except (EOFError, OSError) as error:
-            raise RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})") from error
+            raise self._ended() from error
 
     def raise_error(self) -> None:
         """Raise the error the bookkeeper reported for a step, if any (without waiting)."""
@@ -729,8 +764,10 @@ class _Bookkeeper:
         return value
 
     def close(self) -> None:
-        """Close the pipe (the bookkeeper ends) and wait for the process."""
+        """Close the pipe (the bookkeeper ends) and wait for the process (not if the pipe was cut)."""
         self._conn.close()
+        if self._cut:
+            self._proc.kill()
         self._proc.join(timeout=30)
         if self._proc.is_alive():
             self._proc.kill()

@@ -1,6 +1,7 @@
 """The study engine: determinism across workers and backends, resume after a hard kill, the cache, constraint
 handling, grid studies."""
 
+import contextlib
 import json
 import os
 import signal
@@ -168,6 +169,85 @@ def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path, n_job
     assert m["evaluations_cached"] >= finished_before_kill  # no finished generation is lost
     assert m["evaluations_computed"] <= 24 * 40 - finished_before_kill
     assert (tmp_path / "whole" / "pareto.csv").read_bytes() == (killed / "pareto.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_killed_bookkeeper_stops_the_run_with_its_reason_and_the_resume_gives_the_same_front(tiny_campaign, tmp_path):
+    # found in review: the bookkeeper writes the manifest and the log, so when it died the manifest stayed
+    # "running" and the log had no traceback; the parent now writes both
+    path = tiny_campaign(population=24, generations=40)
+    nocache = tmp_path / "nocache.toml"
+    nocache.write_text(path.read_text().replace(f'cache = "{(tmp_path / "cache").as_posix()}"', "cache = false"))
+    run_cli("run", nocache, "--out", tmp_path / "whole")
+    killed = tmp_path / "killed"
+    args = ["--no-progress", "--no-report", "--n-jobs", "2"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if json.loads((killed / "checkpoint.json").read_text())["evaluations"] >= 24 * 5:
+                break
+        except (FileNotFoundError, json.JSONDecodeError, KeyError):
+            pass
+        time.sleep(0.02)
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+    assert len(children) == 3, "the run finished too fast to be killed"
+    os.kill(int(children[-1]), signal.SIGKILL)  # the bookkeeper: forked after the two workers
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    m = manifest(killed)
+    assert m["status"] == "stopped" and "bookkeeper process ended (exit code -9)" in m["reason"], m["reason"]
+    assert "Traceback" in (killed / "run.log").read_text()
+    assert not any(Path(f"/proc/{pid}").exists() for pid in children[:2]), "orphaned workers"
+    run_cli("run", nocache, "--out", killed, "--resume")
+    assert manifest(killed)["status"] == "finished"
+    assert (tmp_path / "whole" / "pareto.csv").read_bytes() == (killed / "pareto.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_second_ctrl_c_stops_a_run_whose_bookkeeper_is_stalled(tiny_campaign, tmp_path):
+    # found in review: with the bookkeeper stopped (slow or hung storage) the parent blocks sending it a step,
+    # with Ctrl-C held back so as not to cut the message in two; a second Ctrl-C now stops the run at once
+    path = tiny_campaign(population=24, generations=400)
+    out = tmp_path / "stalled"
+    args = ["--no-progress", "--no-report", "--no-cache", "--n-jobs", "2"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline and not (out / "checkpoint.json").exists():
+            time.sleep(0.02)
+        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+        assert len(children) == 3
+        os.kill(int(children[-1]), signal.SIGSTOP)  # the bookkeeper stalls; the pipe to it fills up
+        time.sleep(2.0)
+        assert proc.poll() is None
+        for _ in range(2):
+            os.kill(proc.pid, signal.SIGINT)
+            time.sleep(0.5)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in children:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(int(pid), signal.SIGCONT)
+    assert proc.returncode == 130, err
+    assert manifest(out)["status"] == "interrupted"
+    deadline = time.time() + 10
+    while any(Path(f"/proc/{pid}").exists() for pid in children) and time.time() < deadline:
+        time.sleep(0.05)
+    assert not any(Path(f"/proc/{pid}").exists() for pid in children), "orphaned children"
 
 
 def test_cache_hit_costs_a_small_fraction_of_an_evaluation(tmp_path):
@@ -355,3 +435,13 @@ def test_spawned_pool_workers_where_forking_is_unsafe_give_the_same_front(tiny_c
     two = run(2, tmp_path / "two")
     pd.testing.assert_frame_equal(one.pareto, two.pareto)
     assert (tmp_path / "one" / "evaluations.csv").read_bytes() == (tmp_path / "two" / "evaluations.csv").read_bytes()
+
+
+def test_the_manifest_reads_library_versions_without_importing_them():
+    # found in review: a Ctrl-C inside the first manifest's lazy `import matplotlib` left a half-imported module,
+    # and the stop that followed failed and wrote no manifest; the versions now come from the packages' metadata
+    code = "import sys, study.engine as e; v = e._versions(); print('matplotlib' in sys.modules, v['matplotlib'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    import matplotlib
+
+    assert out == ["False", matplotlib.__version__]

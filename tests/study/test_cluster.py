@@ -96,8 +96,8 @@ def _dask(c):
     return ["--backend", "dask", "--scheduler", c.address, "--no-progress", "--no-report"]
 
 
-def _slow_campaign(tiny_campaign, tmp_path):
-    path = tiny_campaign(population=32, generations=30)
+def _slow_campaign(tiny_campaign, tmp_path, generations=30):
+    path = tiny_campaign(population=32, generations=generations)
     text = path.read_text().replace("n_points = 300", "n_points = 1200")
     text = text.replace(f'cache = "{(tmp_path / "cache").as_posix()}"', "cache = false")
     path.write_text(text)
@@ -197,7 +197,9 @@ def test_a_scheduler_without_workers_is_bad_input(tiny_campaign, tmp_path, clust
 
 @pytest.mark.slow
 def test_ctrl_c_ends_with_one_line_exit_130_and_no_orphaned_workers(tiny_campaign, tmp_path):
-    path = _slow_campaign(tiny_campaign, tmp_path)
+    # 200 generations (about 5 s at n_jobs = 2): with the forked pool 30 took 0.7 s, and the checkpoint the test
+    # watches lags the parent, so the Ctrl-C could land after the optimisation instead of in it
+    path = _slow_campaign(tiny_campaign, tmp_path, generations=200)
     out = tmp_path / "r"
     proc = subprocess.Popen(
         [sys.executable, "-m", "study", "run", str(path), "--out", str(out), "--n-jobs", "2", "--no-progress"],

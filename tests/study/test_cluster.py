@@ -96,6 +96,13 @@ def _dask(c):
     return ["--backend", "dask", "--scheduler", c.address, "--no-progress", "--no-report"]
 
 
+def _foreground_sigint():
+    """In the child before exec: SIGINT at its default, as for a terminal's foreground job. A test suite started
+    in the background of a non-interactive shell (``cmd &``) ignores SIGINT, a child inherits that, and Python
+    then installs no Ctrl-C handler: the run would rightly ignore the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _slow_campaign(tiny_campaign, tmp_path, generations=30):
     path = tiny_campaign(population=32, generations=generations)
     text = path.read_text().replace("n_points = 300", "n_points = 1200")
@@ -207,6 +214,7 @@ def test_ctrl_c_ends_with_one_line_exit_130_and_no_orphaned_workers(tiny_campaig
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its own process group, which gets the SIGINT as from a terminal's Ctrl-C
+        preexec_fn=_foreground_sigint,
     )
     try:
         _wait_for(lambda: _generation(out) >= 2 or proc.poll() is not None, 120, "generation 2")

@@ -29,6 +29,13 @@ def run_cli(*args, check=True, report=False):
     return proc
 
 
+def _foreground_sigint():
+    """In the child before exec: SIGINT at its default, as for a terminal's foreground job. A test suite started
+    in the background of a non-interactive shell (``cmd &``) ignores SIGINT, a child inherits that, and Python
+    then installs no Ctrl-C handler: the run would rightly ignore the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def manifest(directory):
     return json.loads((Path(directory) / "manifest.json").read_text())
 
@@ -221,6 +228,7 @@ def test_a_second_ctrl_c_stops_a_run_whose_bookkeeper_is_stalled(tiny_campaign, 
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_foreground_sigint,
     )
     try:
         deadline = time.time() + 60

@@ -101,6 +101,15 @@ def weighting_stages(name: str) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
     return tuple(out)
 
 
+def _frequencies(name: str, frequency: np.ndarray) -> np.ndarray:
+    """``frequency`` as a float array, after checking the weighting's name and that every frequency is positive."""
+    _check_name(name)
+    f = np.asarray(frequency, dtype=float)
+    if np.any(f <= 0):
+        raise ValueError("ISO 2631-1 weightings need positive frequencies")
+    return f
+
+
 def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
     """Complex ISO 2631-1 weighting ``H(j 2 pi f)``.
 
@@ -114,10 +123,7 @@ def weighting(name: str, frequency: np.ndarray) -> np.ndarray:
     numpy.ndarray, complex, the shape of ``frequency``
         Dimensionless; ``abs`` gives the weighting factor (e.g. Wk = 0.482 at 1 Hz).
     """
-    _check_name(name)
-    f = np.asarray(frequency, dtype=float)
-    if np.any(f <= 0):
-        raise ValueError("ISO 2631-1 weightings need positive frequencies")
+    f = _frequencies(name, frequency)
     from scipy.signal import freqs  # here, not at import: scipy.signal takes 0.5 s to import, in every worker
 
     w = 2 * math.pi * f.ravel()
@@ -141,10 +147,7 @@ def weighting_power(name: str, frequency: np.ndarray) -> np.ndarray:
     -------
     numpy.ndarray, float, the shape of ``frequency``; dimensionless
     """
-    _check_name(name)
-    f = np.asarray(frequency, dtype=float)
-    if np.any(f <= 0):
-        raise ValueError("ISO 2631-1 weightings need positive frequencies")
+    f = _frequencies(name, frequency)
     w = 2 * math.pi * f
     w2 = w * w
     power = np.ones(f.shape)

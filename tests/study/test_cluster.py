@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from .test_engine import manifest, run_cli
+from .test_engine import _foreground_sigint, manifest, run_cli
 
 DASK = str(Path(sys.executable).with_name("dask"))
 WORKER_OPTIONS = ("--nthreads", "1", "--no-nanny", "--no-dashboard", "--host", "127.0.0.1", "--death-timeout", "20")
@@ -96,11 +96,27 @@ def _dask(c):
     return ["--backend", "dask", "--scheduler", c.address, "--no-progress", "--no-report"]
 
 
-def _foreground_sigint():
-    """In the child before exec: SIGINT at its default, as for a terminal's foreground job. A test suite started
-    in the background of a non-interactive shell (``cmd &``) ignores SIGINT, a child inherits that, and Python
-    then installs no Ctrl-C handler: the run would rightly ignore the test's Ctrl-C."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+def _run_losing_a_worker(path, out, c, generation, timeout):
+    """Run ``path`` on the cluster ``c``, kill its first worker with SIGKILL once the checkpoint reaches
+    ``generation``, and wait for the run: (return code, stderr, the generation the worker was killed at)."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *_dask(c)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _wait_for(lambda: _generation(out) >= generation or proc.poll() is not None, 120, f"generation {generation}")
+        assert proc.poll() is None, "the run finished before a worker could be killed"
+        killed_at = _generation(out)
+        c.workers[0].send_signal(signal.SIGKILL)
+        c.workers[0].wait(timeout=10)
+        _, err = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    return proc.returncode, err, killed_at
 
 
 def _slow_campaign(tiny_campaign, tmp_path, generations=30):
@@ -123,24 +139,8 @@ def test_losing_a_dask_worker_costs_only_its_chunk_and_gives_the_same_front(tiny
     run_cli("run", path, "--out", tmp_path / "reference", "--n-jobs", "1")
     c = cluster(2)
     out = tmp_path / "dask"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *_dask(c)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        _wait_for(lambda: _generation(out) >= 3 or proc.poll() is not None, 120, "generation 3")
-        assert proc.poll() is None, "the run finished before a worker could be killed"
-        killed_at = _generation(out)
-        c.workers[0].send_signal(signal.SIGKILL)
-        c.workers[0].wait(timeout=10)
-        _, err = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
+    returncode, err, killed_at = _run_losing_a_worker(path, out, c, 3, timeout=300)
+    assert returncode == 0, err
     assert killed_at < 30
     assert manifest(out)["status"] == "finished" and manifest(out)["evaluations_computed"] == 32 * 30
     assert (tmp_path / "reference" / "pareto.csv").read_bytes() == (out / "pareto.csv").read_bytes()

@@ -2,14 +2,10 @@
 as with loky, byte for byte, after a worker is killed with SIGKILL mid-run. Every wait is bounded and every
 process started here is stopped here (the cluster fixture of test_cluster.py)."""
 
-import signal
-import subprocess
-import sys
-
 import pandas as pd
 import pytest
 
-from .test_cluster import _dask, _generation, _wait_for, cluster  # noqa: F401 (cluster: a fixture)
+from .test_cluster import _run_losing_a_worker, cluster  # noqa: F401 (cluster: a fixture)
 from .test_engine import manifest, run_cli
 
 CAMPAIGN = """
@@ -73,24 +69,8 @@ def test_a_scenario_campaign_on_dask_survives_a_killed_worker_and_equals_loky(tm
     run_cli("run", path, "--out", tmp_path / "loky", "--n-jobs", "2", "--backend", "loky")
     c = cluster(2)
     out = tmp_path / "dask"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *_dask(c)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        _wait_for(lambda: _generation(out) >= 2 or proc.poll() is not None, 120, "generation 2")
-        assert proc.poll() is None, "the run finished before a worker could be killed"
-        killed_at = _generation(out)
-        c.workers[0].send_signal(signal.SIGKILL)
-        c.workers[0].wait(timeout=10)
-        _, err = proc.communicate(timeout=180)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
+    returncode, err, killed_at = _run_losing_a_worker(path, out, c, 2, timeout=180)
+    assert returncode == 0, err
     assert killed_at < generations
     done = manifest(out)
     assert done["status"] == "finished" and done["evaluations_computed"] == 12 * generations

@@ -33,6 +33,7 @@ from scipy.integrate import simpson
 from _timing import best_cpu_time, best_time
 
 from model import PRIHPS, Accumulator, Evaluator, FrequencyGrid, RoadInput, Vehicle, modal_decomposition
+from model.batch import MatrixStack, state_space_stack
 from model.constants import N_DOF
 from model.iso2631 import weighting
 from model.modal import decompose_stack
@@ -115,15 +116,19 @@ def _relative(a: dict[str, float], b: dict[str, float], keys) -> dict[str, float
 
 
 def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
-    """What a study's worker does with a chunk: one batched eigendecomposition, grouped and labelled as a stack
-    (:func:`model.modal.decompose_stack`), then the stacked evaluation."""
-    ab = [m.state_space() for m in models]
-    mass, damping, stiffness = (
-        np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")
+    """What a study's worker does with a chunk (:func:`study.batch.evaluate_designs`): the stacked state
+    matrices (:func:`model.batch.state_space_stack`), one batched eigendecomposition, grouped and labelled as a
+    stack (:func:`model.modal.decompose_stack`), then the stacked evaluation."""
+    if any(not np.array_equal(m.road_input, models[0].road_input) for m in models):
+        raise SystemExit("the benchmark's designs must share their road input matrix")
+    stack = MatrixStack(
+        *(np.stack([getattr(m, name) for m in models]) for name in ("mass", "damping", "stiffness")),
+        models[0].road_input,
     )
-    lam, right = np.linalg.eig(np.stack([a for a, _ in ab]))
-    modals = decompose_stack(lam, right, mass)
-    return evaluator.evaluate_stack(mass, damping, stiffness, np.stack([b for _, b in ab]), modals)
+    a, b = state_space_stack(stack)
+    lam, right = np.linalg.eig(a)
+    modals = decompose_stack(lam, right, stack.mass)
+    return evaluator.evaluate_stack(stack.mass, stack.damping, stack.stiffness, b, modals)
 
 
 def main() -> None:

@@ -171,6 +171,8 @@ class StackResponses:
     blocks: tuple
     frequency_hz: np.ndarray
     damping_ratio: np.ndarray
+    nodes: np.ndarray  # (n, n_f), Hz; every design's nodes, padded (zero weights) to a common length
+    weights: np.ndarray  # (n, n_f), Hz; their quadrature weights
 
 
 EVALUATION_METHODS = ("grid", "adaptive")
@@ -203,6 +205,14 @@ def _product(a: np.ndarray, b: np.ndarray, *, conjugate: bool = False) -> np.nda
     does not), which would make a design's numbers depend on the other designs of its stack."""
     sign = -1.0 if conjugate else 1.0
     return _complex(a.real * b.real - sign * (a.imag * b.imag), sign * (a.real * b.imag) + a.imag * b.real)
+
+
+def _outer(v_re: np.ndarray, v_im: np.ndarray, a_re: np.ndarray, a_im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real and imaginary parts of ``a[..., :, None] * v[..., None, :]`` for vectors ``v`` (n, k, s) and
+    amplitudes ``a`` (n, k, c, 1), given as real and imaginary parts: shape (n, k, c, s) each, in real
+    arithmetic (see :func:`_product`)."""
+    v_re, v_im = v_re[:, :, None, :], v_im[:, :, None, :]
+    return v_re * a_re - v_im * a_im, v_re * a_im + v_im * a_re
 
 
 class Evaluator:
@@ -417,6 +427,8 @@ class Evaluator:
             extra = counts.max() - f.shape[1]
             f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
             wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
+        res, forms = self._coefficients(stiffness, mass, b, lam, right, left, reliable)
+        gain = self._comfort_gain(f)
         blocks = []
         for count in np.unique(counts):
             same = np.flatnonzero(counts == count)
@@ -427,18 +439,20 @@ class Evaluator:
                     stiffness[rows],
                     b[rows],
                     lam[rows],
-                    right[rows],
-                    left[rows],
+                    res[rows],
                     reliable[rows],
                     f[rows, :count],
+                    gain[rows, :, :count],
                 )
-                blocks.append(_Block(rows, f[rows, :count], wq[rows, :count], *parts, reliable[rows]))
+                blocks.append(_Block(rows, f[rows, :count], wq[rows, :count], *parts, forms[rows], reliable[rows]))
         return StackResponses(
             self.response_basis,
             n,
             tuple(blocks),
             np.stack([m.frequency_hz for m in modals]),
             np.stack([m.damping_ratio for m in modals]),
+            f,
+            wq,
         )
 
     def evaluate_stack(
@@ -480,8 +494,14 @@ class Evaluator:
         n_ch = len(self._channels)
         x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, n_ch)), np.empty((n, 7))
         delayed = self._delayed_weights(responses)
+        # the road's PSD per in- and anti-phase source at every node of the stack (elementwise: a design's
+        # values do not depend on the stack); coherent tracks: c = 1
+        g = self.road.temporal_psd(responses.nodes)
+        c = self.road.track_coherence(responses.nodes)
+        psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (n, 2, n_f)
         for k, blk in enumerate(responses.blocks):
-            variances, energy = self._road_variances(blk, None if delayed is None else delayed[k])
+            blk_psd = psd[blk.rows, :, : blk.frequency.shape[1]]
+            variances, energy = self._road_variances(blk, blk_psd, None if delayed is None else delayed[k])
             x_var[blk.rows], comfort_var[blk.rows] = variances[:, :10], variances[:, 10:]
             energies[blk.rows] = np.where(blk.reliable[:, None], energy, np.nan)
         out: dict[str, np.ndarray] = {}
@@ -525,16 +545,15 @@ class Evaluator:
         sizes = np.cumsum([blk.frequency.size // GAUSS_NODES for blk in responses.blocks])[:-1]
         return [w.reshape(blk.frequency.shape) for w, blk in zip(np.split(flat, sizes), responses.blocks, strict=True)]
 
-    def _road_variances(self, blk: _Block, delayed: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def _road_variances(
+        self, blk: _Block, psd: np.ndarray, delayed: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Variances of a block's outputs (m, 10 + n_ch) and its modes' energies (m, 7) on this evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
-        source PSD times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of the rear delay's
-        ``exp(2 pi j f tau)`` (None: no delay)."""
+        source PSD ``psd`` (m, 2, n_f) times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of
+        the rear delay's ``exp(2 pi j f tau)`` (None: no delay)."""
         f = blk.frequency
         m = blk.power.shape[0]
-        g = self.road.temporal_psd(f)
-        c = self.road.track_coherence(f)
-        psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (m, 2, n_f); coherent tracks: c = 1
         plain = psd * blk.weights[:, None, :]
         variances = (blk.power[:, 0] @ plain[:, 0, :, None] + blk.power[:, 1] @ plain[:, 1, :, None])[..., 0]
         columns = [plain[:, 0], plain[:, 1]]  # the energies' weights
@@ -561,6 +580,69 @@ class Evaluator:
                 energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
         return variances, energies
 
+    def _coefficients(
+        self,
+        stiffness: np.ndarray,
+        mass: np.ndarray,
+        b: np.ndarray,
+        lam: np.ndarray,
+        right: np.ndarray,
+        left: np.ndarray,
+        reliable: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The frequency-free part of :meth:`_block_responses`, for a whole stack at once (every operation acts on
+        each design alone, so a design's numbers do not depend on the stack): the outputs' real coefficients
+        ``res`` (n, 4 columns x R outputs, 15) on the basis functions (``B_0, B_1`` of each mode, then 1), and the
+        modes' energy ``forms`` (n, 7, 2, 2, 2, 2), both described there. Eigenvalues ``lam`` (n, 14),
+        eigenvectors ``right`` and ``left`` (n, 14, 14) in mode order; ``forms`` are zero where not ``reliable``.
+
+        A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
+        complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
+        with ``B_0 = r_0 + r_1`` and ``B_1 = j (r_0 - r_1)``, ``r_i = 1 / (j w - lambda_i)``; of real roots
+        ``Re(A_0) r_0 + Re(A_1) r_1``: real coefficients on two functions of frequency per mode."""
+        n = lam.shape[0]
+        n_ch = len(self._channels)
+        n_out = 10 + n_ch
+        n_modes = len(MODE_LABELS)
+        pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (n, 7): a complex pair (upper root first)
+        # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis,
+        # laid out (n, mode, basis function, column, state): the states innermost, long loops for numpy
+        forcing = (left @ b) @ _AXLE_INPUTS  # (n, 14, 4): columns front +, front -, rear +, rear -
+        vectors = right.transpose(0, 2, 1)  # (n, 14 roots, 14 states)
+        v_re, v_im = np.ascontiguousarray(vectors.real), np.ascontiguousarray(vectors.imag)
+        f_re, f_im = forcing.real[..., None], forcing.imag[..., None]
+        a0_re, a0_im = _outer(v_re[:, 0::2], v_im[:, 0::2], f_re[:, 0::2], f_im[:, 0::2])  # (n, 7, 4, 14 states)
+        a1_re, a1_im = _outer(v_re[:, 1::2], v_im[:, 1::2], f_re[:, 1::2], f_im[:, 1::2])
+        cp = pair[:, :, None, None]
+        coef = np.empty((n, n_modes, 2, 4, 2 * N_DOF))  # pairs: Re and Im of (A_0 + conj(A_1)) / 2
+        coef[:, :, 0] = np.where(cp, 0.5 * (a0_re + a1_re), a0_re)
+        coef[:, :, 1] = np.where(cp, 0.5 * (a0_im - a1_im), a1_re)
+        rows = np.zeros((n_out, 2 * N_DOF))
+        rows[:10, :N_DOF] = self._x_rows
+        rows[10:, N_DOF:] = self._a_rows[:n_ch]
+        res = np.empty((n, 4, n_out, 2 * n_modes + 1))  # (column, output, basis function)
+        outputs = (coef.reshape(n, -1, 2 * N_DOF) @ rows.T).reshape(n, 2 * n_modes, 4, n_out)
+        res[..., :-1] = outputs.transpose(0, 2, 3, 1)
+        res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
+        res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
+        # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
+        energy = np.zeros((n, 2 * N_DOF, 2 * N_DOF))
+        energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
+        energy[:, N_DOF:, N_DOF:] = 0.5 * mass
+        v = coef.reshape(n, n_modes, 8, 2 * N_DOF)  # (n, 7, 8 = basis x column, states)
+        gram = (v @ (energy[:, None] @ v.transpose(0, 1, 3, 2))).reshape(n, n_modes, 2, 4, 2, 4)
+        forms = np.empty((n, n_modes, 2, 2, 2, 2))  # (mode, source, plain | cross, i, j)
+        for s, (fc, rc) in enumerate(((0, 2), (1, 3))):
+            forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
+            forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
+        forms[~reliable] = 0.0
+        return res.reshape(n, 4 * n_out, -1), forms
+
+    def _comfort_gain(self, f: np.ndarray) -> np.ndarray:
+        """``w |W(f)|`` of each comfort channel at nodes ``f`` (n, n_f) Hz: shape (n, n_ch, n_f), 1/s."""
+        omega = 2.0 * np.pi * f
+        return omega[:, None] * np.sqrt(np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1))
+
     def _block_responses(
         self,
         mass: np.ndarray,
@@ -568,34 +650,29 @@ class Evaluator:
         stiffness: np.ndarray,
         b: np.ndarray,
         lam: np.ndarray,
-        right: np.ndarray,
-        left: np.ndarray,
+        res: np.ndarray,
         reliable: np.ndarray,
         f: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        gain: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Road-free responses of a block of designs at nodes ``f`` (m, n_f), per unit in-phase (``s = 0``) and
         anti-phase (``s = 1``) source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's
         (undelayed):
 
         - ``power`` (m, 2, R, n_f), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, n_f), the
           real and imaginary parts of ``F_s conj(R_s)``; the outputs are the 10 displacements and the comfort
-          channels' accelerations, weighted;
-        - the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) / 2``):
-          ``products`` (m, 7, 4, n_f), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
-          ``conj(B_0) B_1`` (below), and ``forms`` (m, 7, 2, 2, 2, 2), per source the real 2x2 matrices of
-          ``x_F^H E x_F + x_R^H E x_R`` and of ``x_R^H E x_F`` on ``(B_0, B_1)`` (zero where not ``reliable``).
+          channels' accelerations, weighted (``gain`` (m, n_ch, n_f), :meth:`_comfort_gain`);
+        - for the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) /
+          2``, whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`): ``products`` (m, 7, 4, n_f),
+          ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of ``conj(B_0) B_1``.
 
-        Eigenvalues ``lam`` (m, 14), eigenvectors ``right`` and ``left`` (m, 14, 14) in mode order (roots and
-        columns 2 m, 2 m + 1 are mode m's); ill-conditioned designs (not ``reliable``) are solved directly.
-
-        A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
-        complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
-        with ``B_0 = r_0 + r_1`` and ``B_1 = j (r_0 - r_1)``, ``r_i = 1 / (j w - lambda_i)``; of real roots
-        ``Re(A_0) r_0 + Re(A_1) r_1``: real coefficients on two functions of frequency per mode, so the
-        outputs are two real matrix products (real and imaginary parts) and each mode's energy needs only
-        ``|B_0|^2``, ``|B_1|^2`` and ``conj(B_0) B_1``. Everything at the nodes is real arithmetic on separate
-        real and imaginary parts: numpy's complex multiply rounds an element differently by its place in the
-        array, which would make a design's numbers depend on the other designs of its block."""
+        Eigenvalues ``lam`` (m, 14) in mode order (roots 2 m, 2 m + 1 are mode m's) and the outputs' coefficients
+        ``res`` on the basis functions (:meth:`_coefficients`); ill-conditioned designs (not ``reliable``) are
+        solved directly. The outputs are two real matrix products (real and imaginary parts of the basis) and
+        each mode's energy needs only ``|B_0|^2``, ``|B_1|^2`` and ``conj(B_0) B_1``. Everything at the nodes is
+        real arithmetic on separate real and imaginary parts: numpy's complex multiply rounds an element
+        differently by its place in the array, which would make a design's numbers depend on the other designs
+        of its block."""
         m, n_f = f.shape
         omega = 2.0 * np.pi * f
         n_ch = len(self._channels)
@@ -611,6 +688,13 @@ class Evaluator:
         d_re = sigma**2 + (nu - w) * (nu + w)
         d_im = -2.0 * sigma * w
         scale = 2.0 / (d_re**2 + d_im**2)
+        # |B_0|^2 = 4 |p|^2 / |D|^2, |B_1|^2 = 4 nu^2 / |D|^2, conj(B_0) B_1 = 4 nu (sigma + j w) / |D|^2
+        products = np.empty((m, n_modes, 4, n_f))
+        s2 = 2.0 * scale
+        np.multiply(s2, sigma**2 + w * w, out=products[:, :, 0])
+        np.multiply(s2, nu**2, out=products[:, :, 1])
+        np.multiply(s2, nu * sigma, out=products[:, :, 2])
+        np.multiply(s2, nu * w, out=products[:, :, 3])
         d_re *= scale
         d_im *= scale
         re[:, 0 : 2 * n_modes : 2] = w * d_im - sigma * d_re
@@ -625,23 +709,11 @@ class Evaluator:
                 size = root**2 + omega[i] ** 2
                 re[i, 2 * k + which] = -root / size
                 im[i, 2 * k + which] = -omega[i] / size
-        # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis
-        forcing = (left @ b) @ _AXLE_INPUTS  # (m, 14, 4): columns front +, front -, rear +, rear -
-        a0 = _product(right[:, :, 0::2, None], forcing[:, None, 0::2, :])  # (m, 14 states, 7, 4)
-        a1 = _product(right[:, :, 1::2, None], forcing[:, None, 1::2, :])
-        mean = 0.5 * (a0 + a1.conj())
-        cp4 = pair[:, None, :, None]
-        coef = np.empty((m, 2 * N_DOF, n_modes, 2, 4))  # (state, mode, basis function, column)
-        coef[:, :, :, 0] = np.where(cp4, mean.real, a0.real)
-        coef[:, :, :, 1] = np.where(cp4, mean.imag, a1.real)
-        rows = np.zeros((n_out, 2 * N_DOF))
-        rows[:10, :N_DOF] = self._x_rows
-        rows[10:, N_DOF:] = self._a_rows[:n_ch]
-        res = np.empty((m, 4, n_out, 2 * n_modes + 1))  # (column, output, basis function)
-        res[..., :-1] = (rows @ coef.reshape(m, 2 * N_DOF, -1)).reshape(m, n_out, 2 * n_modes, 4).transpose(0, 3, 1, 2)
-        res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
-        res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
-        res = res.reshape(m, 4 * n_out, -1)
+            b0_re, b0_im, b1_re, b1_im = re[i, 2 * k], im[i, 2 * k], re[i, 2 * k + 1], im[i, 2 * k + 1]
+            products[i, k, 0] = b0_re * b0_re + b0_im * b0_im
+            products[i, k, 1] = b1_re * b1_re + b1_im * b1_im
+            products[i, k, 2] = b0_re * b1_re + b0_im * b1_im
+            products[i, k, 3] = b0_re * b1_im - b0_im * b1_re
         y_re, y_im = res @ re, res @ im  # (m, 4 columns x R outputs, n_f)
         for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
             model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
@@ -656,37 +728,18 @@ class Evaluator:
             direct[:, 6:10] -= _AXLE_INPUTS.T[:, :, None]  # wheel minus road
             y_re[i], y_im[i] = direct.real.reshape(4 * n_out, n_f), direct.imag.reshape(4 * n_out, n_f)
         y_re, y_im = y_re.reshape(m, 4, n_out, n_f), y_im.reshape(m, 4, n_out, n_f)
-        gain = omega[:, None] * np.sqrt(np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1))
         y_re[:, :, 10:] *= gain[:, None]  # the weighted acceleration
         y_im[:, :, 10:] *= gain[:, None]
         f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, n_f)
-        power = f_re * f_re
-        power += f_im * f_im
-        power += r_re * r_re
-        power += r_im * r_im
+        square = y_re * y_re
+        square += y_im * y_im
+        power = square[:, 0:2] + square[:, 2:4]
         cross = np.empty((m, 2, 2, n_out, n_f))  # (source, real | imaginary, output)
         np.multiply(f_re, r_re, out=cross[:, :, 0])
         cross[:, :, 0] += f_im * r_im
         np.multiply(f_im, r_re, out=cross[:, :, 1])
         cross[:, :, 1] -= f_re * r_im
-        # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
-        energy = np.zeros((m, 2 * N_DOF, 2 * N_DOF))
-        energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
-        energy[:, N_DOF:, N_DOF:] = 0.5 * mass
-        v = coef.reshape(m, 2 * N_DOF, n_modes, 8).transpose(0, 2, 3, 1)  # (m, 7, 8 = basis x column, states)
-        gram = (v @ (energy[:, None] @ v.transpose(0, 1, 3, 2))).reshape(m, n_modes, 2, 4, 2, 4)
-        forms = np.empty((m, n_modes, 2, 2, 2, 2))  # (mode, source, plain | cross, i, j)
-        for s, (fc, rc) in enumerate(((0, 2), (1, 3))):
-            forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
-            forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
-        forms[~reliable] = 0.0
-        b0_re, b0_im, b1_re, b1_im = re[:, 0:-1:2], im[:, 0:-1:2], re[:, 1:-1:2], im[:, 1:-1:2]
-        products = np.empty((m, n_modes, 4, n_f))  # |B_0|^2, |B_1|^2, conj(B_0) B_1
-        products[:, :, 0] = b0_re * b0_re + b0_im * b0_im
-        products[:, :, 1] = b1_re * b1_re + b1_im * b1_im
-        products[:, :, 2] = b0_re * b1_re + b0_im * b1_im
-        products[:, :, 3] = b0_re * b1_im - b0_im * b1_re
-        return power, cross, products, forms
+        return power, cross, products
 
     def _indexes(
         self,

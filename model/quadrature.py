@@ -239,11 +239,14 @@ def oscillatory_weights(nodes: np.ndarray, weights: np.ndarray, delay: float) ->
     theta = 2.0 * math.pi * delay
     j = spherical_bessel(theta * half)[..., None, :]  # (..., panels, 1, orders)
     angle = theta * mid
-    # elementwise products summed over the orders, not a matrix product: a panel's weights must not depend on
-    # how many other panels are computed with it (BLAS kernels round differently at a tile's edge)
+    # elementwise products accumulated order by order, not a matrix product: a panel's weights must not depend
+    # on how many other panels are computed with it (BLAS kernels round differently at a tile's edge)
     # (and complex products in real arithmetic: numpy's complex multiply rounds by an element's place)
-    w_re = (j[..., 0::2] * _FILON_EVEN).sum(axis=-1)
-    w_im = (j[..., 1::2] * _FILON_ODD).sum(axis=-1)
+    w_re = j[..., 0] * _FILON_EVEN[:, 0]
+    w_im = j[..., 1] * _FILON_ODD[:, 0]
+    for k in range(1, _FILON_EVEN.shape[1]):
+        w_re += j[..., 2 * k] * _FILON_EVEN[:, k]
+        w_im += j[..., 2 * k + 1] * _FILON_ODD[:, k]
     c, s = (half * np.cos(angle))[..., None], (half * np.sin(angle))[..., None]
     w = np.empty(f.shape, dtype=complex)
     w.real = w_re * c - w_im * s

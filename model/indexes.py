@@ -126,31 +126,40 @@ def psd(transfer: np.ndarray, source_psd: np.ndarray) -> np.ndarray:
 
 
 STACK_BLOCK = 8
-"""Designs :meth:`Evaluator.evaluate_stack` evaluates together (small enough for their responses to stay in
-cache)."""
+"""Most designs :meth:`Evaluator.evaluate_stack` evaluates together at the nodes (designs with equal node
+counts; few enough for their responses to stay in cache)."""
 
 STACK_QUANTUM = GAUSS_NODES
-"""The nodes of a design in a stack are padded to a multiple of this: one panel, so adaptive nodes are never
-padded (designs of equal length are evaluated together; padding to two panels cost about 20 %)."""
+"""A design's node count in a stack is rounded up to a multiple of this (zero-weight nodes at the band's top):
+one panel, so adaptive nodes are never padded, and designs of equal count are evaluated together."""
 
 _AXLE_INPUTS = np.array([[1, 1, 0, 0], [1, -1, 0, 0], [0, 0, 1, 1], [0, 0, 1, -1]], dtype=float).T / np.sqrt(2.0)
 """Wheel inputs (fl, fr, rl, rr) of the four unit inputs the responses are computed for: the front axle's
 in-phase and anti-phase ``(q_l +- q_r) / sqrt2`` and the rear axle's, undelayed (a road's sources combine
-them, :meth:`Evaluator._road_variances`)."""
+them, :meth:`Evaluator.evaluate_stack`)."""
 
 
 @dataclass(frozen=True)
-class _Block:
-    """Responses of a block of designs with the same node count (:meth:`Evaluator.stack_responses`)."""
+class _Group:
+    """Responses of designs with equal node counts ``C`` (:meth:`Evaluator.stack_responses`); their nodes are
+    contiguous in the stack's flat layout, design ``k``'s from ``start + k C`` to ``start + (k + 1) C``."""
 
     rows: np.ndarray  # (m,), the designs' places in the stack
-    frequency: np.ndarray  # (m, n_f), Hz
-    weights: np.ndarray  # (m, n_f), Hz; quadrature weights (0 on padding)
-    power: np.ndarray  # (m, 2, R, n_f); per source and output: |F|^2 + |R|^2
-    cross: np.ndarray  # (m, 2, 2, R, n_f); per source: the real and imaginary parts of F conj(R) per output
-    products: np.ndarray  # (m, 7, 4, n_f); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
-    forms: np.ndarray  # (m, 7, 2, 2, 2, 2); per mode and source: the plain and cross energy forms
-    reliable: np.ndarray  # (m,), bool; False: the energies are not defined (NaN)
+    start: int
+    count: int
+    power: np.ndarray  # (m, 2, R, C); per source and output: |F|^2 + |R|^2
+    cross: np.ndarray  # (m, 2, 2, R, C); per source: the real and imaginary parts of F conj(R) per output
+    products: np.ndarray  # (m, 7, 4, C); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
+
+    @property
+    def nodes(self) -> slice:
+        """The group's nodes in the flat layout."""
+        return slice(self.start, self.start + self.rows.size * self.count)
+
+    def view(self, flat: np.ndarray) -> np.ndarray:
+        """A flat-layout array (..., N) at the group's nodes as (m, ..., C), a view."""
+        part = flat[..., self.nodes].reshape(*flat.shape[:-1], self.rows.size, self.count)
+        return np.moveaxis(part, -2, 0)
 
 
 @dataclass(frozen=True)
@@ -158,21 +167,28 @@ class StackResponses:
     """Road-free responses of a stack of designs (:meth:`Evaluator.stack_responses`), shared by every road on
     the same band, method and comfort point (``basis``, :attr:`Evaluator.response_basis`).
 
+    The designs' nodes are laid out flat, design after design (ordered by node count), ``N`` in all.
+
     Attributes
     ----------
     basis : tuple; the :attr:`Evaluator.response_basis` they were computed for
     n : int; designs
-    blocks : tuple of blocks of designs with equal node counts
+    groups : tuple of the responses of designs with equal node counts
     frequency_hz, damping_ratio : numpy.ndarray, shape (n, 7); the modes', :data:`MODE_LABELS` order
+    nodes, weights : numpy.ndarray, shape (N,), Hz; the nodes and quadrature weights (zero on padding)
+    forms : numpy.ndarray, shape (n, 7, 2, 2, 2, 2); per mode and source the plain and cross energy forms
+    reliable : numpy.ndarray, shape (n,), bool; False: the energies are not defined (NaN)
     """
 
     basis: tuple
     n: int
-    blocks: tuple
+    groups: tuple
     frequency_hz: np.ndarray
     damping_ratio: np.ndarray
-    nodes: np.ndarray  # (n, n_f), Hz; every design's nodes, padded (zero weights) to a common length
-    weights: np.ndarray  # (n, n_f), Hz; their quadrature weights
+    nodes: np.ndarray
+    weights: np.ndarray
+    forms: np.ndarray
+    reliable: np.ndarray
 
 
 EVALUATION_METHODS = ("grid", "adaptive")
@@ -420,39 +436,40 @@ class Evaluator:
         else:
             f, wq = gauss_panels(self.grid.f_min, self.grid.f_max, self._singularities(lam))
         # each design's nodes padded (zero weights at f_max) to a multiple of STACK_QUANTUM that depends on it
-        # alone, and designs of equal length evaluated together: a design's numbers do not depend on the others
-        # in the stack (the same bits whatever the chunking), and few lengths make large blocks
+        # alone, laid out flat by node count, and designs of equal count evaluated together: a design's numbers
+        # do not depend on the others in the stack (the same bits whatever the chunking)
         counts = -(-(wq > 0).sum(axis=1) // STACK_QUANTUM) * STACK_QUANTUM
         if counts.max() > f.shape[1]:
             extra = counts.max() - f.shape[1]
             f = np.concatenate([f, np.full((n, extra), self.grid.f_max)], axis=1)
             wq = np.concatenate([wq, np.zeros((n, extra))], axis=1)
+        sequence = np.argsort(counts, kind="stable")
+        kept = np.arange(f.shape[1]) < counts[sequence, None]
+        nodes, weights = f[sequence][kept], wq[sequence][kept]
+        start = np.empty(n, dtype=int)
+        start[sequence] = np.cumsum(counts[sequence]) - counts[sequence]
         res, forms = self._coefficients(stiffness, mass, b, lam, right, left, reliable)
-        gain = self._comfort_gain(f)
-        blocks = []
+        gain = self._comfort_gain(nodes)
+        groups = []
         for count in np.unique(counts):
-            same = np.flatnonzero(counts == count)
+            same = sequence[counts[sequence] == count]
             for rows in (same[k : k + block] for k in range(0, same.size, block)):
-                parts = self._block_responses(
-                    mass[rows],
-                    damping[rows],
-                    stiffness[rows],
-                    b[rows],
-                    lam[rows],
-                    res[rows],
-                    reliable[rows],
-                    f[rows, :count],
-                    gain[rows, :, :count],
+                at = slice(start[rows[0]], start[rows[0]] + rows.size * count)
+                f = nodes[at].reshape(rows.size, count)
+                parts = self._group_responses(
+                    rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, gain[:, at]
                 )
-                blocks.append(_Block(rows, f[rows, :count], wq[rows, :count], *parts, forms[rows], reliable[rows]))
+                groups.append(_Group(rows, int(start[rows[0]]), int(count), *parts))
         return StackResponses(
             self.response_basis,
             n,
-            tuple(blocks),
+            tuple(groups),
             np.stack([m.frequency_hz for m in modals]),
             np.stack([m.damping_ratio for m in modals]),
-            f,
-            wq,
+            nodes,
+            weights,
+            forms,
+            reliable,
         )
 
     def evaluate_stack(
@@ -469,8 +486,8 @@ class Evaluator:
         """Every index of a stack of designs at once (population-batched evaluation).
 
         The designs share this evaluator's vehicle geometry, road and comfort point; each is integrated on its
-        own nodes (the adaptive panels of its poles, or the grid), padded to a common length with zero
-        weights, so a design's indexes do not depend (beyond rounding) on the stack it is evaluated in.
+        own nodes (the adaptive panels of its poles, or the grid), and every sum over them is over its own nodes
+        alone, so a design's indexes do not depend on the stack it is evaluated in (the same bits).
 
         Parameters
         ----------
@@ -490,20 +507,8 @@ class Evaluator:
             responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
         elif responses.basis != self.response_basis:
             raise ValueError("the responses were computed for another band, method or comfort point")
-        n = responses.n
-        n_ch = len(self._channels)
-        x_var, comfort_var, energies = np.empty((n, 10)), np.empty((n, n_ch)), np.empty((n, 7))
-        delayed = self._delayed_weights(responses)
-        # the road's PSD per in- and anti-phase source at every node of the stack (elementwise: a design's
-        # values do not depend on the stack); coherent tracks: c = 1
-        g = self.road.temporal_psd(responses.nodes)
-        c = self.road.track_coherence(responses.nodes)
-        psd = np.stack([g * (1.0 + c), g * (1.0 - c)], axis=1)  # (n, 2, n_f)
-        for k, blk in enumerate(responses.blocks):
-            blk_psd = psd[blk.rows, :, : blk.frequency.shape[1]]
-            variances, energy = self._road_variances(blk, blk_psd, None if delayed is None else delayed[k])
-            x_var[blk.rows], comfort_var[blk.rows] = variances[:, :10], variances[:, 10:]
-            energies[blk.rows] = np.where(blk.reliable[:, None], energy, np.nan)
+        variances, energies = self._road_variances(responses)
+        x_var, comfort_var = variances[:, :10], variances[:, 10:]
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
             out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
@@ -527,58 +532,63 @@ class Evaluator:
             out[f"zeta_{label}"] = responses.damping_ratio[:, j]
         return out
 
-    def _delayed_weights(self, responses: StackResponses) -> list[np.ndarray] | None:
-        """Weights of ``exp(2 pi j f tau)`` on each block's nodes (None: no delay): on the grid the plain
-        weights times the factor, on Gauss panels Filon weights, all panels of the stack at once."""
+    def _delayed_weights(self, responses: StackResponses) -> np.ndarray | None:
+        """Weights of ``exp(2 pi j f tau)`` on the stack's flat nodes (N,), complex (None: no delay): on the grid
+        the plain weights times the factor, on Gauss panels Filon weights."""
         if self._delay <= 0.0:
             return None
         tau = self._delay
         if self.method == "grid":
-            out = []
-            for blk in responses.blocks:
-                phase = 2.0 * np.pi * tau * blk.frequency
-                out.append(_complex(blk.weights * np.cos(phase), blk.weights * np.sin(phase)))
-            return out
-        nodes = np.concatenate([blk.frequency.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
-        weights = np.concatenate([blk.weights.reshape(-1, GAUSS_NODES) for blk in responses.blocks])
-        flat = oscillatory_weights(nodes, weights, tau)
-        sizes = np.cumsum([blk.frequency.size // GAUSS_NODES for blk in responses.blocks])[:-1]
-        return [w.reshape(blk.frequency.shape) for w, blk in zip(np.split(flat, sizes), responses.blocks, strict=True)]
+            phase = 2.0 * np.pi * tau * responses.nodes
+            return _complex(responses.weights * np.cos(phase), responses.weights * np.sin(phase))
+        return oscillatory_weights(responses.nodes, responses.weights, tau)
 
-    def _road_variances(
-        self, blk: _Block, psd: np.ndarray, delayed: np.ndarray | None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Variances of a block's outputs (m, 10 + n_ch) and its modes' energies (m, 7) on this evaluator's road:
+    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray]:
+        """Variances of the outputs (n, 10 + n_ch) and the modes' energies (n, 7) on this evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
-        source PSD ``psd`` (m, 2, n_f) times the quadrature weights and ``W`` the weights ``delayed`` (m, n_f) of
-        the rear delay's ``exp(2 pi j f tau)`` (None: no delay)."""
-        f = blk.frequency
-        m = blk.power.shape[0]
-        plain = psd * blk.weights[:, None, :]
-        variances = (blk.power[:, 0] @ plain[:, 0, :, None] + blk.power[:, 1] @ plain[:, 1, :, None])[..., 0]
-        columns = [plain[:, 0], plain[:, 1]]  # the energies' weights
-        if delayed is not None:
-            w_re, w_im = psd * delayed.real[:, None, :], psd * delayed.imag[:, None, :]
-            for s in range(2):  # Re(X W) = Re X Re W - Im X Im W
-                cross = blk.cross[:, s, 0] @ w_re[:, s, :, None] - blk.cross[:, s, 1] @ w_im[:, s, :, None]
-                variances += 2.0 * cross[..., 0]
-            columns += [w_re[:, 0], w_im[:, 0], w_re[:, 1], w_im[:, 1]]
-        # energies: each mode's basis products integrated against every weight, then its quadratic forms
-        sums = blk.products.reshape(m, -1, f.shape[1]) @ np.stack(columns, axis=2)
-        sums = sums.reshape(m, len(MODE_LABELS), 4, len(columns))  # (m, 7, |B0|^2 |B1|^2 Re Im c01, weight)
-        energies = np.zeros((m, len(MODE_LABELS)))
+        source PSD times the quadrature weights and ``W`` the weights of the rear delay's ``exp(2 pi j f tau)``
+        (:meth:`_delayed_weights`); the sums over a design's nodes are matrix products over its nodes alone."""
+        r = responses
+        # the road's PSD per in- and anti-phase source at every node (coherent tracks: c = 1)
+        g = self.road.temporal_psd(r.nodes)
+        c = self.road.track_coherence(r.nodes)
+        psd = np.stack([g * (1.0 + c), g * (1.0 - c)])  # (2, N)
+        delayed = self._delayed_weights(r)
+        if delayed is None:
+            columns = psd * r.weights  # (2, N): the energies' weights
+        else:
+            columns = np.empty((6, r.nodes.size))
+            np.multiply(psd, r.weights, out=columns[0:2])
+            np.multiply(psd, delayed.real, out=columns[2::2])  # rows 2, 4: sources 0, 1 times Re W
+            np.multiply(psd, delayed.imag, out=columns[3::2])  # rows 3, 5: times Im W
+        variances = np.empty((r.n, r.groups[0].power.shape[2] if r.groups else 10 + len(self._channels)))
+        n_modes = len(MODE_LABELS)
+        sums = np.empty((r.n, n_modes * 4, columns.shape[0]))
+        for grp in r.groups:
+            weights = grp.view(columns)[..., None]  # (m, k, C, 1)
+            var = grp.power[:, 0] @ weights[:, 0] + grp.power[:, 1] @ weights[:, 1]
+            if delayed is not None:
+                for s in range(2):  # Re(X W) = Re X Re W - Im X Im W
+                    cross = grp.cross[:, s, 0] @ weights[:, 2 + 2 * s] - grp.cross[:, s, 1] @ weights[:, 3 + 2 * s]
+                    var += 2.0 * cross
+            variances[grp.rows] = var[..., 0]
+            # energies: each mode's basis products integrated against every weight
+            sums[grp.rows] = grp.products.reshape(grp.rows.size, -1, grp.count) @ weights[:, :, :, 0].transpose(0, 2, 1)
+        # then combined with each mode's quadratic forms
+        sums = sums.reshape(r.n, n_modes, 4, columns.shape[0])  # (n, 7, |B0|^2 |B1|^2 Re Im c01, weight)
+        energies = np.zeros((r.n, n_modes))
         for s in range(2):
             p0, p1, cr = sums[:, :, 0, s], sums[:, :, 1, s], sums[:, :, 2, s]
-            form = blk.forms[:, :, s, 0]
+            form = r.forms[:, :, s, 0]
             energies += form[..., 0, 0] * p0 + form[..., 1, 1] * p1 + 2.0 * form[..., 0, 1] * cr
             if delayed is not None:  # Re sum W (h00 |B0|^2 + h11 |B1|^2 + h01 c01 + h10 conj(c01))
                 k = 2 + 2 * s
                 p0, p1 = sums[:, :, 0, k], sums[:, :, 1, k]
                 a, b = sums[:, :, 2, k], sums[:, :, 3, k + 1]  # sum Re W Re c01, sum Im W Im c01
-                h = blk.forms[:, :, s, 1]
+                h = r.forms[:, :, s, 1]
                 energies += 2.0 * (h[..., 0, 0] * p0 + h[..., 1, 1] * p1)
                 energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
-        return variances, energies
+        return variances, np.where(r.reliable[:, None], energies, np.nan)
 
     def _coefficients(
         self,
@@ -590,8 +600,9 @@ class Evaluator:
         left: np.ndarray,
         reliable: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The frequency-free part of :meth:`_block_responses`, for a whole stack at once (every operation acts on
-        each design alone, so a design's numbers do not depend on the stack): the outputs' real coefficients
+        """The frequency-free part of the responses (:meth:`_group_responses`), for a whole stack at once (every
+        operation acts on each design alone, so a design's numbers do not depend on the stack): the outputs' real
+        coefficients
         ``res`` (n, 4 columns x R outputs, 15) on the basis functions (``B_0, B_1`` of each mode, then 1), and the
         modes' energy ``forms`` (n, 7, 2, 2, 2, 2), both described there. Eigenvalues ``lam`` (n, 14),
         eigenvectors ``right`` and ``left`` (n, 14, 14) in mode order; ``forms`` are zero where not ``reliable``.
@@ -638,13 +649,14 @@ class Evaluator:
         forms[~reliable] = 0.0
         return res.reshape(n, 4 * n_out, -1), forms
 
-    def _comfort_gain(self, f: np.ndarray) -> np.ndarray:
-        """``w |W(f)|`` of each comfort channel at nodes ``f`` (n, n_f) Hz: shape (n, n_ch, n_f), 1/s."""
-        omega = 2.0 * np.pi * f
-        return omega[:, None] * np.sqrt(np.stack([weighting_power(name, f) for _, name, _ in self._channels], axis=1))
+    def _comfort_gain(self, nodes: np.ndarray) -> np.ndarray:
+        """``w |W(f)|`` of each comfort channel at the flat ``nodes`` (N,) Hz: shape (n_ch, N), 1/s."""
+        omega = 2.0 * np.pi * nodes
+        return omega * np.sqrt(np.stack([weighting_power(name, nodes) for _, name, _ in self._channels]))
 
-    def _block_responses(
+    def _group_responses(
         self,
+        rows: np.ndarray,
         mass: np.ndarray,
         damping: np.ndarray,
         stiffness: np.ndarray,
@@ -655,32 +667,32 @@ class Evaluator:
         f: np.ndarray,
         gain: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Road-free responses of a block of designs at nodes ``f`` (m, n_f), per unit in-phase (``s = 0``) and
-        anti-phase (``s = 1``) source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's
-        (undelayed):
+        """Road-free responses of a group of designs (``rows`` of the stack's arrays ``mass`` .. ``b`` and
+        ``reliable``) at their nodes ``f`` (m, C), per unit in-phase (``s = 0``) and anti-phase (``s = 1``)
+        source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's (undelayed):
 
-        - ``power`` (m, 2, R, n_f), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, n_f), the
+        - ``power`` (m, 2, R, C), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, C), the
           real and imaginary parts of ``F_s conj(R_s)``; the outputs are the 10 displacements and the comfort
-          channels' accelerations, weighted (``gain`` (m, n_ch, n_f), :meth:`_comfort_gain`);
-        - for the modes' energies (``x_j^H E x_j`` of the mode's state contribution ``x_j``, ``E = diag(K, M) /
-          2``, whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`): ``products`` (m, 7, 4, n_f),
-          ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of ``conj(B_0) B_1``.
+          channels' accelerations, weighted (``gain`` (n_ch, m C), :meth:`_comfort_gain`);
+        - for the modes' energies (whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`):
+          ``products`` (m, 7, 4, C), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
+          ``conj(B_0) B_1``.
 
-        Eigenvalues ``lam`` (m, 14) in mode order (roots 2 m, 2 m + 1 are mode m's) and the outputs' coefficients
-        ``res`` on the basis functions (:meth:`_coefficients`); ill-conditioned designs (not ``reliable``) are
-        solved directly. The outputs are two real matrix products (real and imaginary parts of the basis) and
-        each mode's energy needs only ``|B_0|^2``, ``|B_1|^2`` and ``conj(B_0) B_1``. Everything at the nodes is
-        real arithmetic on separate real and imaginary parts: numpy's complex multiply rounds an element
-        differently by its place in the array, which would make a design's numbers depend on the other designs
-        of its block."""
+        Eigenvalues ``lam`` (m, 14) in mode order (roots 2 m, 2 m + 1 are mode m's), the outputs' coefficients
+        ``res`` (m, 4 R, 15) on the basis functions (:meth:`_coefficients`). Of a complex pair ``B_0 = 2 p / D``
+        and ``B_1 = -2 nu / D`` with ``p = j w - sigma``, ``D = p^2 + nu^2`` (``lambda_0 = sigma + j nu``), of
+        real roots ``B_i = 1 / (j w - lambda_i)``; the outputs are two real matrix products, one per design.
+        Ill-conditioned designs (not ``reliable``) are solved directly. Everything at the nodes is real
+        arithmetic on separate real and imaginary parts: numpy's complex multiply rounds an element
+        differently by its place in the array, which would make a design's numbers depend on the other
+        designs of its group."""
         m, n_f = f.shape
         omega = 2.0 * np.pi * f
         n_ch = len(self._channels)
         n_out = 10 + n_ch
         n_modes = len(MODE_LABELS)
         pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
-        # B_0 = 2 p / D and B_1 = -2 nu / D with p = j w - sigma, D = p^2 + nu^2 (lambda_0 = sigma + j nu); D's
-        # real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
+        # D's real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
         re = np.empty((m, 2 * n_modes + 1, n_f))  # B_0, B_1 of each mode, then 1: real parts
         im = np.empty((m, 2 * n_modes + 1, n_f))  # and imaginary parts
         sigma, nu = lam[:, 0::2].real[:, :, None], lam[:, 0::2].imag[:, :, None]
@@ -714,9 +726,10 @@ class Evaluator:
             products[i, k, 1] = b1_re * b1_re + b1_im * b1_im
             products[i, k, 2] = b0_re * b1_re + b0_im * b1_im
             products[i, k, 3] = b0_re * b1_im - b0_im * b1_re
-        y_re, y_im = res @ re, res @ im  # (m, 4 columns x R outputs, n_f)
-        for i in np.flatnonzero(~reliable):  # ill-conditioned eigenvectors: direct solve, no MESD
-            model = LinearModel(self.vehicle, mass[i], damping[i], stiffness[i], mass[i] @ b[i, N_DOF:], "stack")
+        y_re, y_im = res @ re, res @ im  # (m, 4 columns x R outputs, C)
+        for i in np.flatnonzero(~reliable[rows]):  # ill-conditioned eigenvectors: direct solve, no MESD
+            d = rows[i]
+            model = LinearModel(self.vehicle, mass[d], damping[d], stiffness[d], mass[d] @ b[d, N_DOF:], "stack")
             coords = direct_response(model, f[i], np.broadcast_to(_AXLE_INPUTS, (n_f, 4, 4)))  # (n_f, 7, 4)
             direct = np.concatenate(
                 [
@@ -728,9 +741,10 @@ class Evaluator:
             direct[:, 6:10] -= _AXLE_INPUTS.T[:, :, None]  # wheel minus road
             y_re[i], y_im[i] = direct.real.reshape(4 * n_out, n_f), direct.imag.reshape(4 * n_out, n_f)
         y_re, y_im = y_re.reshape(m, 4, n_out, n_f), y_im.reshape(m, 4, n_out, n_f)
-        y_re[:, :, 10:] *= gain[:, None]  # the weighted acceleration
-        y_im[:, :, 10:] *= gain[:, None]
-        f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, n_f)
+        weighting = gain.reshape(n_ch, m, n_f).transpose(1, 0, 2)[:, None]  # (m, 1, n_ch, C)
+        y_re[:, :, 10:] *= weighting  # the weighted acceleration
+        y_im[:, :, 10:] *= weighting
+        f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, C)
         square = y_re * y_re
         square += y_im * y_im
         power = square[:, 0:2] + square[:, 2:4]

@@ -298,6 +298,72 @@ def _group_roots(lam: np.ndarray, shapes: np.ndarray, mass: np.ndarray) -> list[
     return pairs
 
 
+_STACK_REAL_ROOTS = 8
+"""Designs with at most this many real roots are grouped as a stack (:func:`_pairs_stack`: every perfect
+matching of the real roots scored at once, 105 of 8); more take :func:`_group_roots`."""
+
+
+@cache
+def _matchings(size: int) -> np.ndarray:
+    """Every perfect matching of ``size`` items, shape (K, size / 2, 2), in :func:`_best_matching`'s order."""
+
+    def expand(free: tuple[int, ...]) -> list[tuple[tuple[int, int], ...]]:
+        if not free:
+            return [()]
+        i, rest = free[0], free[1:]
+        return [((i, j), *tail) for j in rest for tail in expand(tuple(k for k in rest if k != j))]
+
+    return np.array(expand(tuple(range(size))), dtype=int).reshape(-1, size // 2, 2)
+
+
+def _best_matching_stack(similarity: np.ndarray) -> np.ndarray:
+    """:func:`_best_matching` of a stack of similarity matrices (m, r, r): every perfect matching scored at
+    once, summed in its order, the first best in its order; shape (m, r / 2, 2). (Of matchings whose sums tie
+    but for their last bits the two may pick different ones, of equal score.)"""
+    options = _matchings(similarity.shape[1])  # (K, r / 2, 2)
+    score = np.zeros((similarity.shape[0], options.shape[0]))
+    for k in range(options.shape[1] - 1, -1, -1):  # the last pair first, as _best_matching adds them
+        score = score + similarity[:, options[:, k, 0], options[:, k, 1]]
+    return options[np.argmax(score, axis=1)]
+
+
+def _pairs_stack(
+    lam: np.ndarray, shapes: np.ndarray, mass: np.ndarray, upper: np.ndarray, lower: np.ndarray, p: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_group_roots` of a stack of designs with ``p`` complex pairs each: the pairs (m, 7, 2), and
+    whether each design's conjugates were matched one to one (if not, it takes the per-design route).
+
+    Eigenvalues ``lam`` (m, 14), displacement shapes (m, 14, 7), masses (m, 7, 7) and the roots above and
+    below the real axis (m, 14). The real roots are paired by the perfect matching that maximises the summed
+    MAC (:func:`_best_matching_stack`); the smaller magnitude first in each pair."""
+    m = lam.shape[0]
+    idx = np.arange(2 * N_DOF)
+    complex_pairs = np.zeros((m, 0, 2), dtype=int)
+    distinct = np.ones(m, dtype=bool)
+    if p:
+        up = np.nonzero(upper)[1].reshape(m, p)  # ascending in each row
+        lo = np.nonzero(lower)[1].reshape(m, p)
+        lam_up = np.take_along_axis(lam, up, axis=1)
+        lam_lo = np.take_along_axis(lam, lo, axis=1)
+        match = np.argmin(np.abs(lam_lo[:, None, :] - np.conj(lam_up)[:, :, None]), axis=2)
+        distinct = np.all(np.diff(np.sort(match, axis=1), axis=1) > 0, axis=1)
+        complex_pairs = np.stack([up, np.take_along_axis(lo, match, axis=1)], axis=2)
+    r = 2 * (N_DOF - p)
+    if not r:
+        return complex_pairs, distinct
+    real = np.sort(np.where(upper | lower, 2 * N_DOF, idx), axis=1)[:, :r]  # ascending real-root indices
+    s = np.take_along_axis(shapes, real[:, :, None], axis=1)  # (m, r, 7)
+    cross = s.conj() @ mass @ s.transpose(0, 2, 1)
+    norms = np.real(np.diagonal(cross, axis1=1, axis2=2))
+    mac = np.abs(cross) ** 2 / np.maximum(norms[:, :, None] * norms[:, None, :], np.finfo(float).tiny)
+    chosen = _best_matching_stack(mac)  # (m, r / 2, 2)
+    a = np.take_along_axis(real, chosen[..., 0], axis=1)
+    b = np.take_along_axis(real, chosen[..., 1], axis=1)
+    smaller = np.abs(np.take_along_axis(lam, a, axis=1)) <= np.abs(np.take_along_axis(lam, b, axis=1))
+    real_pairs = np.stack([np.where(smaller, a, b), np.where(smaller, b, a)], axis=2)
+    return np.concatenate([complex_pairs, real_pairs], axis=1), distinct
+
+
 def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
     """Eigen-decompose a 14x14 state matrix of the 7-DOF model and label its modes (module docstring).
 
@@ -409,21 +475,17 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
     u = shapes @ _mass_sqrt_stack(mass).transpose(0, 2, 1)
     root_shares, root_wheel = _shares(u), _wheel_scores(u)
 
-    # complex pairs: each upper root with its nearest conjugate, taken in index order (as _group_roots does)
+    # complex pairs: each upper root with its nearest conjugate, taken in index order, then the real roots
+    # matched by shape (as _group_roots does), for the designs of each number of real roots at once
     tol = 1e-9 * np.abs(lam)
     upper, lower = lam.imag > tol, lam.imag < -tol
-    fast = stable & (upper.sum(axis=1) == N_DOF) & (lower.sum(axis=1) == N_DOF)
+    n_upper = upper.sum(axis=1)
+    fast = stable & (n_upper == lower.sum(axis=1)) & (2 * (N_DOF - n_upper) <= _STACK_REAL_ROOTS)
     groups = np.zeros((n, N_DOF, 2), dtype=int)
     shares = np.zeros((n, N_DOF, N_DOF))
-    rows = np.flatnonzero(fast)
-    if rows.size:
-        up = np.nonzero(upper[rows])[1].reshape(-1, N_DOF)  # ascending in each row
-        lo = np.nonzero(lower[rows])[1].reshape(-1, N_DOF)
-        lam_up = np.take_along_axis(lam[rows], up, axis=1)
-        lam_lo = np.take_along_axis(lam[rows], lo, axis=1)
-        match = np.argmin(np.abs(lam_lo[:, None, :] - np.conj(lam_up)[:, :, None]), axis=2)
-        distinct = np.all(np.diff(np.sort(match, axis=1), axis=1) > 0, axis=1)
-        pairs = np.stack([up, np.take_along_axis(lo, match, axis=1)], axis=2)  # (m, 7 modes, 2)
+    for p in np.unique(n_upper[fast]):
+        rows = np.flatnonzero(fast & (n_upper == p))
+        pairs, distinct = _pairs_stack(lam[rows], shapes[rows], mass[rows], upper[rows], lower[rows], int(p))
         r = rows[:, None]
         mode_shares = 0.5 * (root_shares[r, pairs[..., 0]] + root_shares[r, pairs[..., 1]])
         mode_wheel = 0.5 * (root_wheel[r, pairs[..., 0]] + root_wheel[r, pairs[..., 1]])

@@ -12,8 +12,11 @@ from model.modal import (
     MODE_LABELS,
     _assign,
     _assign_stack,
+    _best_matching,
+    _best_matching_stack,
     _group_roots,
     _mass_weighted,
+    _matchings,
     _shares,
     _wheel_scores,
     decompose,
@@ -168,7 +171,7 @@ def test_decompose_equals_modal_decomposition_and_checks_its_inputs():
 
 
 def test_decompose_stack_equals_decompose_design_by_design():
-    """A stack mixing designs with seven complex pairs, overdamped modes (real roots: the per-design route) and an
+    """A stack mixing designs with seven complex pairs, overdamped modes (real roots, matched as a stack) and an
     unstable design: the same groups, frequencies, damping ratios and shares as :func:`decompose` of each."""
     models = [design(capacity=c, z_h=z, z_r=z, z_a=z) for c in (6.5e-11, 1.85e-10, 6e-10) for z in (1e6, 3e7, 5e9)]
     models.append(configuration("acs"))
@@ -208,6 +211,24 @@ def _per_design_groups(lam, right, mass):
     shares = np.array([0.5 * (root_shares[a] + root_shares[b]) for a, b in pairs])
     wheel = np.array([0.5 * (root_wheel[a] + root_wheel[b]) for a, b in pairs])
     return np.array([pairs[k] for k in _assign(shares, wheel)])
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(min_value=0, max_value=2**32 - 1), st.sampled_from([2, 4, 6, 8]))
+def test_stack_matching_of_real_roots_is_the_best_matching(seed, size):
+    """Every perfect matching of ``size`` items, (size - 1)!! of them, scored at once: the stack picks the matching
+    :func:`_best_matching` finds for random similarities; with ties (similarities rounded to one digit) one of
+    equal score (the sums of equal matchings may differ in their last bit)."""
+    rng = np.random.default_rng(seed)
+    sim = rng.uniform(size=(size, size))
+    tied = np.round(sim + sim.T, 1)
+    sim = sim + sim.T
+    assert _matchings(size).shape == (int(np.prod(np.arange(size - 1, 0, -2))), size // 2, 2)
+    (chosen,) = _best_matching_stack(sim[None])
+    assert [tuple(p) for p in chosen.tolist()] == _best_matching(sim)
+    (chosen,) = _best_matching_stack(tied[None])
+    best = _best_matching(tied)
+    assert sum(tied[i, j] for i, j in chosen) == pytest.approx(sum(tied[i, j] for i, j in best), abs=1e-12)
 
 
 @settings(max_examples=200, deadline=None)

@@ -692,27 +692,39 @@ class Evaluator:
         n_out = 10 + n_ch
         n_modes = len(MODE_LABELS)
         pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
-        # D's real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
-        re = np.empty((m, 2 * n_modes + 1, n_f))  # B_0, B_1 of each mode, then 1: real parts
-        im = np.empty((m, 2 * n_modes + 1, n_f))  # and imaginary parts
+        # in place where it can be (fewer passes over the arrays, no new ones)
         sigma, nu = lam[:, 0::2].real[:, :, None], lam[:, 0::2].imag[:, :, None]
         w = omega[:, None, :]
-        d_re = sigma**2 + (nu - w) * (nu + w)
-        d_im = -2.0 * sigma * w
-        scale = 2.0 / (d_re**2 + d_im**2)
+        d_re = nu - w  # D's real part sigma^2 + (nu - w)(nu + w) keeps its digits at a light resonance
+        tmp = nu + w
+        d_re *= tmp
+        d_re += sigma**2
+        d_im = (-2.0 * sigma) * w
+        scale = d_re * d_re
+        np.multiply(d_im, d_im, out=tmp)
+        scale += tmp
+        np.divide(2.0, scale, out=scale)
         # |B_0|^2 = 4 |p|^2 / |D|^2, |B_1|^2 = 4 nu^2 / |D|^2, conj(B_0) B_1 = 4 nu (sigma + j w) / |D|^2
         products = np.empty((m, n_modes, 4, n_f))
         s2 = 2.0 * scale
-        np.multiply(s2, sigma**2 + w * w, out=products[:, :, 0])
+        np.add(sigma**2, w * w, out=tmp)
+        np.multiply(s2, tmp, out=products[:, :, 0])
         np.multiply(s2, nu**2, out=products[:, :, 1])
         np.multiply(s2, nu * sigma, out=products[:, :, 2])
         np.multiply(s2, nu * w, out=products[:, :, 3])
         d_re *= scale
         d_im *= scale
-        re[:, 0 : 2 * n_modes : 2] = w * d_im - sigma * d_re
-        im[:, 0 : 2 * n_modes : 2] = w * d_re + sigma * d_im
-        re[:, 1 : 2 * n_modes : 2] = -nu * d_re
-        im[:, 1 : 2 * n_modes : 2] = nu * d_im
+        re = np.empty((m, 2 * n_modes + 1, n_f))  # B_0, B_1 of each mode, then 1: real parts
+        im = np.empty((m, 2 * n_modes + 1, n_f))  # and imaginary parts
+        b0_re, b0_im = re[:, 0 : 2 * n_modes : 2], im[:, 0 : 2 * n_modes : 2]
+        np.multiply(w, d_im, out=b0_re)
+        np.multiply(sigma, d_re, out=tmp)
+        b0_re -= tmp
+        np.multiply(w, d_re, out=b0_im)
+        np.multiply(sigma, d_im, out=tmp)
+        b0_im += tmp
+        np.multiply(-nu, d_re, out=re[:, 1 : 2 * n_modes : 2])
+        np.multiply(nu, d_im, out=im[:, 1 : 2 * n_modes : 2])
         re[:, -1], im[:, -1] = 1.0, 0.0
         if not pair.all():  # real roots: B_0 = 1 / (j w - lambda_0), B_1 = 1 / (j w - lambda_1)
             i, k = np.nonzero(~pair)
@@ -745,14 +757,17 @@ class Evaluator:
         y_re[:, :, 10:] *= weighting  # the weighted acceleration
         y_im[:, :, 10:] *= weighting
         f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, C)
-        square = y_re * y_re
-        square += y_im * y_im
-        power = square[:, 0:2] + square[:, 2:4]
         cross = np.empty((m, 2, 2, n_out, n_f))  # (source, real | imaginary, output)
         np.multiply(f_re, r_re, out=cross[:, :, 0])
-        cross[:, :, 0] += f_im * r_im
+        scratch = f_im * r_im
+        cross[:, :, 0] += scratch
         np.multiply(f_im, r_re, out=cross[:, :, 1])
-        cross[:, :, 1] -= f_re * r_im
+        np.multiply(f_re, r_im, out=scratch)
+        cross[:, :, 1] -= scratch
+        np.multiply(y_re, y_re, out=y_re)  # then the squares, in place
+        np.multiply(y_im, y_im, out=y_im)
+        y_re += y_im
+        power = y_re[:, 0:2] + y_re[:, 2:4]
         return power, cross, products
 
     def _indexes(

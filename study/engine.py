@@ -219,6 +219,10 @@ class Run:
         :meth:`flush` (with a bookkeeper, its in-memory part starts there at once)."""
         self.flush()
         self.evaluator.record(xs, values, errors, computed)
+        if self._book is not None:  # the evaluations' bookkeeping starts while the driver tells
+            self._book.send(
+                ("evaluations", self._index, Step(self.generation + 1, xs, values, list(errors), xs, 0, 0, 0.0))
+            )
         self.driver.tell(xs, values, errors)
         population = self.driver.population()
         pop_values, pop_errors = self._population_outputs(xs, values, errors, population)
@@ -279,7 +283,12 @@ class Run:
 
     def _prepare(self, step: Step) -> None:
         """The in-memory bookkeeping of a step: counts, its evaluations' rows, the front, the history entry."""
-        self.last_step = step
+        self._prepare_evaluations(step)
+        self._prepare_population(step)
+
+    def _prepare_evaluations(self, step: Step) -> None:
+        """The part of :meth:`_prepare` that needs only the step's generation and evaluations (``xs``,
+        ``values``, ``errors``; a bookkeeper does it while the driver tells): counts, rows, the front."""
         self.n_evaluations += len(step.xs)
         failed = [e for e in step.errors if e]
         self.n_failed += len(failed)
@@ -288,8 +297,12 @@ class Run:
         frame = self.step_frame(step)
         self.n_feasible += int(frame.feasible.sum())
         self._update_front(step, frame)
-        self.history.append(self._history_entry(step))
         self.step_evaluations = frame
+
+    def _prepare_population(self, step: Step) -> None:
+        """The rest of :meth:`_prepare`, after :meth:`_prepare_evaluations`: the history entry."""
+        self.last_step = step
+        self.history.append(self._history_entry(step))
 
     def finish(self) -> RunResults:
         """Build the front, tell the observers (which write the results), close the run store."""
@@ -622,15 +635,20 @@ def _forwarded(error: BaseException) -> BaseException:
 def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
     """The bookkeeper process (:class:`_Bookkeeper`): serve the parent's messages until its pipe closes.
 
-    ``("step", i, step)``: the in-memory bookkeeping of run ``i``'s step; ``("durable", i, generation)``: the
-    stores hold the step on disk, so the observers run; ``("finish", i, id)`` and ``("stop", i, error, counts,
-    id)``: the observers' last hooks, answered with ``("reply", id, value)`` or ``("error", id, error)``. The
-    first error of a step is sent at once as ``("error", None, error)``, and nothing is done for any later
-    step (a finish is answered with that error)."""
+    ``("evaluations", i, step)``: the bookkeeping of run ``i``'s new evaluations (:meth:`Run._prepare_evaluations`;
+    sent before the driver's tell, so it runs while the parent tells and asks); ``("step", i, step)``: the rest
+    (:meth:`Run._prepare_population`); ``("durable", i, generation)``: the stores hold the step on disk, so its
+    observers may run: they run when the next message other than ``durable`` comes (the parent sends it when
+    the workers are done, so the observers, like the rest, run while the workers are idle, not on their cores);
+    ``("finish", i, id)`` and ``("stop", i, error, counts, id)``: the observers' last hooks, answered with
+    ``("reply", id, value)`` or ``("error", id, error)``. The first error of a step is sent at once as
+    ``("error", None, error)``, and nothing is done for any later step (a finish is answered with that
+    error)."""
     for other in inherited:
         other.close()
     lower_priority()
     failed: BaseException | None = None
+    durable: list[Run] = []  # runs whose last step's observers are still to run
     while True:
         try:
             message = conn.recv()
@@ -639,15 +657,21 @@ def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
         kind, run = message[0], runs[message[1]]
         request = message[-1] if kind in ("finish", "stop") else None
         try:
+            if kind == "durable":
+                if failed is None:
+                    durable.append(run)
+                continue
+            while durable and failed is None:
+                durable.pop(0)._notify("step")
+            if kind == "evaluations":
+                if failed is None:
+                    run._prepare_evaluations(message[2])
+                continue
             if kind == "step":
                 if failed is None:
                     step = message[2]
                     run._mirror = {"generation": step.generation, "computed": step.computed, "cached": step.cached}
-                    run._prepare(step)
-                continue
-            if kind == "durable":
-                if failed is None:
-                    run._notify("step")
+                    run._prepare_population(step)
                 continue
             if kind == "finish":
                 if failed is not None:
@@ -662,6 +686,7 @@ def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
                 reply = None
             conn.send(("reply", request, reply))
         except BaseException as error:
+            durable.clear()
             if failed is not None and request is None:
                 continue
             failed = failed or error

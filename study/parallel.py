@@ -96,11 +96,15 @@ def forking():
 
 
 def lower_priority() -> None:
-    """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX ``nice``; elsewhere nothing)."""
+    """Lower this (child) process's CPU priority by :data:`CHILD_NICE` (POSIX ``nice``) and, on Linux, make it
+    a batch process (``SCHED_BATCH``: it never preempts another process when it wakes up, so a worker given
+    its chunk does not take the core of the parent still sending the other chunks); elsewhere nothing."""
     import os
 
     with contextlib.suppress(AttributeError, OSError):
         os.nice(CHILD_NICE)
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
 
 
 def _main_thread() -> bool:

@@ -70,11 +70,10 @@ def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, li
         return values, errors
     if ctx.scenarios:
         return _scenario_designs(ctx, xs, values, errors)
-    start = ctx.base.start_model()  # the vehicle and PR-IHPS the designs change
-    stack, capacity, valid = _stack(ctx, start.vehicle, start.prihps, xs)
+    stack, capacity, valid = _stack(ctx, ctx.start_vehicle, ctx.start_prihps, xs)
     ok = np.flatnonzero(valid)
     if ok.size:
-        values[ok], batch_ok = _outputs(ctx, start.vehicle, _take(stack, ok), capacity[ok])
+        values[ok], batch_ok = _outputs(ctx, ctx.start_vehicle, _take(stack, ok), capacity[ok])
         valid[ok[~batch_ok]] = False
     for i in np.flatnonzero(~valid):  # the per-design path records (or raises) exactly as it always does
         values[i], errors[i] = ctx.evaluate(xs[i])
@@ -244,9 +243,9 @@ def _scenario_designs(
         groups.setdefault(lead, []).append(j)
     stacks, valid = {}, np.ones(n, dtype=bool)
     for g in groups:
-        start = ctx.points[g].base.start_model()
-        stack, capacity, ok = _stack(ctx.points[g], start.vehicle, start.prihps, xs)
-        stacks[g] = (start.vehicle, stack, capacity)
+        point = ctx.points[g]
+        stack, capacity, ok = _stack(point, point.start_vehicle, point.start_prihps, xs)
+        stacks[g] = (point.start_vehicle, stack, capacity)
         valid &= ok
     decomposed = {}
     for g, (_, stack, _) in stacks.items():  # decompose the designs valid in every model

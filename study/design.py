@@ -194,8 +194,8 @@ class DesignContext:
         self.outputs = output_units(self.evaluator.comfort, self.manoeuvres)
         self.columns = tuple(self.outputs)
         start = base.start_model()
-        self._vehicle = start.vehicle
-        self._prihps = start.prihps
+        self.start_vehicle = start.vehicle  # the vehicle and PR-IHPS (None: an ACS) the designs change
+        self.start_prihps = start.prihps
         self._key: dict[str, str] | None = None
         self.scenarios = tuple(base.scenarios)
         self.points: list[DesignContext] = []  # distinct operating points: the base (0), then the scenarios'
@@ -268,8 +268,8 @@ class DesignContext:
         out = {
             "suspension": b.suspension,
             "arb_convention": b.arb_convention,
-            "vehicle": self._vehicle,
-            "prihps": self._prihps,
+            "vehicle": self.start_vehicle,
+            "prihps": self.start_prihps,
             "road": self.evaluator.road,
             "grid": self.evaluator.grid,
             "comfort": self.evaluator.comfort,
@@ -301,10 +301,10 @@ class DesignContext:
     def model(self, x: np.ndarray) -> LinearModel:
         """The model of design vector ``x`` (values of :attr:`variables`, in their units)."""
         values = dict(self.base.fixed) | dict(zip(self.variables, (float(v) for v in x), strict=True))
-        vehicle = self._vehicle.replace(**_fields_of(values, VEHICLE_FIELDS))
+        vehicle = self.start_vehicle.replace(**_fields_of(values, VEHICLE_FIELDS))
         if self.base.suspension == "acs":
             return conventional_model(vehicle, arb_convention=self.base.arb_convention)
-        p = self._prihps
+        p = self.start_prihps
         acc = p.accumulator.replace(**_fields_of(values, ACCUMULATOR_FIELDS))
         if "C_a" in values:
             acc = acc.with_capacity(values["C_a"])
@@ -350,7 +350,7 @@ class DesignContext:
         values["C_a"] = model.prihps.accumulator.capacity if model.prihps is not None else float("nan")
         transients = {} if transients is None else transients
         for name, solver, manoeuvre in self.manoeuvres:
-            key = (self._vehicle, manoeuvre, solver, self.transient_comfort)
+            key = (self.start_vehicle, manoeuvre, solver, self.transient_comfort)
             if key not in transients:
                 transients[key] = transient_metrics(simulate(model, manoeuvre, self.transient_comfort, solver=solver))
             values |= {f"{name}.{k}": v for k, v in transients[key].items()}

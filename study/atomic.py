@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-__all__ = ["write_csv", "write_text"]
+__all__ = ["csv_text", "write_csv", "write_text"]
 
 
 def write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True) -> Path:
@@ -32,5 +35,28 @@ def write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True)
 
 
 def write_csv(path: str | os.PathLike[str], frame: pd.DataFrame) -> Path:
-    """Write ``frame`` as CSV (no index) atomically."""
-    return write_text(path, frame.to_csv(index=False, lineterminator="\n"))
+    """Write ``frame`` as CSV (no index, ``\n`` line ends) atomically (:func:`csv_text`)."""
+    return write_text(path, csv_text(frame))
+
+
+def csv_text(frame: pd.DataFrame) -> str:
+    """``frame`` as CSV text, no index, ``\n`` line ends. A frame of integers and floats only (say a front of
+    thousands of designs) is formatted by pyarrow's CSV writer, as ``evaluations.csv`` is, several times
+    faster than pandas: floats in their shortest round-trip form (``1e-8``, ``1.2e+15``; pandas writes ``1e-08``,
+    ``1200000000000000.0``), NaN as an empty field; pandas reads back the same values. Other frames, and one
+    with a negative zero (pyarrow writes ``-0``), are pandas' ``to_csv``."""
+    numeric = all(pd.api.types.is_integer_dtype(t) or pd.api.types.is_float_dtype(t) for t in frame.dtypes)
+    if not numeric or not len(frame) or any(isinstance(c, tuple) for c in frame.columns):
+        return frame.to_csv(index=False, lineterminator="\n")
+    values = frame.select_dtypes("number").to_numpy(dtype=float, na_value=np.nan)
+    if np.any((values == 0.0) & np.signbit(values)):
+        return frame.to_csv(index=False, lineterminator="\n")
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    header = io.StringIO()
+    csv.writer(header, lineterminator="\n").writerow([str(c) for c in frame.columns])
+    body = io.BytesIO()
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    pcsv.write_csv(table, body, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+    return header.getvalue() + body.getvalue().decode("utf-8")

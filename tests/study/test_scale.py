@@ -2,14 +2,18 @@
 10,000-point grid streams its evaluations to Parquet (several row groups), loads single columns, and resumes
 computing nothing. ``benchmarks/scale.py`` runs the same path at 1,000,000 evaluations."""
 
+import io
 import tracemalloc
 
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from study import load_run
+from study.atomic import csv_text
 from study.engine import Run, execute
 from study.observers import ResultsObserver, default_observers
 from study.parallel import Executor
@@ -115,3 +119,27 @@ def test_a_10000_point_grid_streams_to_parquet_and_resumes_computing_nothing(tmp
     other = _grid_run(path, tmp_path / "other", row_group=50_000)
     assert other.computed == 0 and other.cached == 10_000
     pd.testing.assert_frame_equal(load_run(tmp_path / "other").evaluations, ev)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(allow_nan=True, allow_infinity=True, width=64),
+            st.integers(min_value=-(2**62), max_value=2**62),
+        ),
+        min_size=1,
+        max_size=30,
+    )
+)
+def test_numeric_csv_text_reads_back_to_the_same_values(rows):
+    """A numeric frame (a front: integers and floats) goes through pyarrow's CSV writer; pandas reads back the
+    very values, NaN and infinities included, under the same column names (quoted where they must be); a
+    frame with text takes pandas' own writer, whose text it equals."""
+    frame = pd.DataFrame({"x [m], y": [r[0] for r in rows], "generation": [r[1] for r in rows]})
+    back = pd.read_csv(io.StringIO(csv_text(frame)))
+    assert list(back.columns) == list(frame.columns)
+    np.testing.assert_array_equal(back["x [m], y"].to_numpy(dtype=float), frame["x [m], y"].to_numpy())
+    np.testing.assert_array_equal(back["generation"].to_numpy(), frame["generation"].to_numpy())
+    text = frame.assign(error="")
+    assert csv_text(text) == text.to_csv(index=False, lineterminator="\n")

@@ -14,8 +14,9 @@ difference over the designs of
 Timing (models built beforehand; every evaluator includes its modal decomposition; process CPU time, the best
 of several runs, as the machine is shared): the grid path design by design, the adaptive evaluator design by
 design, and the adaptive evaluator on chunks of 80 designs (a quick-campaign population, what a study's
-worker gets) as a stack: one batched ``numpy.linalg.eig``, :func:`model.modal.decompose_stack` and
-:meth:`model.Evaluator.evaluate_stack`, as :func:`study.batch.evaluate_designs` does. The last line is the
+worker gets) as a stack: the stacked state matrices (:func:`model.batch.state_space_stack`), one batched
+``numpy.linalg.eig``, :func:`model.modal.decompose_stack` and :meth:`model.Evaluator.evaluate_stack`, as
+:func:`study.batch.evaluate_designs` does. The last line is the
 speed-up of the stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py``
 (needs the ``bench`` extra).
 """

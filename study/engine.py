@@ -652,7 +652,10 @@ def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
     while True:
         try:
             message = conn.recv()
-        except (EOFError, OSError):  # the parent is gone (or done)
+        except (EOFError, OSError):  # the parent is gone (or done): a durable step is still recorded
+            while durable and failed is None:
+                with contextlib.suppress(Exception):
+                    durable.pop(0)._notify("step")
             return
         kind, run = message[0], runs[message[1]]
         request = message[-1] if kind in ("finish", "stop") else None

@@ -40,23 +40,42 @@ def write_csv(path: str | os.PathLike[str], frame: pd.DataFrame) -> Path:
 
 
 def csv_text(frame: pd.DataFrame) -> str:
-    """``frame`` as CSV text, no index, ``\n`` line ends. A frame of integers and floats only (say a front of
-    thousands of designs) is formatted by pyarrow's CSV writer, as ``evaluations.csv`` is, several times
-    faster than pandas: floats in their shortest round-trip form (``1e-8``, ``1.2e+15``; pandas writes ``1e-08``,
-    ``1200000000000000.0``), NaN as an empty field; pandas reads back the same values. Other frames, and one
-    with a negative zero (pyarrow writes ``-0``), are pandas' ``to_csv``."""
-    numeric = all(pd.api.types.is_integer_dtype(t) or pd.api.types.is_float_dtype(t) for t in frame.dtypes)
-    if not numeric or not len(frame) or any(isinstance(c, tuple) for c in frame.columns):
-        return frame.to_csv(index=False, lineterminator="\n")
-    values = frame.select_dtypes("number").to_numpy(dtype=float, na_value=np.nan)
-    if np.any((values == 0.0) & np.signbit(values)):
-        return frame.to_csv(index=False, lineterminator="\n")
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
+    """``frame`` as CSV text, no index, ``\n`` line ends, as pandas' ``to_csv`` writes it or, for a frame it
+    can be trusted with, pyarrow's CSV writer (as ``evaluations.csv`` is written), several times faster on a
+    front of thousands of designs. pyarrow writes floats in their shortest round-trip form (``1e-8``,
+    ``1.2e+15``; pandas: ``1e-08``, ``1200000000000000.0``) and NaN as an empty field; pandas reads back the
+    same values and the same column types. So pyarrow gets only frames of two or more uniquely named columns
+    (a single column's NaN would be a blank line, which readers skip), every column integer or float, and
+    every float column with a finite non-integral value (pyarrow writes ``1.0`` as ``1``, which would read back
+    as an integer) and no negative zero (``-0``); every other frame is pandas'."""
+    if _arrow_safe(frame):
+        import pyarrow as pa
+        import pyarrow.csv as pcsv
 
-    header = io.StringIO()
-    csv.writer(header, lineterminator="\n").writerow([str(c) for c in frame.columns])
-    body = io.BytesIO()
-    table = pa.Table.from_pandas(frame, preserve_index=False)
-    pcsv.write_csv(table, body, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
-    return header.getvalue() + body.getvalue().decode("utf-8")
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\n").writerow(list(frame.columns))
+        body = io.BytesIO()
+        table = pa.Table.from_pandas(frame, preserve_index=False)
+        pcsv.write_csv(table, body, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+        return header.getvalue() + body.getvalue().decode("utf-8")
+    return frame.to_csv(index=False, lineterminator="\n")
+
+
+def _arrow_safe(frame: pd.DataFrame) -> bool:
+    """Whether :func:`csv_text` may give ``frame`` to pyarrow (its docstring)."""
+    columns = list(frame.columns)
+    if len(frame) == 0 or len(columns) < 2 or len(set(columns)) < len(columns):
+        return False
+    if not all(isinstance(c, str) for c in columns):
+        return False
+    for name in columns:
+        column = frame[name]
+        if pd.api.types.is_integer_dtype(column.dtype) and column.dtype.kind in "iu":
+            continue
+        if column.dtype.kind != "f" or not isinstance(column.dtype, np.dtype):
+            return False
+        values = column.to_numpy()
+        finite = values[np.isfinite(values)]
+        if not np.any(finite != np.round(finite)) or np.any((values == 0.0) & np.signbit(values)):
+            return False
+    return True

@@ -121,25 +121,32 @@ def test_a_10000_point_grid_streams_to_parquet_and_resumes_computing_nothing(tmp
     pd.testing.assert_frame_equal(load_run(tmp_path / "other").evaluations, ev)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(
+    st.integers(min_value=1, max_value=4),
     st.lists(
         st.tuples(
             st.floats(allow_nan=True, allow_infinity=True, width=64),
+            st.sampled_from([0.0, 1.0, -3.0, 2.5, np.nan]),
             st.integers(min_value=-(2**62), max_value=2**62),
         ),
         min_size=1,
         max_size=30,
-    )
+    ),
 )
-def test_numeric_csv_text_reads_back_to_the_same_values(rows):
-    """A numeric frame (a front: integers and floats) goes through pyarrow's CSV writer; pandas reads back the
-    very values, NaN and infinities included, under the same column names (quoted where they must be); a
-    frame with text takes pandas' own writer, whose text it equals."""
-    frame = pd.DataFrame({"x [m], y": [r[0] for r in rows], "generation": [r[1] for r in rows]})
-    back = pd.read_csv(io.StringIO(csv_text(frame)))
-    assert list(back.columns) == list(frame.columns)
-    np.testing.assert_array_equal(back["x [m], y"].to_numpy(dtype=float), frame["x [m], y"].to_numpy())
-    np.testing.assert_array_equal(back["generation"].to_numpy(), frame["generation"].to_numpy())
+def test_csv_text_reads_back_as_pandas_own_csv_does(n_columns, rows):
+    """Whatever writer :func:`csv_text` picks (pyarrow for the numeric frames it can be trusted with), pandas
+    reads back the frame it reads from pandas' own ``to_csv``: the same rows, column names, column types and
+    values (NaN, infinities, integral floats, a single column, a name that needs quoting)."""
+    columns = {
+        "x [m], y": [r[0] for r in rows],
+        "z": [r[1] for r in rows],
+        "generation": [r[2] for r in rows],
+        "w": [r[0] * 0.5 for r in rows],
+    }
+    frame = pd.DataFrame(dict(list(columns.items())[:n_columns]))
+    ours = pd.read_csv(io.StringIO(csv_text(frame)))
+    theirs = pd.read_csv(io.StringIO(frame.to_csv(index=False)))
+    pd.testing.assert_frame_equal(ours, theirs, check_exact=True)
     text = frame.assign(error="")
     assert csv_text(text) == text.to_csv(index=False, lineterminator="\n")

@@ -216,7 +216,7 @@ class Run:
 
     def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
         """Record the step's outputs (in memory) and advance the driver; the step's bookkeeping waits for
-        :meth:`flush` (with a bookkeeper, its in-memory part starts there at once)."""
+        :meth:`flush` (with a bookkeeper, the part that needs only the evaluations starts at once)."""
         self.flush()
         self.evaluator.record(xs, values, errors, computed)
         if self._book is not None:  # the evaluations' bookkeeping starts while the driver tells
@@ -238,8 +238,6 @@ class Run:
             pop_values,
             pop_errors,
         )
-        if self._book is not None:
-            self._book.send(("step", self._index, self._pending))
 
     def _population_outputs(
         self, xs: np.ndarray, values: np.ndarray, errors: list[str], population: np.ndarray
@@ -266,13 +264,15 @@ class Run:
 
     def flush(self) -> None:
         """The bookkeeping of the last told step, if not done yet: counts, the history entry, the front, the
-        stores' fsync, then the observers. With a bookkeeper, this process fsyncs the stores and the bookkeeper,
-        told so, runs the observers."""
+        stores' fsync, then the observers. With a bookkeeper, this process sends it the step's population (the
+        loop calls this once the workers compute: a large message that waits for the bookkeeper to read it waits
+        while they do) and fsyncs the stores, and the bookkeeper, told so, runs the observers."""
         step, self._pending = self._pending, None
         if step is None:
             return
         self.last_step = step
         if self._book is not None:
+            self._book.send(("step", self._index, step))
             self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
             self._book.send(("durable", self._index, step.generation))
             self._book.raise_error()

@@ -501,8 +501,11 @@ class Evaluator:
 
         Returns
         -------
-        dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS`
+        dict of str -> numpy.ndarray, shape (n,); :meth:`index_names`, units in :data:`INDEX_UNITS` (empty arrays
+        for an empty stack)
         """
+        if (len(modals) if responses is None else responses.n) == 0:
+            return {name: np.empty(0) for name in self.index_names()}
         if responses is None:
             responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
         elif responses.basis != self.response_basis:

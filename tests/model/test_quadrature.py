@@ -223,6 +223,8 @@ def test_a_stack_gives_each_designs_own_indexes(method):
         assert set(one) == set(stack)
         for key, value in one.items():
             assert stack[key][i] == pytest.approx(value, rel=1e-12, abs=1e-300), key
+    empty = evaluator.evaluate_stack(*(a[:0] for a in _stack_inputs(models)[:4]), [])
+    assert tuple(empty) == evaluator.index_names() and all(v.shape == (0,) for v in empty.values())
 
 
 def test_a_stack_solves_ill_conditioned_designs_directly(monkeypatch):

@@ -97,6 +97,13 @@ def test_same_front_bit_for_bit_for_n_jobs_1_and_2_and_rerun_evaluates_nothing(t
         assert (tmp_path / "one" / "evaluations.csv").read_bytes() == (
             tmp_path / other / "evaluations.csv"
         ).read_bytes()
+    # the bookkeeper's history and checkpoint (its observers run a message late) are this process's, but for time
+    one, three = (pd.read_csv(tmp_path / d / "history.csv").drop(columns="elapsed_s") for d in ("one", "three"))
+    pd.testing.assert_frame_equal(one, three)
+    checkpoints = [json.loads((tmp_path / d / "checkpoint.json").read_text()) for d in ("one", "three")]
+    for c in checkpoints:
+        del c["time"]
+    assert checkpoints[0] == checkpoints[1] and checkpoints[0]["finished"] and checkpoints[0]["generation"] == 3
 
 
 @pytest.mark.slow

@@ -96,15 +96,20 @@ def _dask(c):
     return ["--backend", "dask", "--scheduler", c.address, "--no-progress", "--no-report"]
 
 
-def _run_losing_a_worker(path, out, c, generation, timeout):
-    """Run ``path`` on the cluster ``c``, kill its first worker with SIGKILL once the checkpoint reaches
-    ``generation``, and wait for the run: (return code, stderr, the generation the worker was killed at)."""
-    proc = subprocess.Popen(
+def _start_on(c, path, out):
+    """``python -m study run path --out out`` on the cluster ``c``, started (stderr piped, as text)."""
+    return subprocess.Popen(
         [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *_dask(c)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
     )
+
+
+def _run_losing_a_worker(path, out, c, generation, timeout):
+    """Run ``path`` on the cluster ``c``, kill its first worker with SIGKILL once the checkpoint reaches
+    ``generation``, and wait for the run: (return code, stderr, the generation the worker was killed at)."""
+    proc = _start_on(c, path, out)
     try:
         _wait_for(lambda: _generation(out) >= generation or proc.poll() is not None, 120, f"generation {generation}")
         assert proc.poll() is None, "the run finished before a worker could be killed"
@@ -163,12 +168,7 @@ def test_losing_the_scheduler_ends_with_one_line_and_the_resume_command(tiny_cam
     path = _slow_campaign(tiny_campaign, tmp_path)
     c = cluster(1)
     out = tmp_path / "dask"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *_dask(c)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    proc = _start_on(c, path, out)
     try:
         _wait_for(lambda: _generation(out) >= 2 or proc.poll() is not None, 120, "generation 2")
         assert proc.poll() is None

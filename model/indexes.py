@@ -139,6 +139,13 @@ in-phase and anti-phase ``(q_l +- q_r) / sqrt2`` and the rear axle's, undelayed 
 them, :meth:`Evaluator.evaluate_stack`)."""
 
 
+def _per_design(flat: np.ndarray, start: int, m: int, count: int) -> np.ndarray:
+    """A flat-layout array (..., N) at the ``count`` nodes of each of ``m`` designs from node ``start`` on, as
+    (m, ..., count): a view."""
+    part = flat[..., start : start + m * count].reshape(*flat.shape[:-1], m, count)
+    return np.moveaxis(part, -2, 0)
+
+
 @dataclass(frozen=True)
 class _Group:
     """Responses of designs with equal node counts ``C`` (:meth:`Evaluator.stack_responses`); their nodes are
@@ -151,15 +158,9 @@ class _Group:
     cross: np.ndarray  # (m, 2, 2, R, C); per source: the real and imaginary parts of F conj(R) per output
     products: np.ndarray  # (m, 7, 4, C); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
 
-    @property
-    def nodes(self) -> slice:
-        """The group's nodes in the flat layout."""
-        return slice(self.start, self.start + self.rows.size * self.count)
-
     def view(self, flat: np.ndarray) -> np.ndarray:
-        """A flat-layout array (..., N) at the group's nodes as (m, ..., C), a view."""
-        part = flat[..., self.nodes].reshape(*flat.shape[:-1], self.rows.size, self.count)
-        return np.moveaxis(part, -2, 0)
+        """A flat-layout array (..., N) at the group's nodes as (m, ..., C), a view (:func:`_per_design`)."""
+        return _per_design(flat, self.start, self.rows.size, self.count)
 
 
 @dataclass(frozen=True)
@@ -215,18 +216,18 @@ def _complex(real: np.ndarray, imag: np.ndarray) -> np.ndarray:
     return out
 
 
-def _product(a: np.ndarray, b: np.ndarray, *, conjugate: bool = False) -> np.ndarray:
-    """``a * b`` (``a * conj(b)`` with ``conjugate``) in real arithmetic. numpy's complex multiply rounds an
-    element differently by its place in the array (its vector loop fuses multiply-adds, its remainder loop
-    does not), which would make a design's numbers depend on the other designs of its stack."""
-    sign = -1.0 if conjugate else 1.0
-    return _complex(a.real * b.real - sign * (a.imag * b.imag), sign * (a.real * b.imag) + a.imag * b.real)
+def _complex_pairs(lam: np.ndarray) -> np.ndarray:
+    """Which modes of eigenvalues ``lam`` (n, 14) in mode order are complex pairs, upper root first (n, 7), by
+    the tolerance :mod:`model.modal` groups roots with; the others are two real roots."""
+    return lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])
 
 
 def _outer(v_re: np.ndarray, v_im: np.ndarray, a_re: np.ndarray, a_im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Real and imaginary parts of ``a[..., :, None] * v[..., None, :]`` for vectors ``v`` (n, k, s) and
     amplitudes ``a`` (n, k, c, 1), given as real and imaginary parts: shape (n, k, c, s) each, in real
-    arithmetic (see :func:`_product`)."""
+    arithmetic: numpy's complex multiply rounds an element differently by its place in the array (its vector
+    loop fuses multiply-adds, its remainder loop does not), which would make a design's numbers depend on the
+    other designs of its stack."""
     v_re, v_im = v_re[:, :, None, :], v_im[:, :, None, :]
     return v_re * a_re - v_im * a_im, v_re * a_im + v_im * a_re
 
@@ -454,12 +455,10 @@ class Evaluator:
         for count in np.unique(counts):
             same = sequence[counts[sequence] == count]
             for rows in (same[k : k + block] for k in range(0, same.size, block)):
-                at = slice(start[rows[0]], start[rows[0]] + rows.size * count)
-                f = nodes[at].reshape(rows.size, count)
-                parts = self._group_responses(
-                    rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, gain[:, at]
-                )
-                groups.append(_Group(rows, int(start[rows[0]]), int(count), *parts))
+                first, m, c = int(start[rows[0]]), rows.size, int(count)
+                f, g = _per_design(nodes, first, m, c), _per_design(gain, first, m, c)
+                parts = self._group_responses(rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, g)
+                groups.append(_Group(rows, first, c, *parts))
         return StackResponses(
             self.response_basis,
             n,
@@ -564,7 +563,7 @@ class Evaluator:
             np.multiply(psd, r.weights, out=columns[0:2])
             np.multiply(psd, delayed.real, out=columns[2::2])  # rows 2, 4: sources 0, 1 times Re W
             np.multiply(psd, delayed.imag, out=columns[3::2])  # rows 3, 5: times Im W
-        variances = np.empty((r.n, r.groups[0].power.shape[2] if r.groups else 10 + len(self._channels)))
+        variances = np.empty((r.n, 10 + len(self._channels)))
         n_modes = len(MODE_LABELS)
         sums = np.empty((r.n, n_modes * 4, columns.shape[0]))
         for grp in r.groups:
@@ -618,7 +617,7 @@ class Evaluator:
         n_ch = len(self._channels)
         n_out = 10 + n_ch
         n_modes = len(MODE_LABELS)
-        pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (n, 7): a complex pair (upper root first)
+        pair = _complex_pairs(lam)
         # residue vectors A_i = V_i (V^-1 B u)_i per input column, and their real coefficients on the basis,
         # laid out (n, mode, basis function, column, state): the states innermost, long loops for numpy
         forcing = (left @ b) @ _AXLE_INPUTS  # (n, 14, 4): columns front +, front -, rear +, rear -
@@ -676,7 +675,7 @@ class Evaluator:
 
         - ``power`` (m, 2, R, C), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, C), the
           real and imaginary parts of ``F_s conj(R_s)``; the outputs are the 10 displacements and the comfort
-          channels' accelerations, weighted (``gain`` (n_ch, m C), :meth:`_comfort_gain`);
+          channels' accelerations, weighted (``gain`` (m, n_ch, C), :meth:`_comfort_gain`);
         - for the modes' energies (whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`):
           ``products`` (m, 7, 4, C), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
           ``conj(B_0) B_1``.
@@ -694,7 +693,7 @@ class Evaluator:
         n_ch = len(self._channels)
         n_out = 10 + n_ch
         n_modes = len(MODE_LABELS)
-        pair = lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])  # (m, 7): a complex pair (upper root first)
+        pair = _complex_pairs(lam)
         # in place where it can be (fewer passes over the arrays, no new ones)
         sigma, nu = lam[:, 0::2].real[:, :, None], lam[:, 0::2].imag[:, :, None]
         w = omega[:, None, :]
@@ -756,7 +755,7 @@ class Evaluator:
             direct[:, 6:10] -= _AXLE_INPUTS.T[:, :, None]  # wheel minus road
             y_re[i], y_im[i] = direct.real.reshape(4 * n_out, n_f), direct.imag.reshape(4 * n_out, n_f)
         y_re, y_im = y_re.reshape(m, 4, n_out, n_f), y_im.reshape(m, 4, n_out, n_f)
-        weighting = gain.reshape(n_ch, m, n_f).transpose(1, 0, 2)[:, None]  # (m, 1, n_ch, C)
+        weighting = gain[:, None]  # (m, 1, n_ch, C)
         y_re[:, :, 10:] *= weighting  # the weighted acceleration
         y_im[:, :, 10:] *= weighting
         f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, C)

@@ -253,10 +253,11 @@ def _wheel_scores(u: np.ndarray) -> np.ndarray:
 
 
 def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
-    """Mass-weighted modal assurance criterion between every pair of displacement shapes, shape (n, n)."""
-    cross = shapes.conj() @ mass @ shapes.T
-    norms = np.real(np.diag(cross))
-    return np.abs(cross) ** 2 / np.maximum(np.outer(norms, norms), np.finfo(float).tiny)
+    """Mass-weighted modal assurance criterion between every pair of displacement shapes (..., n, 7), with
+    masses (..., 7, 7): shape (..., n, n)."""
+    cross = shapes.conj() @ mass @ np.swapaxes(shapes, -1, -2)
+    norms = np.real(np.diagonal(cross, axis1=-2, axis2=-1))
+    return np.abs(cross) ** 2 / np.maximum(norms[..., :, None] * norms[..., None, :], np.finfo(float).tiny)
 
 
 def _best_matching(similarity: np.ndarray) -> list[tuple[int, int]]:
@@ -352,11 +353,7 @@ def _pairs_stack(
     if not r:
         return complex_pairs, distinct
     real = np.sort(np.where(upper | lower, 2 * N_DOF, idx), axis=1)[:, :r]  # ascending real-root indices
-    s = np.take_along_axis(shapes, real[:, :, None], axis=1)  # (m, r, 7)
-    cross = s.conj() @ mass @ s.transpose(0, 2, 1)
-    norms = np.real(np.diagonal(cross, axis1=1, axis2=2))
-    mac = np.abs(cross) ** 2 / np.maximum(norms[:, :, None] * norms[:, None, :], np.finfo(float).tiny)
-    chosen = _best_matching_stack(mac)  # (m, r / 2, 2)
+    chosen = _best_matching_stack(_mac(np.take_along_axis(shapes, real[:, :, None], axis=1), mass))  # (m, r/2, 2)
     a = np.take_along_axis(real, chosen[..., 0], axis=1)
     b = np.take_along_axis(real, chosen[..., 1], axis=1)
     smaller = np.abs(np.take_along_axis(lam, a, axis=1)) <= np.abs(np.take_along_axis(lam, b, axis=1))
@@ -493,7 +490,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         groups[rows] = np.take_along_axis(pairs, order[:, :, None], axis=1)
         shares[rows] = np.take_along_axis(mode_shares, order[:, :, None], axis=1)
         fast[rows] = distinct & decided
-    for i in np.flatnonzero(stable & ~fast):  # real roots or a near-tie: the per-design route
+    for i in np.flatnonzero(stable & ~fast):  # many real roots, unmatched conjugates or a near-tie: per design
         pairs = _group_roots(lam[i], shapes[i], mass[i])
         mode_shares = np.array([0.5 * (root_shares[i, a] + root_shares[i, b]) for a, b in pairs])
         mode_wheel = np.array([0.5 * (root_wheel[i, a] + root_wheel[i, b]) for a, b in pairs])

@@ -70,9 +70,11 @@ def _arrow_safe(frame: pd.DataFrame) -> bool:
         return False
     for name in columns:
         column = frame[name]
-        if pd.api.types.is_integer_dtype(column.dtype) and column.dtype.kind in "iu":
+        if not isinstance(column.dtype, np.dtype):  # pandas' extension types (nullable integers...) stay pandas'
+            return False
+        if column.dtype.kind in "iu":
             continue
-        if column.dtype.kind != "f" or not isinstance(column.dtype, np.dtype):
+        if column.dtype.kind != "f":
             return False
         values = column.to_numpy()
         finite = values[np.isfinite(values)]

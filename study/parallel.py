@@ -16,9 +16,9 @@ elsewhere. It replaced joblib's loky executor, whose queue-feeder and management
 interpreter lock from the bookkeeping before a chunk left or its result was taken, and whose workers took
 about a second to spawn and import.
 
-BLAS: every process that evaluates (the parent, each pool and each dask worker) limits its BLAS pools to one
-thread with ``threadpoolctl`` before its first evaluation; environment variables alone do nothing once numpy
-is loaded.
+BLAS and the heap: every process that evaluates (the parent, each pool and each dask worker) limits its BLAS
+pools to one thread with ``threadpoolctl`` before its first evaluation (environment variables alone do nothing
+once numpy is loaded) and, with glibc, keeps the memory a chunk frees for the next one (:func:`keep_heap`).
 
 Dask: each chunk is a task submitted with ``Client.submit`` that carries its designs (nothing is scattered to
 one worker's memory), ``pure`` and with retries, so the scheduler recomputes the chunks of a worker that dies
@@ -46,7 +46,9 @@ __all__ = [
     "Task",
     "WorkerLost",
     "evaluate_chunk",
+    "keep_heap",
     "limit_blas_threads",
+    "prepare_process",
 ]
 
 _CONTEXTS: dict[tuple, DesignContext] = {}
@@ -57,7 +59,13 @@ DASK_RETRIES = 3
 # so; SCHED_BATCH, tried instead, did worse). Where the scheduler groups processes by session (Linux autogroup),
 # this weighs only against the run's own processes.
 CHILD_NICE = 5
+# glibc malloc (keep_heap): allocations under HEAP_MMAP_THRESHOLD come from the heap (32 MiB, the largest value
+# glibc's own adaptive threshold reaches), whose top is returned to the kernel beyond HEAP_TRIM_THRESHOLD free.
+HEAP_MMAP_THRESHOLD = 32 << 20
+HEAP_TRIM_THRESHOLD = 64 << 20
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # mallopt's parameter numbers (malloc.h)
 _LIMITED = False
+_PREPARED = False
 
 
 class ClusterLost(RuntimeError):
@@ -72,6 +80,41 @@ def limit_blas_threads() -> None:
 
         threadpool_limits(limits=1, user_api="blas")
         _LIMITED = True
+
+
+def keep_heap() -> bool:
+    """With glibc, keep freed memory in this process's heap for the next chunk (``mallopt``): blocks under
+    :data:`HEAP_MMAP_THRESHOLD` come from the heap, and its top goes back to the kernel only beyond
+    :data:`HEAP_TRIM_THRESHOLD` free. Whether it was applied (not: another C library, or ``mallopt`` refused).
+
+    A chunk's arrays (a few MB, of sizes that change with its designs' quadrature nodes) are all freed at its
+    end. glibc's default returns the heap's top to the kernel beyond 128 kB free, a threshold it then moves by
+    itself, so that each process ends in a different state: on the quick campaign, 0-1200 page faults a chunk
+    of 40 designs, about 1 us each, and one worker slower than the other by as much. Called where
+    :func:`limit_blas_threads` is; forked processes inherit it."""
+    import platform
+
+    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+        return False
+    import ctypes
+
+    try:
+        libc = ctypes.CDLL(None)
+        return bool(libc.mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD)) and bool(
+            libc.mallopt(_M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD)
+        )
+    except (OSError, AttributeError):
+        return False
+
+
+def prepare_process() -> None:
+    """Once in every process that evaluates (or forks processes that do): :func:`limit_blas_threads` and
+    :func:`keep_heap`."""
+    global _PREPARED
+    if not _PREPARED:
+        limit_blas_threads()
+        keep_heap()
+        _PREPARED = True
 
 
 def _context(base: BaseConfig, variables: tuple[str, ...]) -> DesignContext:
@@ -114,7 +157,7 @@ def _main_thread() -> bool:
 
 def _warm_up() -> None:
     """Sent to each new pool process: importing this module loads numpy, scipy and the model."""
-    limit_blas_threads()
+    prepare_process()
 
 
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -129,7 +172,7 @@ def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray)
     A failure (:data:`study.design.FAILURES`) is a recorded design; any other exception propagates, with a
     note naming the chunk's designs.
     """
-    limit_blas_threads()
+    prepare_process()
     ctx = _context(base, variables)
     try:
         return evaluate_designs(ctx, xs)
@@ -163,7 +206,7 @@ def _worker_main(conn, inherited: list) -> None:
     for other in inherited:
         other.close()
     lower_priority()
-    limit_blas_threads()
+    prepare_process()
     try:
         conn.send((None, True, None))
     except (BrokenPipeError, OSError):  # the pool was shut down before this worker was ready
@@ -441,7 +484,7 @@ class Executor:
         self.workers = n_jobs
 
     def __enter__(self) -> Executor:
-        limit_blas_threads()
+        prepare_process()
         if self.backend == "dask":
             import logging
 

@@ -158,7 +158,7 @@ class Run:
         self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
-        self.step_evaluations: pd.DataFrame | None = None  # the rows of the step being flushed
+        self.step_evaluations: dict[str, np.ndarray] | None = None  # the step being flushed: step_columns
         self.pareto: pd.DataFrame | None = None
 
     # ----- lifecycle ---------------------------------------------------------------------------------
@@ -294,10 +294,10 @@ class Run:
         self.n_failed += len(failed)
         self.error_counts.update(failed)
         self.last_errors = step.errors
-        frame = self.step_frame(step)
-        self.n_feasible += int(frame.feasible.sum())
-        self._update_front(step, frame)
-        self.step_evaluations = frame
+        columns = self.step_columns(step)
+        self.n_feasible += int(columns["feasible"].sum())
+        self._update_front(step, columns)
+        self.step_evaluations = columns
 
     def _prepare_population(self, step: Step) -> None:
         """The rest of :meth:`_prepare`, after :meth:`_prepare_evaluations`: the history entry."""
@@ -385,6 +385,11 @@ class Run:
     def step_frame(self, step: Step) -> pd.DataFrame:
         """The step's evaluations: generation, design, outputs, constraint values, feasible, error (the rows of
         ``evaluations.parquet``)."""
+        return pd.DataFrame(self.step_columns(step), copy=False)
+
+    def step_columns(self, step: Step) -> dict[str, np.ndarray]:
+        """The columns of :meth:`step_frame`, by name in its order, each of shape (n,): what a step keeps of
+        its evaluations (a frame of a step's 80 rows costs as much to build as one of 50000)."""
         c = self.campaign
         n = len(step.xs)
         xs = np.reshape(step.xs, (n, len(c.variables)))
@@ -397,12 +402,16 @@ class Run:
         data.update((f"g_{b.index}_{b.side}", g[:, j]) for j, b in enumerate(self.bounds))
         data["feasible"] = self.scoring.feasible(values, step.errors)
         data["error"] = np.array(step.errors, dtype=object).reshape(n)
-        return pd.DataFrame(data, copy=False)
+        return data
+
+    def empty_step(self) -> Step:
+        """A step without evaluations (its columns are every step's)."""
+        none = np.empty((0, len(self.campaign.variables)))
+        return Step(0, none, np.empty((0, len(self.columns))), [], none, 0, 0, 0.0)
 
     def empty_evaluations(self) -> pd.DataFrame:
         """The evaluations' columns, no rows."""
-        none = np.empty((0, len(self.campaign.variables)))
-        return self.step_frame(Step(0, none, np.empty((0, len(self.columns))), [], none, 0, 0, 0.0))
+        return self.step_frame(self.empty_step())
 
     @property
     def planned_evaluations(self) -> int:
@@ -412,7 +421,7 @@ class Run:
             return len(points)
         return self.campaign.population * self.campaign.generations
 
-    def _update_front(self, step: Step, frame: pd.DataFrame) -> None:
+    def _update_front(self, step: Step, columns: dict[str, np.ndarray]) -> None:
         """Merge a step's feasible evaluations into the front kept so far: the front of all feasible
         evaluations (the first of equal designs) is the front of the last front and the new ones, since
         domination is transitive. The front is kept as arrays (generation, design, outputs, signed objectives);
@@ -430,7 +439,7 @@ class Run:
                 "f": np.empty((0, len(c.objectives))),
                 "keys": [],
             }
-        feasible = frame.feasible.to_numpy()
+        feasible = columns["feasible"]
         if not feasible.any():
             return
         rows = np.flatnonzero(feasible)
@@ -445,7 +454,7 @@ class Run:
         if not fresh:
             return
         fresh = np.array(fresh)
-        new_f = frame[list(c.objectives)].to_numpy(dtype=float)[rows[fresh]] * np.array(c.signs)
+        new_f = np.column_stack([columns[o] for o in c.objectives]).astype(float)[rows[fresh]] * np.array(c.signs)
         front = self._front
         f = np.vstack([front["f"], new_f])
         keep = np.sort(NonDominatedSorting().do(f, only_non_dominated_front=True))

@@ -1,11 +1,11 @@
 """Observers of a run, after pymoo's ``Callback`` and OpenMDAO's recorders: each gets the same fixed lifecycle.
 
 ``start(run)`` once before the first step; ``step(run)`` after every step (the driver has been told, the
-step is ``run.last_step``, its history entry ``run.history[-1]``, its evaluations ``run.step_evaluations``;
-the workers may already be computing the next step); then either ``finish(run)`` once after the last step, or
-``stop(run, error)`` once if the run ends early (Ctrl-C, a lost scheduler, a programming error). Observers are
-called in order, so the checkpoint, which verifies a replay, comes first and nothing is written for a step it
-refuses.
+step is ``run.last_step``, its history entry ``run.history[-1]``, its evaluations ``run.step_evaluations``,
+columns by name (:meth:`~study.engine.Run.step_columns`); the workers may already be computing the next step);
+then either ``finish(run)`` once after the last step, or ``stop(run, error)`` once if the run ends early
+(Ctrl-C, a lost scheduler, a programming error). Observers are called in order, so the checkpoint, which
+verifies a replay, comes first and nothing is written for a step it refuses.
 """
 
 from __future__ import annotations
@@ -261,7 +261,7 @@ class ResultsObserver(Observer):
     def __init__(self, row_group: int = 50_000, csv_limit: int = 200_000) -> None:
         self.row_group, self.csv_limit = row_group, csv_limit
         self._writer = None
-        self._buffer: list[pd.DataFrame] = []
+        self._buffer: list[dict[str, np.ndarray]] = []  # steps' columns (Run.step_columns)
         self._buffered = 0
 
     @staticmethod
@@ -280,7 +280,8 @@ class ResultsObserver(Observer):
 
         if not self._buffer:
             return
-        frame = pd.concat(self._buffer, ignore_index=True) if len(self._buffer) > 1 else self._buffer[0]
+        columns = {name: np.concatenate([b[name] for b in self._buffer]) for name in self._buffer[0]}
+        frame = pd.DataFrame(columns, copy=False)
         self._buffer, self._buffered = [], 0
         if self._writer is None:
             self._schema = pa.Schema.from_pandas(frame, preserve_index=False)
@@ -290,9 +291,9 @@ class ResultsObserver(Observer):
 
     def step(self, run) -> None:
         """After each step: the step's rows to the buffer, a row group to the partial file when it is full."""
-        frame = run.step_evaluations
-        self._buffer.append(frame)
-        self._buffered += len(frame)
+        columns = run.step_evaluations
+        self._buffer.append(columns)
+        self._buffered += len(columns["generation"])
         if self._buffered >= self.row_group:
             self._write_buffer(run)
 
@@ -304,7 +305,7 @@ class ResultsObserver(Observer):
     def finish(self, run) -> None:
         """After the last step."""
         if self._writer is None and not self._buffer:  # no evaluation at all: an empty table with the columns
-            self._buffer.append(run.empty_evaluations())
+            self._buffer.append(run.step_columns(run.empty_step()))
         self._write_buffer(run)
         self._close()
         partial = self._partial(run, "evaluations.parquet")

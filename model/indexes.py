@@ -30,7 +30,7 @@ import numpy as np
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
 from .iso2631 import WEIGHTINGS, weighting_power
-from .modal import BODY_MODES, MODE_LABELS, ModalDecomposition, Mode, modal_decomposition
+from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
 from .response import FrequencyGrid, direct_response, modal_state_response, simpson_weights
 from .road import RoadInput, RoadSources
@@ -218,8 +218,9 @@ def _complex(real: np.ndarray, imag: np.ndarray) -> np.ndarray:
 
 def _complex_pairs(lam: np.ndarray) -> np.ndarray:
     """Which modes of eigenvalues ``lam`` (n, 14) in mode order are complex pairs, upper root first (n, 7), by
-    the tolerance :mod:`model.modal` groups roots with; the others are two real roots."""
-    return lam[:, 0::2].imag > 1e-9 * np.abs(lam[:, 0::2])
+    the tolerance :mod:`model.modal` groups roots with (:data:`model.modal.REAL_ROOT_TOL`); the others are two
+    real roots."""
+    return lam[:, 0::2].imag > REAL_ROOT_TOL * np.abs(lam[:, 0::2])
 
 
 def _outer(v_re: np.ndarray, v_im: np.ndarray, a_re: np.ndarray, a_im: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -85,6 +85,10 @@ _WHEEL_AXLE = [2, 0, 3, 1]
 # orthonormal map of the mass-weighted wheel motion (fl, fr, rl, rr) onto the four-wheel patterns
 _FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, -1, -1, 1]], dtype=float)
 
+REAL_ROOT_TOL = 1e-9
+"""A root is real when its imaginary part is at most this share of its modulus (dimensionless): the one tolerance
+of every grouping of roots into modes, per design and as a stack (and of :mod:`model.indexes`)."""
+
 AXLE_CONFINED = 0.9
 """Share of a wheel mode's wheel kinetic energy on one axle above which it takes the per-axle names."""
 
@@ -116,7 +120,7 @@ class Mode:
     @property
     def overdamped(self) -> bool:
         """Whether the mode is a pair of real roots."""
-        return bool(np.all(np.abs(self.eigenvalues.imag) <= 1e-9 * np.abs(self.eigenvalues)))
+        return bool(np.all(np.abs(self.eigenvalues.imag) <= REAL_ROOT_TOL * np.abs(self.eigenvalues)))
 
 
 @dataclass(frozen=True)
@@ -282,7 +286,7 @@ def _best_matching(similarity: np.ndarray) -> list[tuple[int, int]]:
 
 def _group_roots(lam: np.ndarray, shapes: np.ndarray, mass: np.ndarray) -> list[tuple[int, int]]:
     """Seven pairs of eigenvalue indices: conjugate pairs, and real roots matched by shape (MAC)."""
-    tol = 1e-9 * np.abs(lam)
+    tol = REAL_ROOT_TOL * np.abs(lam)
     upper = np.flatnonzero(lam.imag > tol)
     lower = list(np.flatnonzero(lam.imag < -tol))
     real = np.flatnonzero(np.abs(lam.imag) <= tol)
@@ -474,7 +478,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
 
     # complex pairs: each upper root with its nearest conjugate, taken in index order, then the real roots
     # matched by shape (as _group_roots does), for the designs of each number of real roots at once
-    tol = 1e-9 * np.abs(lam)
+    tol = REAL_ROOT_TOL * np.abs(lam)
     upper, lower = lam.imag > tol, lam.imag < -tol
     n_upper = upper.sum(axis=1)
     fast = stable & (n_upper == lower.sum(axis=1)) & (2 * (N_DOF - n_upper) <= _STACK_REAL_ROOTS)
@@ -500,7 +504,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
 
     first = np.take_along_axis(lam, groups[..., 0], axis=1)
     second = np.take_along_axis(lam, groups[..., 1], axis=1)
-    oscillating = np.abs(first.imag) > 1e-9 * np.abs(first)
+    oscillating = np.abs(first.imag) > REAL_ROOT_TOL * np.abs(first)
     with np.errstate(invalid="ignore"):
         product = np.sqrt(first.real * second.real)
     wn = np.where(oscillating, np.abs(first), product)

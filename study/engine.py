@@ -389,7 +389,8 @@ class Run:
 
     def step_columns(self, step: Step) -> dict[str, np.ndarray]:
         """The columns of :meth:`step_frame`, by name in its order, each of shape (n,): what a step keeps of
-        its evaluations (a frame of a step's 80 rows costs as much to build as one of 50000)."""
+        its evaluations (a frame costs 0.36 ms to build for a quick-campaign step of 80 rows, 2.2 ms for a
+        Parquet row group of 50000: one per row group, not one per step)."""
         c = self.campaign
         n = len(step.xs)
         xs = np.reshape(step.xs, (n, len(c.variables)))

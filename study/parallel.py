@@ -55,15 +55,16 @@ _CONTEXTS: dict[tuple, DesignContext] = {}
 DASK_RETRIES = 3
 # The local pool's workers and the bookkeeper (study.engine) run this much lower in CPU priority than the parent,
 # whose ask, tell and dispatch are the serial part of every generation: a worker woken by its chunk then does not
-# preempt the parent before the other worker has its chunk (the dispatch took 3-5 ms a generation, 0.3-0.7 ms
-# so; SCHED_BATCH, tried instead, did worse). Where the scheduler groups processes by session (Linux autogroup),
-# this weighs only against the run's own processes.
+# preempt the parent before the other worker has its chunk (lower_priority also makes them SCHED_BATCH). Where the
+# scheduler groups processes by session (Linux autogroup), this weighs only against the run's own processes.
 CHILD_NICE = 5
 # glibc malloc (keep_heap): allocations under HEAP_MMAP_THRESHOLD come from the heap (32 MiB, the largest value
 # glibc's own adaptive threshold reaches), whose top is returned to the kernel beyond HEAP_TRIM_THRESHOLD free.
 HEAP_MMAP_THRESHOLD = 32 << 20
 HEAP_TRIM_THRESHOLD = 64 << 20
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3  # mallopt's parameter numbers (malloc.h)
+# glibc reads these at a process's start; whoever set them chose the process's malloc policy (keep_heap leaves it)
+MALLOC_ENVIRONMENT = ("MALLOC_TRIM_THRESHOLD_", "MALLOC_MMAP_THRESHOLD_", "MALLOC_TOP_PAD_", "MALLOC_MMAP_MAX_")
 _LIMITED = False
 _PREPARED = False
 
@@ -85,31 +86,40 @@ def limit_blas_threads() -> None:
 def keep_heap() -> bool:
     """With glibc, keep freed memory in this process's heap for the next chunk (``mallopt``): blocks under
     :data:`HEAP_MMAP_THRESHOLD` come from the heap, and its top goes back to the kernel only beyond
-    :data:`HEAP_TRIM_THRESHOLD` free. Whether it was applied (not: another C library, or ``mallopt`` refused).
+    :data:`HEAP_TRIM_THRESHOLD` free. Whether both settings took (not: another C library, ``mallopt`` refused,
+    or the environment sets glibc's malloc tunables, :data:`MALLOC_ENVIRONMENT`, which then stand: a dask
+    nanny gives its workers ``MALLOC_TRIM_THRESHOLD_=65536`` so that they return freed memory at once).
 
     A chunk's arrays (a few MB, of sizes that change with its designs' quadrature nodes) are all freed at its
     end. glibc's default returns the heap's top to the kernel beyond 128 kB free, a threshold it then moves by
     itself, so that each process ends in a different state: on the quick campaign, 0-1200 page faults a chunk
-    of 40 designs, about 1 us each, and one worker slower than the other by as much. Called where
-    :func:`limit_blas_threads` is; forked processes inherit it."""
+    of 40 designs, about 1 us each, and one worker slower than the other by as much. Only in processes that
+    evaluate (:func:`prepare_process`); one that holds a large run's frames does better with glibc's default,
+    which hands large blocks back (the million-evaluation grid's peak RSS: 1336 MB with the default in the
+    parent, 1416 MB with this there too). A forked child inherits the setting."""
+    import os
     import platform
 
-    if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+    if any(name in os.environ for name in MALLOC_ENVIRONMENT) or "glibc.malloc." in os.environ.get(
+        "GLIBC_TUNABLES", ""
+    ):
         return False
-    import ctypes
-
     try:
+        if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
+            return False
+        import ctypes
+
         libc = ctypes.CDLL(None)
-        return bool(libc.mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD)) and bool(
-            libc.mallopt(_M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD)
-        )
+        mmap_set = bool(libc.mallopt(_M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD))
+        trim_set = bool(libc.mallopt(_M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD))
     except (OSError, AttributeError):
         return False
+    return mmap_set and trim_set
 
 
 def prepare_process() -> None:
-    """Once in every process that evaluates (or forks processes that do): :func:`limit_blas_threads` and
-    :func:`keep_heap`."""
+    """Once in every process that evaluates designs (a pool or dask worker; the calling process when it evaluates
+    itself): :func:`limit_blas_threads` and :func:`keep_heap`."""
     global _PREPARED
     if not _PREPARED:
         limit_blas_threads()
@@ -484,7 +494,7 @@ class Executor:
         self.workers = n_jobs
 
     def __enter__(self) -> Executor:
-        prepare_process()
+        limit_blas_threads()  # keep_heap only where designs are evaluated: this process may hold a run's results
         if self.backend == "dask":
             import logging
 

@@ -165,11 +165,6 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _warm_up() -> None:
-    """Sent to each new pool process: importing this module loads numpy, scipy and the model."""
-    prepare_process()
-
-
 def evaluate_chunk(base: BaseConfig, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
     """Evaluate the designs ``xs`` (n, n_var) of one namespace, as a stack (:func:`study.batch.evaluate_designs`).
 

@@ -176,7 +176,9 @@ class ModalDecomposition:
         first = self.groups[:, 0]
         shapes = self.right[:N_DOF, first].T  # (7 modes, 7 coordinates)
         peak = np.argmax(np.abs(shapes), axis=1)
-        shapes = shapes / shapes[np.arange(len(first)), peak][:, None]
+        rows = np.arange(len(first))
+        shapes = shapes / shapes[rows, peak][:, None]
+        shapes[rows, peak] = 1.0  # z / z need not round to 1 exactly; the scaling's definition does
         return tuple(
             Mode(
                 label=label,

@@ -445,6 +445,9 @@ def simulate_nonlinear(
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
     acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
     contact, load = forces.sampled_tyres(states, unilateral)
+    if unilateral:
+        spring = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
+        flights += _flights_seen_only_in_samples(t, spring, flights)
     response = _response(
         model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
     )
@@ -464,6 +467,47 @@ def _flip(
     else:
         lifted_at[wheel] = time
     airborne[wheel] = not airborne[wheel]
+
+
+def _flights_seen_only_in_samples(
+    t: np.ndarray, spring: np.ndarray, flights: list[tuple[int, float, float]]
+) -> list[tuple[int, float, float]]:
+    """Flights that the samples show but no event located: a wheel that grazes the road's edge can leave it and
+    come back inside one integration step, with its tyre compressed at both ends of the step.
+
+    Parameters
+    ----------
+    t : shape (n,), s; sample times
+    spring : shape (n, 4), N; ``F_0 + k_t (z_g - z_u)`` at the samples (<= 0: the tyre is clear)
+    flights : the ``(wheel, lift, touchdown)`` located by events, s
+
+    Returns
+    -------
+    list of (wheel, lift, touchdown), s: each run of clear samples outside a located flight, its ends where the
+    spring's linear interpolation between neighbouring samples crosses zero (touchdown NaN at the window's end).
+    """
+    found: list[tuple[int, float, float]] = []
+    margin = 1e-9  # s; a sample at a located lift-off or touchdown belongs to that flight
+    for wheel in range(spring.shape[1]):
+        clear = spring[:, wheel] <= 0.0
+        for w, lift, touchdown in flights:
+            if w == wheel:
+                end = t[-1] if np.isnan(touchdown) else touchdown
+                clear &= ~((t >= lift - margin) & (t <= end + margin))
+        if not clear.any():
+            continue
+        edges = np.diff(np.concatenate(([0], clear.astype(np.int8), [0])))
+        for first, after in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            lift = _zero_crossing(t, spring[:, wheel], first - 1) if first > 0 else float(t[0])
+            touchdown = _zero_crossing(t, spring[:, wheel], after - 1) if after < t.size else float("nan")
+            found.append((wheel, lift, touchdown))
+    return found
+
+
+def _zero_crossing(t: np.ndarray, value: np.ndarray, i: int) -> float:
+    """Where the straight line through ``(t[i], value[i])`` and ``(t[i+1], value[i+1])`` crosses zero, s."""
+    a, b = value[i], value[i + 1]
+    return float(t[i] + (t[i + 1] - t[i]) * a / (a - b))
 
 
 def _input_segments(forces: _NonlinearForces) -> list[tuple[int, bool]]:

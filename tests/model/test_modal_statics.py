@@ -41,7 +41,8 @@ def test_acs_wheel_bounce_mode_matches_exactly():
 
 def test_acs_roll_mode_shape_matches_appendix3():
     shape = modes_of(conventional_model()).mode("body_roll").shape
-    assert shape[2] == 1.0
+    assert np.argmax(np.abs(shape)) == 2  # roll is the largest component, so it is the one scaled to 1
+    assert shape[2] == pytest.approx(1.0, abs=1e-12)  # set by the scaling, rounding aside
     assert shape[3] == pytest.approx(0.224 + 0.014j, abs=2e-3)
     assert shape[4] == pytest.approx(-0.224 - 0.014j, abs=2e-3)
     assert abs(shape[5]) == pytest.approx(abs(0.207 + 0.019j), rel=0.03)

@@ -224,9 +224,12 @@ def test_a_bottomed_out_accumulator_is_named():
 
 
 def test_a_flight_shorter_than_a_step_is_not_lost():
-    # a design whose rear wheels leave the road for 0.24 ms as they come off the bump: a flight that one
-    # integration step could span; a missed touchdown once let those wheels sink through the road (found with
-    # an isothermal ride gas law, kept here to keep that flight)
+    # a design whose rear wheels come off the bump on the edge of lift-off: on some floating-point paths they
+    # leave the road for about 0.24 ms (a flight that one integration step could span), on others not at all.
+    # A missed touchdown once let such wheels sink through the road (found with an isothermal ride gas law, kept
+    # here to keep that flight). Asserted is what holds on either side of the edge: the front wheels' flight,
+    # every flight closed and consistent with the sampled states, any rear flight short, the same flights
+    # whatever the window.
     from model.system import interconnected_model
 
     base = configuration("apr_ihps_original")
@@ -239,9 +242,24 @@ def test_a_flight_shorter_than_a_step_is_not_lost():
     )
     model = interconnected_model(base.vehicle, prihps)
     short, long = (simulate_nonlinear(model, Bump(duration=d)) for d in (4.0, 7.068))
-    assert len(short.airborne) == len(long.airborne) == 4
-    rear = next(f for f in long.airborne if f[0] == 2)
-    assert 0.0 < rear[2] - rear[1] < 1e-3
+    # the windows' flights agree to well below a sample step (1e-6 s: the event location's tolerance)
+    assert len(short.airborne) == len(long.airborne)
+    for a, b in zip(short.airborne, long.airborne, strict=True):
+        assert a[0] == b[0] and a[1:] == pytest.approx(b[1:], abs=1e-6)
+    wheels = {f[0] for f in long.airborne}
+    assert {0, 1} <= wheels  # the front wheels lift with a margin (a 15 ms flight)
+    for wheel, lift, touchdown in long.airborne:
+        assert np.isfinite(touchdown) and touchdown > lift  # every flight closed: no touchdown lost
+        if wheel >= 2:
+            assert touchdown - lift < 1e-3  # the rear wheels only graze the edge
+    # no wheel below the road: every sample at which a tyre is clear lies inside a recorded flight of that wheel
+    for wheel in range(4):
+        clear = long.time[~long.contact[:, wheel]]
+        inside = np.zeros(clear.size, dtype=bool)
+        for w, lift, touchdown in long.airborne:
+            if w == wheel:
+                inside |= (clear >= lift - 1e-9) & (clear <= touchdown + 1e-9)
+        assert inside.all(), f"wheel {wheel} clear of the road outside a recorded flight at {clear[~inside]}"
     n = short.time.size
     np.testing.assert_allclose(long.displacement[:n], short.displacement, atol=1e-7)
     assert long.tyre_load.max() < 5 * static_tyre_load(model.vehicle).max()

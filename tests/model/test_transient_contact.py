@@ -61,6 +61,7 @@ def test_a_lifted_wheel_flies_on_the_closed_form_parabola():
     grid = np.linspace(lift + 1e-4, lift + 2 * v_l * m_u / f0 + 0.05, 4000)
     first = np.flatnonzero(np.diff(np.sign(gap(grid))) < 0)[0]
     assert touch == pytest.approx(brentq(gap, grid[first], grid[first + 1], xtol=1e-12), abs=1e-6)
+    # exact: an airborne tyre's load is set to 0, not computed
     assert np.all(non.tyre_load[flying, 0] == 0.0) and not non.contact[flying, 0].any()
     # the undamped free wheel keeps hopping to the end of the window: no capped flight time
     ev = evaluate_transient(non)
@@ -100,7 +101,7 @@ def test_energy_balances_through_lift_off():
     assert change == pytest.approx(road_work - dissipation, abs=1e-4 * dissipation)
     metrics = evaluate_transient(r).metrics
     assert metrics["airborne_time"] == pytest.approx(max(touch - lift for _, lift, touch in r.airborne))
-    assert metrics["touchdown_load_peak"] > f0.max() and metrics["tyre_load_min"] == 0.0
+    assert metrics["touchdown_load_peak"] > f0.max() and metrics["tyre_load_min"] == 0.0  # exact: clipped at 0
     # the bilateral tyre (the linear model's) gives another history: the balance above is not vacuous
     assert np.max(np.abs(simulate_nonlinear(model, bump, unilateral=False).displacement - x)) > 1e-3
 
@@ -144,7 +145,7 @@ def test_nonlinear_equals_linear_where_no_wheel_lifts(name):
     scale = np.abs(lin.displacement).max()
     rtol = 1e-6 if name == "acs" else 2e-2  # the gas law is nonlinear at 1 cm already
     np.testing.assert_allclose(non.displacement, lin.displacement, atol=rtol * scale)
-    assert evaluate_transient(non).metrics["airborne_time"] == 0.0
+    assert evaluate_transient(non).metrics["airborne_time"] == 0.0  # exact: no flight, no time
 
 
 def test_linear_solver_says_its_results_after_lift_are_invalid():
@@ -155,7 +156,7 @@ def test_linear_solver_says_its_results_after_lift_are_invalid():
     assert 0.5 < r.lift_time < 0.6  # on the front axle's bump
     assert np.isnan(ev.metrics["airborne_time"]) and "linear solver" in ev.notes["airborne_time"]
     calm = evaluate_transient(simulate_linear(model, Bump(height=0.005)))
-    assert np.isnan(calm.metrics["lift_time"]) and calm.metrics["airborne_time"] == 0.0
+    assert np.isnan(calm.metrics["lift_time"]) and calm.metrics["airborne_time"] == 0.0  # exact: no flight, no time
 
 
 def test_an_unsettled_window_is_extended_until_the_band_holds():

@@ -8,7 +8,7 @@ Each circuit runs chamber 1 -> its damper valve -> pipe -> three-way junction wi
 own valve Z_A) -> pipe -> damper valve -> chamber 2. The valve of a "T" chamber has loss coefficient Z_H,
 that of a "B" chamber Z_R.
 
-Kinematics are explicit per corner (MODEL-NOTES): the chamber called "T" in the paper is either the head
+Kinematics are explicit per corner: the chamber called "T" in the paper is either the head
 (full bore) or the annulus (bore minus rod), and ``motion_ratio`` is the signed rod extension per unit
 suspension extension. The paper's layout (:func:`paper_cylinders`) has the head as T at the front with a
 direct mounting (+1) and the annulus as T at the rear behind a motion-reversing linkage (-1), so every T

@@ -7,7 +7,7 @@ Configurations (Tan et al. 2019):
 ``apr_ihps_optimized``  PR-IHPS with Table 1's optimised set (D_B = 30.6 mm, Pbar = 1.5 MPa, P_p = 1.12 MPa,
                         V_p = 7.8e-4 m^3, Z_A = 3.5e8, Z_H = 4.7e8, Z_R = 3.8e8)
 
-Appendix 2's ``D_B = 0.04 m`` can be read two ways (MODEL-NOTES): as the rod diameter literally
+Appendix 2's ``D_B = 0.04 m`` can be read two ways: as the rod diameter literally
 (``"appendix2_rod"``: eta_f = 0.36, eta_r = mu = 2.78) or as the study's adopted ratios 0.625 / 1.6 / 1.6,
 i.e. Table 1's 30.6 mm rod (``"adopted_ratios"``, the default: the text says the study adopts them).
 """
@@ -154,7 +154,7 @@ def _appendix3() -> list[PaperValue]:
 
 
 def _table2() -> list[PaperValue]:
-    # Table 2's header is shuffled; the values are in this order (MODEL-NOTES)
+    # Table 2's header is shuffled; the values are in this order (the text's ACS values 12.77 J and 2.82 J confirm it)
     names = (
         "R_I",
         "sigma_PAD",

@@ -1,6 +1,6 @@
 """Conventional suspension: corner springs and dampers, tyres and the two anti-roll bars.
 
-Anti-roll bar conventions (a named, explicit choice; see MODEL-NOTES):
+Anti-roll bar conventions (a named, explicit choice: the paper does not say which bar reproduces Appendix 3):
 
 ``"torsion_bar"``
     The standard, energy-consistent bar. Its twist is ``(e_l - e_r) / (2 t)`` with ``e`` the suspension

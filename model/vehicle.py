@@ -1,6 +1,6 @@
 """The 7-DOF ambulance: body and wheel parameters and the corner kinematics.
 
-Sign conventions (MODEL-NOTES, implied by eq. 10 and Appendix 3): the body corner displacement is
+Sign conventions (implied by eq. 10 and the mode shapes of Appendix 3): the body corner displacement is
 ``z_s - a*theta`` at the front and ``z_s + b*theta`` at the rear, ``+t*phi`` on the left and ``-t*phi`` on
 the right. The suspension deflection ``e`` of a corner is body corner minus wheel displacement (positive in
 extension).

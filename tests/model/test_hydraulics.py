@@ -30,7 +30,7 @@ def paper_areas(p: PRIHPS):
 
 
 def printed_dm(v: Vehicle, p: PRIHPS) -> np.ndarray:
-    """Eq. 10 as printed, with the B rows' sign reversed (MODEL-NOTES)."""
+    """Eq. 10 as printed, with the B rows' sign reversed (power balance needs D_p = -D_m^T)."""
     a, b, tf, tr = v.cg_to_front_axle, v.cg_to_rear_axle, v.half_track_front, v.half_track_rear
     s_ft, s_fb, s_rt, s_rb = paper_areas(p)
     rows = [
@@ -49,7 +49,7 @@ def printed_dm(v: Vehicle, p: PRIHPS) -> np.ndarray:
 
 
 def printed_dp(v: Vehicle, p: PRIHPS) -> np.ndarray:
-    """Eq. 2 as printed, with row 6 corrected to ``0 0 0 0 -S_rlT S_rlB 0 0`` (MODEL-NOTES)."""
+    """Eq. 2 as printed, with row 6 corrected to ``0 0 0 0 -S_rlT S_rlB 0 0`` (an OCR error)."""
     a, b, tf, tr = v.cg_to_front_axle, v.cg_to_rear_axle, v.half_track_front, v.half_track_rear
     s_ft, s_fb, s_rt, s_rb = paper_areas(p)
     return np.array(

@@ -5,7 +5,7 @@ import pytest
 
 from model.iso2631 import MAX_TIME_STEP, weighted_history, weighting
 
-# (weighting, frequency Hz, |W|, rtol): the check values of MODEL-NOTES (ISO 2631-1:1997 Annex A / Table 3)
+# (weighting, frequency Hz, |W|, rtol): check values of ISO 2631-1:1997 (Annex A / Table 3)
 CHECKS = [
     ("Wk", 1.0, 0.482, 2e-3),
     ("Wk", 6.31, 1.054, 2e-3),
@@ -37,7 +37,7 @@ def test_weightings_are_unity_gain_in_their_flat_band():
 
 
 def _annex_a(name, f):
-    """ISO 2631-1 Annex A written out independently (MODEL-NOTES), to check the stage definitions."""
+    """ISO 2631-1 Annex A written out independently, to check the stage definitions."""
     params = {
         "Wk": (0.4, 100.0, 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91),
         "Wd": (0.4, 100.0, 2.0, 2.0, 0.63, None, None, None, None),

@@ -12,7 +12,8 @@ from model.paper import configuration
 from model.response import direct_response, frequency_response, output_variances
 from model.system import interconnected_model
 
-# quarter car (closed forms of MODEL-NOTES and an independent symbolic Lyapunov solution)
+# quarter car (closed forms from the Lyapunov equation, e.g. sigma^2(z_s - z_u) = W (m_s + m_u) / (2 c), and an
+# independent symbolic Lyapunov solution)
 MS, MU, KS, C, KT = 400.0, 40.0, 2.0e4, 1.5e3, 2.0e5
 GD, N0, V = 64e-6, 0.1, 50 / 3.6
 W = 2 * np.pi**2 * GD * N0**2 * V  # road-velocity white-noise intensity

@@ -4,15 +4,23 @@ All indexes are integrals over the :class:`~model.response.FrequencyGrid` band (
 or the design-adapted quadrature of :mod:`model.quadrature`) of one-sided PSDs of the responses to the
 :class:`~model.road.RoadInput`:
 
-``R_I``                 comfort index, m/s^2 (definition: :mod:`model.comfort`)
-``sigma_PAD, sigma_RAD``  RMS body pitch and roll angle, rad
-``sigma_SWS_<axle>``    RMS suspension deflection, m, averaged in variance over the axle's two corners
-``gamma_SWS_<axle>``    ``sigma_SWS / D_0``, with ``D_0`` the static deflection (sprung share / spring rate)
-``sigma_TDF_<axle>``    RMS dynamic tyre force ``k_t (z_u - z_g)``, N
-``gamma_TDF_<axle>``    ``sigma_TDF / F_0``, with ``F_0`` the static tyre load (sprung share + unsprung weight)
-``D_<mode>``            motion-mode energy (MESD integral) of each of the seven modes, J;
+``R_I``
+                        comfort index, m/s^2 (definition: :mod:`model.comfort`)
+``sigma_PAD, sigma_RAD``
+                        RMS body pitch and roll angle, rad
+``sigma_SWS_<axle>``
+                        RMS suspension deflection, m, averaged in variance over the axle's two corners
+``gamma_SWS_<axle>``
+                        ``sigma_SWS / D_0``, with ``D_0`` the static deflection (sprung share / spring rate)
+``sigma_TDF_<axle>``
+                        RMS dynamic tyre force ``k_t (z_u - z_g)``, N
+``gamma_TDF_<axle>``
+                        ``sigma_TDF / F_0``, with ``F_0`` the static tyre load (sprung share + unsprung weight)
+``D_<mode>``
+                        motion-mode energy (MESD integral) of each of the seven modes, J;
                         ``D_bounce, D_pitch, D_roll`` are those of the body modes
-``f_<mode>, zeta_<mode>``  undamped natural frequency (Hz) and damping ratio
+``f_<mode>, zeta_<mode>``
+                        undamped natural frequency (Hz) and damping ratio
 
 MESD (eqs. 24-43, made consistent): the state response is split into the modes' contributions
 ``x_j = sum over the mode's eigenpair of V_k V^-1_k x``; the mode's energy spectral density is

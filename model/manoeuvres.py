@@ -4,11 +4,15 @@ Each manoeuvre gives, on a fixed time grid, the body's longitudinal deceleration
 when braking), its lateral acceleration ``a_y(t)`` (m/s^2, positive in a left turn) and the road height under
 each wheel ``z_g(t)`` (m, (fl, fr, rl, rr)). How they load the body is :func:`model.transient.manoeuvre_loads`.
 
-``Braking``       a ramp to a peak deceleration, a hold, a ramp back to zero (an emergency stop at 0.7 g by
+``Braking``
+                  a ramp to a peak deceleration, a hold, a ramp back to zero (an emergency stop at 0.7 g by
                   default).
-``SteadySteer``   a ramp to a constant lateral acceleration (slow enough to be quasi-static).
-``StepSteer``     a fast rise to a constant lateral acceleration (ISO 7401-style step input).
-``DoubleLaneChange``  the lateral acceleration of a path on the ISO 3888-1 course (lane offset 3.5 m; a 30 m
+``SteadySteer``
+                  a ramp to a constant lateral acceleration (slow enough to be quasi-static).
+``StepSteer``
+                  a fast rise to a constant lateral acceleration (ISO 7401-style step input).
+``DoubleLaneChange``
+                  the lateral acceleration of a path on the ISO 3888-1 course (lane offset 3.5 m; a 30 m
                   transition, 25 m in the side lane, a 25 m transition back); each transition is a cycloid
                   ``y = Y (s - sin(2 pi s) / 2 pi)``, whose curvature (hence ``a_y = V^2 y''``) is continuous and
                   zero at both ends. ``variant = "course"`` (default) keeps the course's geometry and drives it at
@@ -17,7 +21,8 @@ each wheel ``z_g(t)`` (m, (fl, fr, rl, rr)). How they load the body is :func:`mo
                   given ``speed_kmh``. ``variant = "scaled"`` keeps the timing of ``speed_kmh`` and scales the
                   history to the peak: the path then reaches only :attr:`DoubleLaneChange.path_offset`, not the
                   course's offset.
-``Bump``          a discrete obstacle under both wheels of an axle (or one side), the rear wheels after the
+``Bump``
+                  a discrete obstacle under both wheels of an axle (or one side), the rear wheels after the
                   wheelbase delay ``(a + b) / V``; ``shape`` is ``"haversine"`` (``(1 - cos) / 2``, the default),
                   ``"half_sine"`` (``sin``, a slope step at both ends) or ``"plateau"`` (a flat top with haversine
                   flanks).

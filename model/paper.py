@@ -2,9 +2,12 @@
 
 Configurations (Tan et al. 2019):
 
-``acs``                 conventional suspension with both anti-roll bars (Appendix 2)
-``apr_ihps_original``   PR-IHPS with Appendix 2's hydraulic data
-``apr_ihps_optimized``  PR-IHPS with Table 1's optimised set (D_B = 30.6 mm, Pbar = 1.5 MPa, P_p = 1.12 MPa,
+``acs``
+                        conventional suspension with both anti-roll bars (Appendix 2)
+``apr_ihps_original``
+                        PR-IHPS with Appendix 2's hydraulic data
+``apr_ihps_optimized``
+                        PR-IHPS with Table 1's optimised set (D_B = 30.6 mm, Pbar = 1.5 MPa, P_p = 1.12 MPa,
                         V_p = 7.8e-4 m^3, Z_A = 3.5e8, Z_H = 4.7e8, Z_R = 3.8e8)
 
 Appendix 2's ``D_B = 0.04 m`` can be read two ways: as the rod diameter literally

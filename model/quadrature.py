@@ -166,7 +166,7 @@ _MILLER_START = GAUSS_NODES + 36  # downward recurrence start (for kappa below G
 
 
 def spherical_bessel(kappa: np.ndarray, orders: int = GAUSS_NODES) -> np.ndarray:
-    """Spherical Bessel functions ``j_0 .. j_{orders-1}`` of real arguments, vectorised (what
+    """Spherical Bessel functions ``j_0`` to ``j_{orders-1}`` of real arguments, vectorised (what
     ``scipy.special.spherical_jn`` gives, at a tenth of its cost for a whole order range).
 
     Series below 0.5, Miller's downward recurrence normalised by ``j_0 = sin(x)/x`` up to ``orders``, the

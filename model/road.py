@@ -8,11 +8,15 @@ first-order filtered white noise).
 
 The rear wheels follow the front ones with the delay ``(a + b) / V``. Left/right coherence ``c(n)``:
 
-``"independent"``  the two tracks are uncorrelated, ``c = 0``;
-``"coherent"``     both tracks identical, ``c = 1`` (no roll excitation);
-``"isotropic"``    an isotropic surface of waviness 2, ``c(n) = x K1(x)`` with ``x = 2 pi n B`` and ``B`` the
+``"independent"``
+                   the two tracks are uncorrelated, ``c = 0``;
+``"coherent"``
+                   both tracks identical, ``c = 1`` (no roll excitation);
+``"isotropic"``
+                   an isotropic surface of waviness 2, ``c(n) = x K1(x)`` with ``x = 2 pi n B`` and ``B`` the
                    track width (Kamash & Robson; ``c -> 1`` as ``n -> 0``, ``-> 0`` for short waves);
-``"independent_wheels"``  all four wheel inputs mutually uncorrelated (no wheelbase delay): a limiting case.
+``"independent_wheels"``
+                   all four wheel inputs mutually uncorrelated (no wheelbase delay): a limiting case.
 
 The four wheel inputs are written as a sum of uncorrelated *sources*: for two tracks, the in-phase
 ``(q_l + q_r)/sqrt2`` with PSD ``G_q (1 + c)`` and the anti-phase ``(q_l - q_r)/sqrt2`` with PSD

@@ -666,7 +666,7 @@ class TransientEvaluation:
 def evaluate_transient(response: TransientResponse) -> TransientEvaluation:
     """Scalar metrics of one manoeuvre, with the reasons for NaN values.
 
-    ``pitch_* / roll_*`` (rad; rates ``*_rate_peak`` in rad/s): ``peak`` max |.|; ``steady`` the static
+    ``pitch_* / roll_*`` (rad; rates ``*_rate_peak`` in rad/s): ``peak`` max ``|.|``; ``steady`` the static
     equilibrium under the constant input (manoeuvres with a constant-input interval); ``overshoot``
     ``(peak - |steady|) / |steady|``; ``settling`` the time after the input reaches its constant level (or,
     without one, after it ends) until the response stays within 5 % of the steady value (of the peak, about
@@ -680,7 +680,7 @@ def evaluate_transient(response: TransientResponse) -> TransientEvaluation:
     lift-off and NaN from the linear solver when a wheel lifts. For each patient channel (Wk pelvis vertical,
     Wj head vertical, Wd longitudinal and lateral, ISO 2631-1): ``*_rms`` weighted RMS over the event,
     ``*_mtvv`` the maximum transient vibration value (largest 1 s running RMS) and ``*_vdv`` the vibration dose
-    value ``(int a_w^4 dt)^(1/4)`` (m/s^1.75), and ``*_peak`` the largest unweighted |a| (m/s^2).
+    value ``(int a_w^4 dt)^(1/4)`` (m/s^1.75), and ``*_peak`` the largest unweighted ``|a|`` (m/s^2).
     """
     h = response.time[1] - response.time[0]
     out: dict[str, float] = {}
@@ -713,7 +713,7 @@ PATIENT_CHANNELS = {"pelvis_vertical": "Wk", "head_vertical": "Wj", "longitudina
 def iso_metrics(acceleration: np.ndarray, step: float, weighting: str) -> dict[str, float]:
     """ISO 2631-1 evaluation of an acceleration history (m/s^2, uniform ``step`` s, from rest).
 
-    Returns ``peak`` (largest unweighted |a|, m/s^2), ``rms`` (weighted RMS over the history, m/s^2),
+    Returns ``peak`` (largest unweighted ``|a|``, m/s^2), ``rms`` (weighted RMS over the history, m/s^2),
     ``mtvv`` (maximum transient vibration value: the largest running RMS with a 1 s rectangular window,
     m/s^2) and ``vdv`` (vibration dose value ``(int a_w^4 dt)^(1/4)``, m/s^1.75). The weighting is
     :func:`model.iso2631.weighted_history` (exact analogue gain and phase at every frequency).

@@ -40,7 +40,7 @@ def write_csv(path: str | os.PathLike[str], frame: pd.DataFrame) -> Path:
 
 
 def csv_text(frame: pd.DataFrame) -> str:
-    """``frame`` as CSV text, no index, ``\n`` line ends, as pandas' ``to_csv`` writes it or, for a frame it
+    r"""``frame`` as CSV text, no index, ``\n`` line ends, as pandas' ``to_csv`` writes it or, for a frame it
     can be trusted with, pyarrow's CSV writer (as ``evaluations.csv`` is written), several times faster on a
     front of thousands of designs. pyarrow writes floats in their shortest round-trip form (``1e-8``,
     ``1.2e+15``; pandas: ``1e-08``, ``1200000000000000.0``) and NaN as an empty field; pandas reads back the

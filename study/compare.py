@@ -1,4 +1,4 @@
-"""Comparisons across finished runs: ``python -m study compare RUN_DIR... --out DIR``.
+"""Comparisons across finished runs: ``python -m study compare RUN_DIRS --out DIR``.
 
 Writes ``DIR/report.pdf`` (bookmarked, numbered A4 pages), one PNG per page and ``DIR/data/*.csv``:
 

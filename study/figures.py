@@ -1161,7 +1161,7 @@ def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]
 
 
 NOISE_FLOOR = 1e-9
-"""A history whose largest |value| is below this fraction of its panel's scale (1 rad, 1 N, 1 m/s^2) is numerical
+"""A history whose largest ``|value|`` is below this fraction of its panel's scale (1 rad, 1 N, 1 m/s^2) is numerical
 noise (e.g. pitch in a steer of a symmetric vehicle, ~1e-17 rad): :func:`manoeuvre_figure` says so instead of
 drawing it."""
 

@@ -249,8 +249,9 @@ def scenario_tables(
         value / ACS - 1 in the same scenario, a fraction; ``higher_is_better`` for the index of a maximised
         objective, a lower-bounded constraint and the roll-moment limit), one row per selected design,
         scenario and index
-    worst : DataFrame; ``objective, index, unit, design, scenario, value, acs_in_that_scenario,
-        acs_worst_scenario, acs_worst``: for each
+    worst : DataFrame
+        ``objective, index, unit, design, scenario, value, acs_in_that_scenario, acs_worst_scenario, acs_worst``:
+        for each
         objective over the scenarios (those it is taken over), the scenario where each selected design (and the
         ACS) does worst
     """

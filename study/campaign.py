@@ -81,7 +81,7 @@ class Constraint:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validated campaign (module docstring of :mod:`study.campaign` and the README)."""
+    """A validated campaign (module docstring of :mod:`study.campaign`; every key in docs/campaign-reference.md)."""
 
     name: str
     path: Path

@@ -44,7 +44,7 @@ _APR = ("apr_ihps",)
 _BOTH = ("acs", "apr_ihps")
 VARIABLES: dict[str, Variable] = {
     "C_a": Variable("m^3/Pa", 1e-12, 1e-7, _APR, "accumulator capacity (sets V_p at the design's pressures)"),
-    # valves and dampers: up to where the mode labels are tested continuous (README, "Mode labels"); beyond
+    # valves and dampers: up to where the mode labels are tested continuous (docs/model.md, "Mode labels"); beyond
     # (valves over about 7e9, dampers near 4e4 N s/m) the cylinders lock, slow overdamped body creep modes take
     # the same energy shares as the oscillating body modes and a mode's identity is no longer defined
     "Z_A": Variable("kg/(s m^4)", 0.0, 5e9, _APR, "accumulator valve loss coefficient"),

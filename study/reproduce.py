@@ -2,7 +2,7 @@
 
 Writes ``modes.csv``, ``indexes.csv`` and ``comparison.csv`` (paper value, our value, ratio, conventions)
 and prints the comparison. Nothing here is tuned to a printed number; where a value does not reproduce, the
-README's reproduction section lists the hypotheses tested.
+documentation's reproduction page (docs/reproduction.md) lists the hypotheses tested.
 
 The one hard check: the ACS natural frequencies with the ``paper_lever`` bar convention must lie within 2 %
 of Appendix 3; otherwise the command exits with status 1.

@@ -97,9 +97,12 @@ _TYPE_NAMES = {float: "float", int: "integer", str: "string", dict: "table", lis
 
 
 def _cell(value) -> str:
+    """A Markdown table cell: floats to 4 digits, ``|`` escaped, ``<`` and ``>`` outside code spans as entities
+    (Markdown would read ``<name>`` as an HTML tag and show nothing)."""
     if isinstance(value, float):
         return f"{value:.4g}"
-    return str(value).replace("|", "\\|")
+    parts = str(value).replace("|", "\\|").split("`")
+    return "`".join(p if i % 2 else p.replace("<", "&lt;").replace(">", "&gt;") for i, p in enumerate(parts))
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -409,6 +412,8 @@ def _commands_text() -> str:
             if action.choices and action.option_strings:
                 flag += " {" + ",".join(action.choices) + "}"
             help_text = (action.help or "").replace("\n", " ")
+            if not action.option_strings and not help_text:  # the parser gives positionals no help
+                help_text = "positional, one or more" if action.nargs == "+" else "positional"
             if action.default not in (None, False, argparse.SUPPRESS) and action.option_strings:
                 help_text += f" (default: {action.default})"
             rows.append([f"`{flag}`", help_text])

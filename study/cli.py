@@ -4,7 +4,8 @@ Bad input (an unreadable or invalid campaign, a run directory that holds another
 prints one message naming the file and the key and exits with status 2 before anything is written. A run that
 stops early prints one line saying what happened and the command that continues it: Ctrl-C exits with 130, a
 lost cluster or a programming error in an evaluation with 1 (the traceback is in ``run.log``), a run in which
-every design failed with 3.
+every design failed with 3. A run whose results are complete but whose report could not be drawn exits with 4
+(the message says so, the traceback is appended to ``run.log``; ``python -m study report RUN`` rebuilds it).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ __all__ = ["main"]
 
 EXIT_BAD_INPUT = 2
 EXIT_ALL_FAILED = 3
+EXIT_REPORT_FAILED = 4
 EXIT_INTERRUPTED = 130
 
 
@@ -104,6 +106,7 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path
     from .parallel import ClusterLost, Executor
     from .plan import RunLock, check_directory, plan_batch
     from .progress import Progress
+    from .report import ReportError
 
     cache = False if args.no_cache else args.cache
     plan = plan_batch(
@@ -150,6 +153,9 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path
         except AllDesignsFailed as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_ALL_FAILED
+        except ReportError as error:
+            print(error.message(), file=sys.stderr)
+            return EXIT_REPORT_FAILED
         except Exception as error:
             where = ", ".join(str(r.directory / "run.log") for r in runs)
             print(
@@ -221,16 +227,9 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
     if args.command == "report":
-        from .report import build_report
+        from .report import report_command
 
-        for directory in args.run_dirs:
-            try:
-                paths = build_report(directory)
-            except FileNotFoundError as error:
-                print(f"error: {error}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
-        return 0
+        return report_command(args.run_dirs)
     if args.command == "export":
         from .results import export_csv
 

@@ -540,6 +540,8 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
     ------
     AllDesignsFailed
         After the results are written, if every design of a run failed.
+    study.report.ReportError
+        After the results are written, if a run's report could not be drawn (its traceback is in its run.log).
     """
     book = None
     try:
@@ -576,16 +578,18 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
     finally:
         if book is not None:
             book.close()
+    report_error = None
     if report:
-        from .report import build_report
+        from .report import build_reports
 
         executor.release()  # the workers' and the stores' memory is not needed while the report is drawn
         for run in runs:
             for cache in run._caches.values():
                 cache.close()
+        report_error = build_reports([run.directory for run in runs], n_jobs=getattr(executor, "n_jobs", None))
         for run in runs:
-            build_report(run.directory)
-            run.log(f"report written to {run.directory / 'report'}")
+            if report_error is None or run.directory not in {d for d, _ in report_error.failures}:
+                run.log(f"report written to {run.directory / 'report'}")
     failed = [r for r in runs if r.n_evaluations and r.n_failed == r.n_evaluations]
     if failed:
         r = failed[0]
@@ -594,6 +598,8 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
             f"{r.campaign.name}: every one of its {r.n_evaluations} designs failed; commonest error: "
             f"{message} ({n} times)"
         )
+    if report_error is not None:  # the results are complete; only the report stage failed (study.report)
+        raise report_error
     return out
 
 

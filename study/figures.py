@@ -9,12 +9,15 @@ Pareto axes on the feasible region with the paper's designs drawn; tables pagina
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
 from model.modal import MODE_LABELS
+
+if TYPE_CHECKING:  # matplotlib is imported when the first page is drawn, not with this module
+    from matplotlib.figure import Figure
 
 __all__ = [
     "COMFORT_BANDS",
@@ -98,8 +101,10 @@ def _engineering(value: float, unit: str) -> tuple[float, str]:
     return (float(np.degrees(value)), "deg") if unit == "rad" else (float(value), unit)
 
 
-def _page() -> Figure:
-    return Figure(figsize=PAGE)
+def _page(size: tuple[float, float] = PAGE) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size)
 
 
 def _fmt(value: float) -> str:
@@ -110,6 +115,8 @@ def _fmt(value: float) -> str:
 
 def _log_ticks(axis) -> None:
     """1-2-5 ticks with plain labels on a log axis (``ax.xaxis`` or ``ax.yaxis``), no minor ticks."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=30))
     axis.set_major_formatter(FuncFormatter(_plain))
     axis.set_minor_locator(NullLocator())
@@ -121,6 +128,8 @@ def _plain(value: float, _position=None) -> str:
 
 def _decades(axis) -> None:
     """Major ticks at the decades of a log axis, no minor ticks (log-scaled PSD axes span 5 decades)."""
+    from matplotlib.ticker import LogLocator, NullLocator
+
     axis.set_major_locator(LogLocator(base=10, numticks=8))
     axis.set_minor_locator(NullLocator())
 
@@ -996,17 +1005,31 @@ def contour_figure(
     where not workable) and the paper's designs marked."""
     fig = _page()
     frame = evaluations[[x, y, *indexes]].assign(_workable=workable if workable is not None else True)
-    grid = frame.pivot_table(index=y, columns=x, values=[*indexes, "_workable"], aggfunc="first")
+    failed = frame[indexes].isna().all(axis=1).to_numpy()  # a failed design has NaN outputs (its error is kept)
+    frame["_workable"] = frame["_workable"].astype(bool) & ~failed
+    # one (y, x) lattice for every index: a failed design is a NaN cell, never a dropped row or column
+    xs_all, ys_all = np.unique(frame[x].to_numpy(float)), np.unique(frame[y].to_numpy(float))
+    cells = frame.groupby([y, x], sort=True).first()
+
+    def lattice(column: str) -> np.ndarray:
+        return cells[column].unstack(x).reindex(index=ys_all, columns=xs_all).to_numpy(float)
+
     # a quarter page resolves no more than a few hundred points a side: a 1000 x 1000 grid is drawn from every
     # k-th point (the contours' paths, not the data, are what a drawing process holds in memory)
-    k_step = max(1, -(-max(grid.shape[0], len(grid[indexes[0]].columns)) // CONTOUR_MAX_POINTS))
+    k_step = max(1, -(-max(len(ys_all), len(xs_all)) // CONTOUR_MAX_POINTS))
     sub = (slice(None, None, k_step), slice(None, None, k_step))
-    xs, ys = grid[indexes[0]].columns.to_numpy(float)[sub[1]], grid.index.to_numpy(float)[sub[0]]
-    ok = grid["_workable"].to_numpy(bool)[sub]
+    xs, ys = xs_all[sub[1]], ys_all[sub[0]]
+    ok = np.nan_to_num(lattice("_workable"), nan=0.0)[sub] > 0.5
     for k, index in enumerate(indexes):
         ax = fig.add_subplot(2, 2, k + 1)
-        z = grid[index].to_numpy(float)[sub]
+        z = lattice(index)[sub]
+        if not np.isfinite(z).any():
+            ax.text(0.5, 0.5, f"{index}: every design failed", ha="center", va="center", transform=ax.transAxes)
+            continue
         cs = ax.contourf(xs, ys, z, levels=14, cmap="viridis")
+        if failed.any():
+            bad = frame[failed]
+            ax.plot(bad[x], bad[y], "x", color="#d62728", ms=4, mew=1.0, label=f"failed ({int(failed.sum())})")
         fig.colorbar(cs, ax=ax).ax.tick_params(labelsize=6)
         note = ""
         if index in acs:
@@ -1042,7 +1065,8 @@ def contour_figure(
     _caption(
         fig,
         f"{figure}: contour maps over {x} × {y}; red dashed: the ACS level; hatched: outside the workable region "
-        "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs.",
+        "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs"
+        + ("; red x: failed designs (no result, e.g. the gas runs out)." if failed.any() else "."),
     )
     return fig
 
@@ -1181,7 +1205,7 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
     """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
-    fig = Figure(figsize=(8, 8))
+    fig = _page((8, 8))
     panels = [
         ("pitch_rad", "pitch [deg]", np.degrees),
         ("roll_rad", "roll [deg]", np.degrees),

@@ -17,18 +17,30 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from datetime import UTC
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-from . import figures
-from .report_data import compute_report_data
+from . import figures  # matplotlib only when a page is drawn (study.figures imports it lazily)
 
-__all__ = ["Page", "build_report", "render_pages", "report_figures", "report_pages", "write_pages", "write_pdf"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
-Page = tuple[str, str, Callable[[], Figure]]  # (file stem, bookmark title, figure factory)
+__all__ = [
+    "Page",
+    "ReportError",
+    "build_report",
+    "build_reports",
+    "render_pages",
+    "report_figures",
+    "report_pages",
+    "write_pages",
+    "write_pdf",
+]
+
+Page = tuple[str, str, Callable[[], "Figure"]]  # (file stem, bookmark title, figure factory)
 
 
 def _nsga2_pages(data) -> list[Page]:
@@ -245,6 +257,8 @@ PNG_OPTIONS = {"compress_level": 1}  # zlib level 1: about 4x faster to encode t
 def render_pages(pages: list[Page], indices: list[int], target: Path, footer: str) -> dict[int, bytes]:
     """Build pages ``indices`` of ``pages``, number them (``footer``, page k of n), write each one's PNG into
     ``target`` and return each as a one-page PDF (bytes), by page index."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     n = len(pages)
     target.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -291,6 +305,8 @@ def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
 
 def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
     """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
+    from .report_data import compute_report_data
+
     data = compute_report_data(run_directory)
     pages = report_pages(data)
     footer = f"{data.campaign.name} ({run_directory.name})"
@@ -356,6 +372,8 @@ def build_report(
     ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
     (:func:`_render_in_parallel`).
     """
+    from .report_data import compute_report_data
+
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
@@ -365,7 +383,8 @@ def build_report(
     data.save(target / "data")
     pages = report_pages(data)
     if progress is not None:
-        progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({n_jobs} processes) ...")
+        processes = f"{n_jobs} process" + ("es" if n_jobs > 1 else "")
+        progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({processes}) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
     pdfs = _render_in_parallel(pages, target, footer, run_directory, n_jobs)
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
@@ -375,3 +394,81 @@ def build_report(
     if progress is not None:
         progress(f"report {data.campaign.name}: {len(pages)} pages in {time.perf_counter() - t0:.1f} s -> {paths[-1]}")
     return paths
+
+
+class ReportError(RuntimeError):
+    """The report stage failed for one or more runs whose results were already complete.
+
+    Attributes
+    ----------
+    failures : list of (run directory, exception) pairs; each traceback is appended to that run's ``run.log``
+    """
+
+    def __init__(self, failures: list[tuple[Path, BaseException]]) -> None:
+        self.failures = failures
+        parts = [f"{d}: {type(e).__name__}: {e} (traceback in {Path(d) / 'run.log'})" for d, e in failures]
+        super().__init__("; ".join(parts))
+
+    def message(self) -> str:
+        """The lines the command line prints: what failed, that the results are complete, where the traceback is
+        and the command that rebuilds the report."""
+        dirs = [str(d) for d, _ in self.failures]
+        return (
+            f"error: the report could not be written: {self}. The run's results are complete and saved "
+            f"(manifest.json, evaluations, pareto.csv); only report/ is missing or stale. Rebuild it with: "
+            f"python -m study report {' '.join(dirs)}"
+        )
+
+
+def _log_traceback(run_directory: Path, error: BaseException) -> None:
+    """Append ``error``'s traceback to ``run_directory/run.log``, time-stamped like the run's own lines."""
+    import traceback
+    from datetime import datetime
+
+    stamp = datetime.now(UTC).isoformat(timespec="seconds")
+    text = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+    with open(run_directory / "run.log", "a", encoding="utf-8") as handle:
+        handle.write(f"{stamp} report failed: {type(error).__name__}: {error}\n{text}")
+
+
+def build_reports(
+    run_directories: list[str | os.PathLike[str]],
+    n_jobs: int | None = None,
+    progress: Callable[[str], None] | None = _stderr_line,
+) -> ReportError | None:
+    """The report stage: :func:`build_report` for every run, each failure's traceback appended to its
+    ``run.log``; returns a :class:`ReportError` naming every failure (None if every report was written), so
+    that the caller decides when to raise it (after the runs' own checks).
+
+    ``n_jobs`` drawing processes (default: :func:`build_report`'s), never more than the machine's cores.
+    """
+    failures = []
+    n = None if n_jobs is None else max(1, min(int(n_jobs), os.cpu_count() or 1))
+    for directory in map(Path, run_directories):
+        try:
+            build_report(directory, progress=progress, n_jobs=n)
+        except Exception as error:  # any failure of this stage: the run itself is complete
+            _log_traceback(directory, error)
+            failures.append((directory, error))
+    return ReportError(failures) if failures else None
+
+
+def report_command(run_directories: list[Path]) -> int:
+    """``python -m study report RUN...``: rebuild each run's report; the exit status (0; 2 for a directory that
+    holds no run; 4 when a report could not be drawn, its traceback appended to that run's ``run.log``)."""
+    failures = []
+    for directory in map(Path, run_directories):
+        try:
+            paths = build_report(directory)
+        except FileNotFoundError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        except Exception as error:  # the run is complete; only its report failed
+            _log_traceback(directory, error)
+            failures.append((directory, error))
+            continue
+        print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
+    if failures:
+        print(ReportError(failures).message(), file=sys.stderr)
+        return 4
+    return 0

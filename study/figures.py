@@ -43,6 +43,8 @@ __all__ = [
     "table_page_count",
     "table_pages",
     "verdict_figure",
+    "verdict_figures",
+    "warning_lines",
 ]
 
 PAGE = (8.27, 11.69)  # A4 portrait, inches: every page of every report
@@ -255,19 +257,62 @@ def _text_block(
     return y - 0.008
 
 
-def verdict_figure(
+WARNING_TAGS = {
+    "model": "MODEL",
+    "finding": "FINDING",
+    "requirement": "REQUIREMENT MISSED",
+    "baseline": "BASELINE FAILS",
+    "handling": "HANDLING",
+    "reference": "REFERENCE INFEASIBLE",
+    "valve": "VALVE/BOUND",
+    "modes": "MODES",
+    "convergence": "CONVERGENCE",
+    "front": "FRONT",
+}
+LINE_HEIGHT = 0.0145  # figure fraction per line of a text block
+WARNING_WIDTH = 112  # characters a warning line is wrapped at (7.5 pt on the page's text width)
+
+
+def warning_lines(warnings: pd.DataFrame) -> list[str]:
+    """The verdict's warnings as printed: heaviest first (their order in ``warnings``), each tagged with its
+    kind (``kind`` column, :data:`study.verdict.WARNING_KINDS`)."""
+    if not len(warnings):
+        return []
+    kinds = warnings["kind"] if "kind" in warnings else ["front"] * len(warnings)
+    return [
+        f"- {WARNING_TAGS.get(k, str(k).upper())}: {_short_aggregate(w)}"
+        for k, w in zip(kinds, warnings["warning"], strict=True)
+    ]
+
+
+def _lines_fitting(lines: list[str], y: float, bottom: float, width: int = WARNING_WIDTH) -> int:
+    """How many of ``lines`` (whole, wrapped at ``width``) fit in a text block from ``y`` down to ``bottom``."""
+    import textwrap
+
+    room = int((y - 0.022 - bottom) / LINE_HEIGHT)
+    used = 0
+    for k, line in enumerate(lines):
+        used += len(textwrap.wrap(line, width) or [""])
+        if used > room:
+            return k
+    return len(lines)
+
+
+def _verdict_head(
+    fig: Figure,
     title: str,
+    headline: list[str],
     info: pd.DataFrame,
     recommended: pd.DataFrame | None,
     changes: pd.DataFrame | None,
-    warnings: pd.DataFrame,
-) -> Figure:
-    """First page of an optimisation report: what was run, the recommended design in engineering units, its
-    percent change against the ACS and the paper's two designs, and the plain warnings."""
-    fig = _page()
+) -> float:
+    """Everything on the verdict page above the warnings; returns the height where the warnings start."""
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
+    y = 0.945
+    if headline:
+        y = _text_block(fig, y, "Verdict", headline, 105, 8.5)
     y = _text_block(
-        fig, 0.945, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
+        fig, y, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
     )
     if recommended is not None and len(recommended):
         shown = pd.DataFrame(
@@ -284,43 +329,104 @@ def verdict_figure(
         y -= 0.04 + h
     if changes is not None and len(changes):
         refs = [c[len("change_vs_") : -len(" [%]")] for c in changes.columns if c.startswith("change_vs_")]
+        values = [_engineering(v, u) for v, u in zip(changes.compromise, changes.unit, strict=True)]
         shown = pd.DataFrame(
             {
-                "index": [LABELS.get(i, i).split(" [")[0] for i in changes["index"]],  # the unit is with the value
-                "compromise": [
-                    "{:.4g} {}".format(*_engineering(v, u))
-                    for v, u in zip(changes.compromise, changes.unit, strict=True)
-                ],
+                "index": [LABELS.get(i, i).split(" [")[0] for i in changes["index"]],
+                "unit": [u or "1" for _, u in values],
+                "compromise": [f"{v:.4g}" for v, _ in values],
             }
-            | {f"vs {SHORT.get(r, r)}": [f"{v:+.1f} %" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
+            | {f"vs {SHORT.get(r, r)} [%]": [f"{v:+.1f}" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
             | {"better": changes.better}
         )
         fig.text(0.06, y, "Change of the recommended design (negative: lower)", fontsize=10, weight="bold", va="top")
         h = _rows_height(len(shown), 7.5)
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
         y -= 0.04 + h
-    lines = [f"- {_short_aggregate(w)}" for w in warnings["warning"]] if len(warnings) else ["none"]
-    _text_block(fig, y, f"Warnings ({len(warnings)})", lines, 118, 7.5, bottom=0.03, rest=": report/data/warnings.csv")
-    return fig
+    return y
 
 
-def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.DataFrame) -> Figure:
-    """Second page: how each constraint bears on the front, where each variable sits in its box, and the modal
-    table (natural frequency and damping ratio of every mode)."""
+def verdict_figures(
+    title: str,
+    info: pd.DataFrame,
+    recommended: pd.DataFrame | None,
+    changes: pd.DataFrame | None,
+    warnings: pd.DataFrame,
+    headline: list[str] = (),
+) -> list:
+    """The verdict page and as many continuation pages as its warnings need (never cut), as figure factories.
+
+    Page 1: the headline, what was run, the recommended design in engineering units, its change against the ACS
+    and the paper's designs, and the warnings heaviest first; the warnings that do not fit continue on the next
+    page(s), with the same numbering."""
+    lines = warning_lines(warnings) or ["none"]
+    probe = _page()
+    first = _lines_fitting(lines, _verdict_head(probe, title, list(headline), info, recommended, changes), 0.035)
+    chunks, k = [lines[:first]], first
+    while k < len(lines):
+        n = max(1, _lines_fitting(lines[k:], 0.945, 0.035))
+        chunks.append(lines[k : k + n])
+        k += n
+    total = len(lines) if len(warnings) else 0
+
+    def page(j: int):
+        fig = _page()
+        if j == 0:
+            y = _verdict_head(fig, title, list(headline), info, recommended, changes)
+        else:
+            fig.text(0.06, 0.975, f"{title} (continued)", fontsize=15, weight="bold", va="top")
+            y = 0.945
+        done = sum(len(c) for c in chunks[:j])
+        span = f"{done + 1}-{done + len(chunks[j])} of {total}" if len(chunks) > 1 else f"{total}"
+        more = "; continued on the next page" if j < len(chunks) - 1 else ""
+        _text_block(fig, y, f"Warnings, heaviest first ({span}{more})", chunks[j], WARNING_WIDTH, 7.5)
+        return fig
+
+    return [lambda j=j: page(j) for j in range(len(chunks))]
+
+
+def verdict_figure(
+    title: str,
+    info: pd.DataFrame,
+    recommended: pd.DataFrame | None,
+    changes: pd.DataFrame | None,
+    warnings: pd.DataFrame,
+    headline: list[str] = (),
+) -> Figure:
+    """The first verdict page (:func:`verdict_figures`; further warnings are on its continuation pages)."""
+    return verdict_figures(title, info, recommended, changes, warnings, headline)[0]
+
+
+def _in_unit(value: float, unit: str) -> tuple[float, str]:
+    """A value in the unit its table shows: angles in degrees, others as given (``1`` for a ratio)."""
+    v, u = _engineering(value, unit)
+    return v, u or "1"
+
+
+def detail_figure(
+    constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.DataFrame, units: dict[str, str] | None = None
+) -> Figure:
+    """Second page: how each constraint bears on the front, where each variable sits in its box (bounds with
+    their units), and the modal table (natural frequency and damping ratio of every mode). Angles in degrees."""
+    units = units or {}
     fig = _page()
     y = 0.965
     if len(constraints):
+        rows = [
+            (c, _in_unit(c.bound, units.get(c.index, "")), _in_unit(c.compromise, units.get(c.index, "")))
+            for c in constraints.itertuples()
+        ]
         shown = pd.DataFrame(
             {
-                "constraint": [
-                    f"{c.index} {'<=' if c.side == 'upper' else '>='} {c.bound:.4g}" for c in constraints.itertuples()
-                ],
-                "compromise": [_fmt(v) for v in constraints.compromise],
-                "margin": [f"{v:.2f} %" for v in constraints["margin [%]"]],
+                "constraint": [f"{c.index} {'<=' if c.side == 'upper' else '>='}" for c, _, _ in rows],
+                "bound": [_fmt(b[0]) for _, b, _ in rows],
+                "unit": [b[1] for _, b, _ in rows],
+                "compromise": [_fmt(v[0]) for _, _, v in rows],
+                "margin [%]": [f"{v:.2f}" for v in constraints["margin [%]"]],
                 "active on front": [
                     f"{a} of {n}" for a, n in zip(constraints.active_on_front, constraints.front_size, strict=True)
                 ],
-                "violated by": [f"{100 * v:.1f} % of evaluations" for v in constraints.violated_share],
+                "violated by [% of evaluations]": [f"{100 * v:.1f}" for v in constraints.violated_share],
                 "status": constraints.status,
             }
         )
@@ -329,15 +435,21 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
         y -= 0.05 + h
     if len(bounds):
+        eng = [_in_unit(1.0, units.get(v, "")) for v in bounds.variable]
+        scale = [e[0] for e in eng]  # 1 for SI units, 180/pi for angles
         shown = pd.DataFrame(
             {
                 "variable": bounds.variable,
-                "bounds": [
-                    f"[{lo:.3g}, {hi:.3g}] {s}" for lo, hi, s in zip(bounds.low, bounds.high, bounds.scale, strict=True)
+                "unit": [e[1] for e in eng],
+                "low": [_fmt(k * v) for k, v in zip(scale, bounds.low, strict=True)],
+                "high": [_fmt(k * v) for k, v in zip(scale, bounds.high, strict=True)],
+                "scale": bounds.scale,
+                "front range": [
+                    f"{_fmt(k * a)} to {_fmt(k * b)}"
+                    for k, a, b in zip(scale, bounds.front_min, bounds.front_max, strict=True)
                 ],
-                "front range": [f"{a:.4g} to {b:.4g}" for a, b in zip(bounds.front_min, bounds.front_max, strict=True)],
-                "share of range": [f"{100 * v:.1f} %" for v in bounds.front_spread],
-                "compromise": [_fmt(v) for v in bounds.compromise],
+                "share of range [%]": [f"{100 * v:.1f}" for v in bounds.front_spread],
+                "compromise": [_fmt(k * v) for k, v in zip(scale, bounds.compromise, strict=True)],
                 "at bound": [a or "-" for a in bounds.at_bound],
                 "front pinned": [p or "-" for p in bounds.pinned],
             }
@@ -345,7 +457,7 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         fig.text(
             0.06,
             y,
-            "Design variables (SI units; at a bound: within 1 % of the range)",
+            "Design variables (at a bound: within 1 % of the range)",
             fontsize=10,
             weight="bold",
             va="top",
@@ -358,8 +470,8 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         shown = pd.DataFrame(
             {"mode": [m.replace("_", " ") for m in modes["mode"]]}
             | {
-                SHORT.get(c, c): [
-                    f"{f:.3f} Hz, ζ {z:.3f}" for f, z in zip(modes[f"f_{c} [Hz]"], modes[f"zeta_{c}"], strict=True)
+                f"{SHORT.get(c, c)}: f [Hz], ζ [1]": [
+                    f"{f:.3f}, ζ {z:.3f}" for f, z in zip(modes[f"f_{c} [Hz]"], modes[f"zeta_{c}"], strict=True)
                 ]
                 for c in configs
             }

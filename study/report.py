@@ -50,16 +50,19 @@ def _nsga2_pages(data) -> list[Page]:
     compromise = t["selected"].iloc[0] if len(t["selected"]) else None
     objectives = list(campaign.objectives)
     title = f"Verdict: {campaign.name}"
+    headline = list(t["headline"]["line"]) if "headline" in t else []
+    verdicts = figures.verdict_figures(
+        title, t["run_info"], t.get("recommended"), t.get("changes"), t["warnings"], headline
+    )
     pages = [
-        (
-            "verdict",
-            "Verdict",
-            lambda: figures.verdict_figure(title, t["run_info"], t.get("recommended"), t.get("changes"), t["warnings"]),
-        ),
+        ("verdict" if k == 0 else f"verdict-{k + 1}", "Verdict" if k == 0 else f"Verdict (warnings, {k + 1})", f)
+        for k, f in enumerate(verdicts)
+    ]
+    pages += [
         (
             "constraints-variables-modes",
             "Constraints, variables and modes",
-            lambda: figures.detail_figure(t["constraints"], t["bounds"], t["modes"]),
+            lambda: figures.detail_figure(t["constraints"], t["bounds"], t["modes"], units),
         ),
         ("radar", "Radar of the indexes (Fig. 14)", lambda: figures.radar_figure(t["radar"], t["radar_range"])),
         (

@@ -310,8 +310,15 @@ def scenario_tables(
     return pd.DataFrame(rows), pd.DataFrame(worst)
 
 
-def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) -> str:
-    """The verdict header's constraint list, a constraint that holds in every scenario as one entry."""
+def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...], units: dict | None = None) -> str:
+    """The verdict header's constraint list, a constraint that holds in every scenario as one entry; bounds with
+    their units (angles in degrees)."""
+    units = units or {}
+
+    def bound(index: str, value: float) -> str:
+        unit = units.get(index.split(".", 1)[-1], units.get(index, ""))
+        return verdict.shown(value, unit)
+
     out, groups = [], {}
     for c in constraints:
         prefix, _, rest = c["index"].partition(".")
@@ -321,7 +328,7 @@ def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) ->
             if len(groups[(rest, sign)]) == 1:
                 out.append((rest, sign))
         else:
-            out.append(f"{c['index']} {sign} {c['bound']:.4g}")
+            out.append(f"{c['index']} {sign} {bound(c['index'], c['bound'])}")
     text = []
     for item in out:
         if isinstance(item, str):
@@ -329,7 +336,7 @@ def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) ->
             continue
         bounds = groups[item]
         where = "every scenario" if len(bounds) == len(scenarios) else f"{len(bounds)} scenarios"
-        text.append(f"{item[0]} {item[1]} {min(bounds):.4g}..{max(bounds):.4g} in {where}")
+        text.append(f"{item[0]} {item[1]} {bound(item[0], min(bounds))}..{bound(item[0], max(bounds))} in {where}")
     return "; ".join(text)
 
 
@@ -365,7 +372,7 @@ def _grouped_warnings(warnings: list[str], scenarios: tuple[str, ...]) -> list[s
     return [w if isinstance(w, str) else kinds[w[0]][1].format(w[1], w[2], ", ".join(found[w])) for w in out]
 
 
-def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
+def _run_info(run: RunResults, campaign: Campaign, units: dict[str, str] | None = None) -> pd.DataFrame:
     """What was run, one ``item, value`` row per line of the verdict page's header."""
     b, m, ev = campaign.base, run.manifest, run.evaluations
     road = f"ISO 8608 class {b.road_class}" if b.roughness is None else f"G_d(n0) = {b.roughness:.3g} m^3"
@@ -377,7 +384,7 @@ def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
         for v in campaign.variables
     )
     names = tuple(s.name for s in b.scenarios)
-    constraints = _grouped_constraints(m.get("constraints", []), names)
+    constraints = _grouped_constraints(m.get("constraints", []), names, units)
     if campaign.kind == "nsga2":
         algorithm = (
             f"NSGA-II, population {campaign.population}, {campaign.generations} generations, seed {campaign.seed}"
@@ -533,7 +540,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
     tables["paper_values"] = pd.DataFrame(
         [{"configuration": n} | {v: variable_value(m, v) for v in campaign.variable_names} for n, m in models.items()]
     )
-    tables["run_info"] = _run_info(run, campaign)
+    tables["run_info"] = _run_info(run, campaign, ctx.outputs)
     front = run.pareto.rename(columns=lambda c: c.split(" [")[0])
     compromise = selected.iloc[0] if len(selected) else None
     constraints = run.manifest.get("constraints", [])
@@ -563,6 +570,12 @@ def compute_report_data(directory: str | Path) -> ReportData:
         if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
             tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
     warnings = verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])
+    valves = verdict.valve_warnings(tables["bounds"])
+    if valves:  # said once, as what the bound means for the valve
+        named = tuple(f"{v} is pinned" for v in verdict.VALVES) + tuple(
+            f"The recommended design has {v} at" for v in verdict.VALVES
+        )
+        warnings = [w for w in warnings if not w.startswith(named)]
     if campaign.kind == "grid":
         warnings += verdict.mode_warnings(run.evaluations, "grid points")
     else:
@@ -570,9 +583,31 @@ def compute_report_data(directory: str | Path) -> ReportData:
     if campaign.base.scenarios:
         warnings = _grouped_warnings(warnings, tuple(sc.name for sc in campaign.base.scenarios))
         tables["scenario_changes"], tables["scenario_worst"] = scenario_tables(campaign, selected, refs, units)
+    decisive = []
+    if campaign.kind == "nsga2":
+        plain = run.evaluations.rename(columns=lambda c: c.split(" [")[0])
+        decisive = verdict.consequence_warnings(
+            list(campaign.objectives),
+            list(campaign.objective_senses),
+            plain[plain.feasible.astype(bool)],
+            compromise,
+            refs,
+            constraints,
+            units,
+            campaign.base.limit_roll_angle,
+            campaign.base.suspension,
+        )
+        decisive += [("convergence", w) for w in verdict.convergence_warnings(run.history, len(front), len(plain))]
+    decisive += [("valve", w) for w in valves]
+    decisive += [("modes", w) for w in verdict.wheel_mode_warnings(compromise)]
     if run.manifest.get("model_warning"):  # made by another model than the installed one: say so first
-        warnings.insert(0, f"MODEL MISMATCH: {run.manifest['model_warning']}")
-    tables["warnings"] = pd.DataFrame({"warning": warnings})
+        decisive.insert(0, ("model", f"MODEL MISMATCH: {run.manifest['model_warning']}"))
+    tables["warnings"] = verdict.ranked_warnings(decisive, warnings)
+    if campaign.kind == "nsga2":
+        lines = verdict.headline(
+            tables.get("changes"), list(campaign.objectives), tables["warnings"], campaign.base.suspension
+        )
+        tables["headline"] = pd.DataFrame({"line": lines})
     feasible = run.evaluations[run.evaluations.feasible]
     radar = []
     for name in PAPER_DESIGNS:

@@ -303,3 +303,283 @@ def modal_table(summary: pd.DataFrame, configurations: list[str]) -> pd.DataFram
             row[f"zeta_{c}"] = float(table.loc[f"zeta_{mode}", c]) if f"zeta_{mode}" in table.index else np.nan
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Warnings ranked by consequence (docs/reports.md, "The verdict's rules")
+
+WARNING_KINDS = (
+    ("model", "the results were made by another model version"),
+    ("finding", "an objective on which no feasible design beats the baseline"),
+    ("requirement", "a requirement missed by the recommended design"),
+    ("baseline", "a constraint that the baseline itself fails"),
+    ("handling", "the recommended design worse than the baseline on a handling index"),
+    ("reference", "a reference design infeasible under this model"),
+    ("valve", "a valve at a bound (effectively open or closed) or a variable pinned"),
+    ("modes", "an overdamped wheel mode or a body mode that is not one"),
+    ("convergence", "a run too small or unconverged"),
+    ("front", "the shape of the front (spans, constraints that never or always bind)"),
+)
+"""Every kind of verdict warning, heaviest first: the verdict page lists them in this order."""
+RANK = {kind: k for k, (kind, _) in enumerate(WARNING_KINDS)}
+HANDLING_INDEXES = {"phi_static": "lower", "M_roll_limit": "higher"}
+"""Handling indexes and the direction that is better: steady roll angle in the turn, roll moment at the limit."""
+HV_RISE = 0.01  # a hypervolume that rises more than this (relative) over the last quarter of the run: unconverged
+FEW_FRONT = 10  # fewer front designs than this: the front is too thin to choose from
+VALVES = ("Z_A", "Z_H", "Z_R")
+REFERENCE_NAMES = {"apr_ihps_original": "the original APR-IHPS (App. 2)", "apr_ihps_optimized": "Table 1's APR-IHPS"}
+
+
+def shown(value: float, unit: str) -> str:
+    """``value`` (SI) as the verdict prints it: angles in degrees, every other unit as given."""
+    if unit == "rad":
+        return f"{np.degrees(value):.4g} deg"
+    return f"{value:.4g} {unit}".rstrip()
+
+
+def _change(value: float, ref: float) -> float:
+    return 100.0 * (value - ref) / abs(ref) if ref and np.isfinite(ref) else np.nan
+
+
+def _violation(value: float, side: str, bound: float) -> bool:
+    return not np.isfinite(value) or (value > bound if side == "upper" else value < bound)
+
+
+def consequence_warnings(
+    objectives: list[str],
+    senses: list[str],
+    feasible: pd.DataFrame,
+    compromise: pd.Series | None,
+    references: pd.DataFrame,
+    constraints: list[dict],
+    units: dict[str, str],
+    limit_roll_angle: float,
+    suspension: str,
+) -> list[tuple[str, str]]:
+    """The warnings that decide (kinds ``finding`` to ``reference`` of :data:`WARNING_KINDS`), as (kind, text).
+
+    Parameters
+    ----------
+    objectives, senses : the campaign's objectives and their senses ("min"/"max")
+    feasible : the run's feasible evaluations (plain column names)
+    compromise : the recommended design's outputs, or None
+    references : the reference configurations' outputs, indexed by configuration (``acs`` at least)
+    constraints : the manifest's constraints (``index``, ``side``, resolved ``bound``)
+    units : unit of each output
+    limit_roll_angle : rad, the angle at which the roll moment is taken
+    suspension : the run's suspension ("acs" or a PR-IHPS); the paper's PR-IHPS designs are checked only for one
+    """
+    out: list[tuple[str, str]] = []
+    acs = references.loc["acs"]
+    # 1. objectives on which no feasible design beats the ACS (R_I always: patient comfort is the point)
+    judged = list(dict.fromkeys([*zip(objectives, senses, strict=True), ("R_I", "min")]))
+    seen = set()
+    for index, sense in judged:
+        if index in seen or index not in feasible or index not in acs.index or not len(feasible):
+            continue
+        seen.add(index)
+        ref = float(acs[index])
+        values = feasible[index].to_numpy(float)
+        if not np.isfinite(ref) or not np.isfinite(values).any():
+            continue
+        best = float(np.nanmin(values) if sense == "min" else np.nanmax(values))
+        beaten = best < ref if sense == "min" else best > ref
+        if beaten:
+            continue
+        unit = units.get(index, "")
+        text = (
+            f"No feasible design beats the ACS on {index}: the best of {len(values)} reaches {shown(best, unit)} "
+            f"against the ACS's {shown(ref, unit)} ({_change(best, ref):+.1f} %)"
+        )
+        if compromise is not None and index in compromise:
+            text += f"; the recommended design is {_change(float(compromise[index]), ref):+.1f} %"
+        out.append(("finding", text + f". On {index} this suspension, as optimised here, does not beat the ACS."))
+    # 2. requirements missed by the recommended design: the ACS bars' roll moment (a violated constraint is said by
+    # verdict_warnings)
+    if compromise is not None:
+        if "M_roll_limit" in compromise and "M_roll_limit" in acs.index:
+            value, ref = float(compromise["M_roll_limit"]), float(acs["M_roll_limit"])
+            if np.isfinite(value) and np.isfinite(ref) and value < ref:
+                out.append(
+                    (
+                        "requirement",
+                        f"The recommended design's roll moment at {np.degrees(limit_roll_angle):.2f} deg is "
+                        f"{value:.0f} N m, {-_change(value, ref):.0f} % below the ACS bars' {ref:.0f} N m (the "
+                        "paper's handling requirement): it resists body roll in a turn less than the vehicle in "
+                        "service.",
+                    )
+                )
+    # 3. constraints the ACS itself fails
+    for c in constraints:
+        if c["index"] not in acs.index:
+            continue
+        value = float(acs[c["index"]])
+        if _violation(value, c["side"], float(c["bound"])):
+            sign = "<=" if c["side"] == "upper" else ">="
+            out.append(
+                (
+                    "baseline",
+                    f"The ACS itself fails the constraint {c['index']} {sign} "
+                    f"{shown(float(c['bound']), units.get(c['index'], ''))} (it has "
+                    f"{shown(value, units.get(c['index'], ''))}): "
+                    "the baseline does not meet this campaign's requirement, so a change against it proves nothing "
+                    "about meeting it.",
+                )
+            )
+    # 4. the recommended design worse than the ACS on a handling index
+    if compromise is not None:
+        for index, better in HANDLING_INDEXES.items():
+            if index == "M_roll_limit" or index not in compromise or index not in acs.index:
+                continue  # the roll moment is a requirement (2.)
+            value, ref = float(compromise[index]), float(acs[index])
+            worse = value > ref * (1 + 1e-9) if better == "lower" else value < ref * (1 - 1e-9)
+            if np.isfinite(value) and np.isfinite(ref) and worse:
+                unit = units.get(index, "")
+                out.append(
+                    (
+                        "handling",
+                        f"The recommended design is worse than the ACS on {index}: {shown(value, unit)} against "
+                        f"{shown(ref, unit)} ({_change(value, ref):+.1f} %).",
+                    )
+                )
+    # 5. the paper's PR-IHPS designs infeasible under this model
+    if suspension != "acs":
+        for name, label in REFERENCE_NAMES.items():
+            if name not in references.index:
+                continue
+            row = references.loc[name]
+            broken = []
+            for c in constraints:
+                if c["index"] in row.index and _violation(float(row[c["index"]]), c["side"], float(c["bound"])):
+                    sign = "<=" if c["side"] == "upper" else ">="
+                    unit = units.get(c["index"], "")
+                    broken.append(
+                        f"{c['index']} = {shown(float(row[c['index']]), unit)} against {sign} "
+                        f"{shown(float(c['bound']), unit)}"
+                    )
+            if broken:
+                out.append(
+                    ("reference", f"{label[0].upper()}{label[1:]} is infeasible under this model: {'; '.join(broken)}.")
+                )
+    return out
+
+
+def valve_warnings(bounds: pd.DataFrame) -> list[str]:
+    """A valve (``Z_A``, ``Z_H``, ``Z_R``) of the recommended design at a bound, said as what it means: at the
+    lower bound the valve is effectively open, at the upper effectively closed."""
+    out = []
+    for b in bounds.itertuples():
+        if b.variable not in VALVES or not (b.at_bound or b.pinned):
+            continue
+        where = b.pinned or b.at_bound
+        value = b.low if where == "low" else b.high
+        meaning = "effectively open (no damping from it)" if where == "low" else "effectively closed (locked)"
+        whole = " on the whole front" if b.pinned else " in the recommended design"
+        out.append(
+            f"Valve {b.variable} is at its {'lower' if where == 'low' else 'upper'} bound ({value:.3g} "
+            f"kg/(s m^4)){whole}: {meaning}."
+        )
+    return out
+
+
+def wheel_mode_warnings(compromise: pd.Series | None) -> list[str]:
+    """An overdamped wheel mode (``zeta_wheel_*`` > 1) of the recommended design: its wheel is damped to the
+    body, and that mode's D_j and the tyre load in its band follow the damper, not a resonance."""
+    if compromise is None:
+        return []
+    out = []
+    for column in [c for c in compromise.index if c.startswith("zeta_wheel_")]:
+        zeta = float(compromise[column])
+        if np.isfinite(zeta) and zeta > 1.0:
+            mode = column.removeprefix("zeta_")
+            f = float(compromise.get(f"f_{mode}", np.nan))
+            out.append(
+                f"The recommended design's {mode.replace('_', ' ')} mode is overdamped (ζ = {zeta:.2f}, "
+                f"undamped {f:.3g} Hz): D_{mode} follows the damper, not a resonance."
+            )
+    return out
+
+
+def convergence_warnings(history: pd.DataFrame, front_size: int, evaluations: int) -> list[str]:
+    """A run too small or unconverged: the hypervolume rising more than :data:`HV_RISE` over the last quarter of
+    the generations, or fewer than :data:`FEW_FRONT` front designs."""
+    out = []
+    if "hypervolume" in history and len(history) >= 2:
+        hv = history.hypervolume.to_numpy(float)
+        k = max(0, int(np.floor(0.75 * (len(hv) - 1))))
+        start, end = hv[k], hv[-1]
+        if np.isfinite(start) and np.isfinite(end) and end > 0 and (end - start) > HV_RISE * abs(end):
+            out.append(
+                f"Unconverged: the hypervolume still rose {100 * (end - start) / abs(end):.1f} % over the last "
+                f"quarter of the run (generations {int(history.generation.iloc[k])}-"
+                f"{int(history.generation.iloc[-1])}); run more generations before trusting the front."
+            )
+    elif len(history) < 2:
+        out.append(f"A run of {len(history)} generation(s): nothing says whether it has converged.")
+    if front_size < FEW_FRONT:
+        out.append(
+            f"Too small: {front_size} design(s) on the front from {evaluations} evaluations; a front to choose from "
+            f"needs more (at least {FEW_FRONT}): raise the population or the generations."
+        )
+    return out
+
+
+def _kind_of(text: str, valves: tuple[str, ...] = VALVES) -> str:
+    """The kind of a warning of :func:`verdict_warnings` or :func:`mode_warnings`."""
+    if text.startswith("MODEL MISMATCH"):
+        return "model"
+    if " mode is at " in text:
+        return "modes"
+    if text.startswith("The recommended design violates"):
+        return "requirement"
+    if " is pinned at its " in text or text.startswith("The recommended design has "):
+        return "valve"
+    return "front"
+
+
+def ranked_warnings(decisive: list[tuple[str, str]], others: list[str]) -> pd.DataFrame:
+    """Every warning, heaviest kind first (:data:`WARNING_KINDS`), the order within a kind kept: a DataFrame
+    ``rank, kind, warning``. ``others`` (plain texts) are given their kind by what they say."""
+    rows = [(kind, text) for kind, text in decisive]
+    rows += [(_kind_of(text), text) for text in others if (_kind_of(text), text) not in rows]
+    frame = pd.DataFrame(rows, columns=["kind", "warning"])
+    frame.insert(0, "rank", frame.kind.map(RANK).astype(int) if len(frame) else pd.Series(dtype=int))
+    return frame.sort_values("rank", kind="stable").reset_index(drop=True)
+
+
+def headline(changes: pd.DataFrame | None, objectives: list[str], warnings: pd.DataFrame, suspension: str) -> list[str]:
+    """The verdict in words: the recommended design's change against the ACS in each objective (and R_I), and
+    what the heaviest warnings say, one sentence each."""
+    if changes is None or not len(changes):
+        return ["No feasible design: nothing to recommend (the warnings say why)."]
+    table = changes.set_index("index")
+    shown_indexes = [i for i in dict.fromkeys([*objectives, "R_I", "M_roll_limit"]) if i in table.index]
+    parts = [f"{i} {table.loc[i, 'change_vs_acs [%]']:+.1f} %" for i in shown_indexes]
+    what = "the PR-IHPS" if suspension != "acs" else "the retuned ACS"
+    lines = [
+        f"Against the ACS on this run's road and comfort point, the recommended design of {what} changes "
+        + ", ".join(parts)
+        + " (negative: lower; lower is better except for the roll moment M_roll_limit)."
+    ]
+    if len(warnings):
+        heavy = warnings[warnings["kind"].isin(["finding", "requirement", "baseline", "handling"])]
+        for text in heavy["warning"]:
+            lines.append(text.split(": ")[0] + "." if text.startswith("No feasible design") else text)
+    senses = {i: ("higher" if i == "M_roll_limit" else "lower") for i in shown_indexes}
+    worse = [
+        f"{i} ({table.loc[i, 'change_vs_acs [%]']:+.1f} %)"
+        for i in shown_indexes
+        if np.isfinite(table.loc[i, "change_vs_acs [%]"])
+        and (table.loc[i, "change_vs_acs [%]"] > 0) == (senses[i] == "lower")
+        and table.loc[i, "change_vs_acs [%]"] != 0
+    ]
+    better = [i for i in shown_indexes if f"{i} (" not in " ".join(worse)]
+    if worse:
+        lines.insert(
+            1,
+            f"It is worse than the ACS on {', '.join(worse)}"
+            + (f" and better on {', '.join(better)}." if better else "."),
+        )
+    else:
+        lines.insert(1, f"It is no worse than the ACS on any of {', '.join(shown_indexes)}.")
+    return lines

@@ -25,6 +25,12 @@ Across scenarios (a page *Across the scenarios* and ``data/scenario_changes.csv`
   scenario campaign), those are compared from the runs' own results (:func:`shared_scenario_columns`).
 
 Changes are percent against the ACS in the same scenario (or its aggregate).
+
+The first page is the **verdict** (:func:`verdict_tables`, docs/reports.md): for each pair of runs a headline
+sentence, the share of each front dominated by the other on the shared objectives, the hypervolume of each on one
+basis, and where each wins index by index at its best and at its compromise; always as changes against each
+run's own ACS, never as absolutes (the runs may differ in road, comfort point or scenarios); then the caveats that
+decide whether the comparison is fair.
 """
 
 from __future__ import annotations
@@ -46,11 +52,13 @@ __all__ = [
     "ScenarioComparison",
     "build_comparison",
     "comparison_tables",
+    "dominated_share",
     "evaluate_in_scenarios",
     "load_runs",
     "scenario_tables",
     "shared_indexes",
     "shared_scenario_columns",
+    "verdict_tables",
 ]
 
 # the per-scenario indexes a scenario comparison's page shows (data/scenario_changes.csv has every CHANGE_INDEXES)
@@ -453,6 +461,7 @@ def _pages(runs: list[ComparedRun], tables: dict[str, pd.DataFrame]):
     labels = [r.label for r in runs]
     objectives = [c[: -len(" / ACS")] for c in tables["fronts"].columns if c.endswith(" / ACS")]
     pages = [
+        ("verdict", "Verdict", lambda: figures.comparison_verdict_figure(tables, labels)),
         ("summary", "Comparison", lambda: figures.comparison_figure(tables, labels)),
     ]
     if len(objectives) >= 2:
@@ -493,7 +502,7 @@ def build_comparison(
 
     runs = load_runs(directories)
     across = evaluate_in_scenarios(runs, scenarios) if scenarios is not None else _stored_scenarios(runs)
-    tables = comparison_tables(runs)
+    tables = comparison_tables(runs) | verdict_tables(runs)
     if across is not None:
         tables |= scenario_tables(across, [r.label for r in runs])
     out = Path(out)
@@ -501,3 +510,172 @@ def build_comparison(
     for name, frame in tables.items():
         write_csv(out / "data" / f"{name}.csv", frame)
     return write_pages(_pages(runs, tables), out, "comparison of " + ", ".join(r.label for r in runs))
+
+
+LIGHT_DAMPING = 0.1
+"""A body mode of the ACS with damping ratio below this is lightly damped: a gain against such a baseline is partly
+one that more conventional damping would also give, which the verdict's caveats say."""
+
+
+def _normalised(frame: pd.DataFrame, objectives: list[str], senses: list[str], acs: pd.Series) -> np.ndarray:
+    """Objective values against the run's own ACS, every one minimised: ``value / ACS`` (min) or ``ACS / value``
+    (max); shape (n, n_objectives)."""
+    columns = []
+    for o, sense in zip(objectives, senses, strict=True):
+        v, ref = frame[o].to_numpy(float), float(acs[o])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            columns.append(v / ref if sense == "min" else np.where(v > 0, ref / v, np.inf))
+    return np.column_stack(columns) if columns else np.empty((len(frame), 0))
+
+
+def dominated_share(a: np.ndarray, b: np.ndarray, chunk: int = 512) -> float:
+    """The share of the points ``a`` (n, m; minimised) that some point of ``b`` (k, m) dominates: no worse in
+    every objective and better in one."""
+    if not len(a) or not len(b):
+        return float("nan")
+    hit = np.zeros(len(a), dtype=bool)
+    for start in range(0, len(a), chunk):
+        x = a[start : start + chunk, None, :]
+        no_worse = np.all(b[None, :, :] <= x, axis=2)
+        better = np.any(b[None, :, :] < x, axis=2)
+        hit[start : start + chunk] = np.any(no_worse & better, axis=1)
+    return float(hit.mean())
+
+
+def _senses(run: ComparedRun) -> dict[str, str]:
+    return dict(zip(run.campaign.objectives, run.campaign.objective_senses, strict=True))
+
+
+def _best_change(run: ComparedRun, index: str, higher: bool) -> float:
+    ref = float(run.acs[index])
+    values = run.feasible[index].to_numpy(float)
+    reached = float(np.nanmax(values) if higher else np.nanmin(values))
+    return 100 * (reached - ref) / abs(ref) if ref else np.nan
+
+
+def _caveats(runs: list[ComparedRun]) -> list[str]:
+    """What decides whether the comparison is fair: variables that differ, another road, comfort point, band or
+    scenarios, a lightly damped baseline."""
+    out = []
+    names = {r.label: set(r.campaign.variable_names) for r in runs}
+    for a in runs:
+        for b in runs:
+            if a.label < b.label or a is b:
+                continue
+            only_a, only_b = sorted(names[a.label] - names[b.label]), sorted(names[b.label] - names[a.label])
+            if only_a or only_b:
+                out.append(
+                    f"Different design freedom: {a.label} varies {', '.join(only_a) or 'nothing more'}, "
+                    f"{b.label} varies {', '.join(only_b) or 'nothing more'} that the other does not"
+                    + (
+                        "; springs and dampers are retuned by one run only, so this is not like for like."
+                        if {"k_s_front", "c_s_front"} & (set(only_a) ^ set(only_b))
+                        else "."
+                    )
+                )
+    first = runs[0].campaign.base
+    for r in runs[1:]:
+        b = r.campaign.base
+        differ = [
+            what
+            for what, x, y in (
+                ("road and speed", first.road(), b.road()),
+                ("comfort point", first.comfort_point(), b.comfort_point()),
+                ("band", first.frequency_grid(), b.frequency_grid()),
+                ("vehicle", first.vehicle_parameters(), b.vehicle_parameters()),
+                ("scenarios", first.scenarios, b.scenarios),
+                (
+                    "handling",
+                    (first.lateral_acceleration, first.limit_roll_angle),
+                    (b.lateral_acceleration, b.limit_roll_angle),
+                ),
+            )
+            if x != y
+        ]
+        if differ:
+            out.append(
+                f"{r.label} and {runs[0].label} differ in their {', '.join(differ)}: their values are not comparable "
+                "as absolutes; every number here is a change against each run's own ACS."
+            )
+    acs = runs[0].acs
+    light = [
+        f"{m.removeprefix('zeta_').replace('_', ' ')} ζ {float(acs[m]):.3f}"
+        for m in ("zeta_body_bounce", "zeta_body_pitch", "zeta_body_roll")
+        if m in acs.index and float(acs[m]) < LIGHT_DAMPING
+    ]
+    if light:
+        out.append(
+            f"The ACS baseline is lightly damped ({', '.join(light)}): part of any gain against it is what more "
+            "damping would give a conventional suspension too; compare the runs with each other, not only with it."
+        )
+    return out
+
+
+def verdict_tables(runs: list[ComparedRun]) -> dict[str, pd.DataFrame]:
+    """The verdict page's tables (module docstring).
+
+    Returns
+    -------
+    dict of DataFrames:
+        ``pairs``: one row per pair of runs ``a, b``: ``objectives`` (shared, same sense), ``a_dominated_by_b``,
+        ``b_dominated_by_a`` (shares of each front, 0-1), ``hv_a``, ``hv_b`` (hypervolume of each front on the
+        shared objectives, each against its own ACS, reference point 2), ``headline``;
+        ``wins``: one row per shared index and ``at`` ("best", "compromise"): each run's change against its own
+        ACS [%] and the ``winner``;
+        ``caveats``: ``note``.
+    """
+    from .scoring import normalised_hypervolume
+
+    shared = shared_indexes(runs)
+    pairs, wins = [], []
+    for i, a in enumerate(runs):
+        for b in runs[i + 1 :]:
+            sa, sb = _senses(a), _senses(b)
+            objectives = [o for o in sa if o in sb and sa[o] == sb[o] and o in shared]
+            senses = [sa[o] for o in objectives]
+            fa = _normalised(a.front, objectives, senses, a.acs)
+            fb = _normalised(b.front, objectives, senses, b.acs)
+            ones = np.ones(len(objectives))
+            hv_a = normalised_hypervolume(fa, ones, ones) if objectives else np.nan
+            hv_b = normalised_hypervolume(fb, ones, ones) if objectives else np.nan
+            a_by_b, b_by_a = dominated_share(fa, fb), dominated_share(fb, fa)
+            ahead, behind = [], []
+            for index in shared:
+                higher = index.startswith("M_roll") or sa.get(index) == "max"
+                ca, cb = _best_change(a, index, higher), _best_change(b, index, higher)
+                ka = 100 * (float(a.compromise[index]) / float(a.acs[index]) - 1) if float(a.acs[index]) else np.nan
+                kb = 100 * (float(b.compromise[index]) / float(b.acs[index]) - 1) if float(b.acs[index]) else np.nan
+                for at, x, y in (("best", ca, cb), ("compromise", ka, kb)):
+                    if not (np.isfinite(x) and np.isfinite(y)) or abs(x - y) < 0.05:
+                        winner = "tie"
+                    else:
+                        winner = a.label if (x > y) == higher else b.label
+                    wins.append(
+                        {"a": a.label, "b": b.label, "index": index, "at": at, "a [%]": x, "b [%]": y}
+                        | {"higher_is_better": higher, "winner": winner}
+                    )
+                    if at == "best" and index in objectives:
+                        (ahead if winner == a.label else behind if winner == b.label else []).append(
+                            f"{index} ({x:+.1f} % against {y:+.1f} %)"
+                        )
+            on = ", ".join(objectives) or "no shared objective"
+            text = (
+                f"{a.label} against {b.label}, each against its own ACS, on {on}: "
+                f"{100 * b_by_a:.0f} % of {b.label}'s front is dominated by {a.label}'s and {100 * a_by_b:.0f} % of "
+                f"{a.label}'s by {b.label}'s; hypervolume {hv_a:.3g} against {hv_b:.3g}. "
+                + (
+                    f"At its best, {a.label} is ahead on {', '.join(ahead)}"
+                    if ahead
+                    else f"{a.label} is ahead on no objective"
+                )
+                + (f"; {b.label} on {', '.join(behind)}." if behind else f"; {b.label} on none.")
+            )
+            pairs.append(
+                {"a": a.label, "b": b.label, "objectives": ", ".join(objectives)}
+                | {"a_dominated_by_b": a_by_b, "b_dominated_by_a": b_by_a, "hv_a": hv_a, "hv_b": hv_b, "headline": text}
+            )
+    return {
+        "verdict_pairs": pd.DataFrame(pairs),
+        "verdict_wins": pd.DataFrame(wins),
+        "verdict_caveats": pd.DataFrame({"note": _caveats(runs)}),
+    }

@@ -24,6 +24,7 @@ __all__ = [
     "PAGE",
     "acceleration_psd_figure",
     "comparison_figure",
+    "comparison_verdict_figure",
     "contour_figure",
     "convergence_figure",
     "detail_figure",
@@ -1192,6 +1193,66 @@ def _versus_table(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
             for label in labels
         }
     )
+
+
+def comparison_verdict_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:
+    """First page of a comparison: a headline per pair of runs, the dominance shares and hypervolumes of the
+    fronts, where each wins index by index at its best and at its compromise, and the caveats on fairness;
+    every number a change against each run's own ACS (:func:`study.compare.verdict_tables`)."""
+    fig = _page()
+    fig.text(0.06, 0.975, "Verdict: " + " vs ".join(labels), fontsize=14, weight="bold", va="top")
+    pairs, wins = tables["verdict_pairs"], tables["verdict_wins"]
+    y = _text_block(fig, 0.945, "Headline", list(pairs["headline"]) or ["(one run: nothing to compare)"], 105, 8.5)
+    if len(pairs):
+        shown = pd.DataFrame(
+            {
+                "runs (a vs b)": [f"{a} vs {b}" for a, b in zip(pairs.a, pairs.b, strict=True)],
+                "a dominated by b [%]": [f"{100 * v:.1f}" for v in pairs.a_dominated_by_b],
+                "b dominated by a [%]": [f"{100 * v:.1f}" for v in pairs.b_dominated_by_a],
+                "hypervolume a [1]": [_fmt(v) for v in pairs.hv_a],
+                "hypervolume b [1]": [_fmt(v) for v in pairs.hv_b],
+            }
+        )
+        fig.text(
+            0.06, y, "Fronts on the shared objectives, each against its own ACS", fontsize=10, weight="bold", va="top"
+        )
+        h = _rows_height(len(shown), 7.5)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
+        y -= 0.03 + h
+        fig.text(
+            0.06,
+            y,
+            "Hypervolume: objectives / own ACS (a maximised one: ACS / value), reference point 2 in each; larger is "
+            "better. Dominated: no better in any shared objective.",
+            fontsize=6.5,
+            va="top",
+            color="#444444",
+        )
+        y -= 0.03
+    for (a, b), group in wins.groupby(["a", "b"], sort=False) if len(wins) else []:
+        for at, what in (("best", "at its best (among its feasible designs)"), ("compromise", "at its compromise")):
+            part = group[group["at"] == at]
+            shown = pd.DataFrame(
+                {
+                    "index": [LABELS.get(i, i).split(" [")[0] for i in part["index"]],
+                    f"{a} [%]": [f"{v:+.1f}" for v in part["a [%]"]],
+                    f"{b} [%]": [f"{v:+.1f}" for v in part["b [%]"]],
+                    "better": ["higher" if h else "lower" for h in part.higher_is_better],
+                    "wins": part.winner,
+                }
+            )
+            title = f"Where each wins {what}: change against its own ACS"
+            fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
+            h = _rows_height(len(shown), 7.5)
+            _table(fig.add_axes([0.06, y - 0.02 - h, 0.6, h]), shown, fontsize=7.5)
+            y -= 0.035 + h
+    notes = [
+        *tables["verdict_caveats"]["note"],
+        "Best: the best value each run reached among its feasible designs (roll moment: largest). Values are never "
+        "compared as absolutes: each is the change against the run's own ACS on its own road and comfort point.",
+    ]
+    _text_block(fig, y, "Caveats that decide fairness", notes, 118, 7.5)
+    return fig
 
 
 def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:

@@ -514,8 +514,10 @@ def sweep_summary_figure(
     workable_share: float,
     warnings: pd.DataFrame,
     notes: list[str] = (),
+    units: dict[str, str] | None = None,
 ) -> Figure:
-    """First page of a sweep report: range, fixed values, the best point in each index and the workable share."""
+    """First page of a sweep report: range, fixed values, the best point in each index (with its unit, angles
+    in degrees) and the workable share."""
     fig = _page()
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
     y = _text_block(
@@ -531,14 +533,17 @@ def sweep_summary_figure(
             *notes,
         ],
     )
+    units = units or {}
+    factor = [_in_unit(1.0, units.get(i, "")) for i in summary["index"]]  # degrees for an angle
     shown = pd.DataFrame(
         {
-            "index": [LABELS.get(i, i) for i in summary["index"]],
-            "best": [_fmt(v) for v in summary.best],
+            "index": [LABELS.get(i, i).split(" [")[0] for i in summary["index"]],
+            "unit": [u for _, u in factor],
+            "best": [_fmt(k * v) for (k, _), v in zip(factor, summary.best, strict=True)],
             "at": summary["at"],
-            "ACS": [_fmt(v) for v in summary.acs],
-            "change vs ACS": [f"{v:+.1f} %" for v in summary["change_vs_acs [%]"]],
-            "worst": [_fmt(v) for v in summary.worst],
+            "ACS": [_fmt(k * v) for (k, _), v in zip(factor, summary.acs, strict=True)],
+            "change vs ACS [%]": [f"{v:+.1f}" for v in summary["change_vs_acs [%]"]],
+            "worst": [_fmt(k * v) for (k, _), v in zip(factor, summary.worst, strict=True)],
         }
     )
     fig.text(
@@ -548,7 +553,7 @@ def sweep_summary_figure(
     _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
     y -= 0.05 + h
     if len(warnings):
-        _text_block(fig, y, "Warnings", [f"- {w}" for w in warnings["warning"]])
+        _text_block(fig, y, "Warnings, heaviest first", warning_lines(warnings), WARNING_WIDTH, 7.5)
     return fig
 
 

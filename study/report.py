@@ -147,19 +147,10 @@ def _grid_pages(data) -> list[Page]:
     workable = t["workable"]["workable"].to_numpy(bool)
     names = list(campaign.variable_names)
     ev = run.evaluations
-    notes = []
+    notes = [_partners_note(campaign, t.get("sweep_partners"))]
     if len(names) == 1:
         (v,) = campaign.variables
-        x = ev.sort_values(v.name)
-        limit = figures.crossing(
-            x[v.name].to_numpy(float), x.M_roll_limit.to_numpy(float), acs["M_roll_limit"], log=v.scale == "log"
-        )
-        notes.append(
-            f"Handling limit: the roll moment at {np.degrees(campaign.base.limit_roll_angle):.2f} deg meets the ACS "
-            f"bars' {acs['M_roll_limit']:.0f} N m at {v.name} = {limit:.3g} {v.unit}."
-            if np.isfinite(limit)
-            else f"The roll moment never meets the ACS bars' {acs['M_roll_limit']:.0f} N m over the sweep."
-        )
+        notes.append(_roll_moment_note(ev, v, acs["M_roll_limit"], campaign.base.limit_roll_angle))
     pages = [
         (
             "sweep-summary",
@@ -171,6 +162,7 @@ def _grid_pages(data) -> list[Page]:
                 float(workable.mean()) if len(workable) else float("nan"),
                 t["warnings"],
                 notes,
+                units,
             ),
         ),
     ]
@@ -224,6 +216,47 @@ def _grid_pages(data) -> list[Page]:
                 )
             )
     return pages
+
+
+def _partners_note(campaign, partners) -> str:
+    """One sentence: what is swept over which range, and the swept variables' fixed partners."""
+    from .verdict import engineering
+
+    swept = "; ".join(
+        f"{v.name} from {v.low:.3g} to {v.high:.3g} {v.unit} ({v.points} points, {v.scale})" for v in campaign.variables
+    )
+    held = []
+    for r in partners.itertuples() if partners is not None else ():
+        value, unit = engineering(r.value, r.unit)
+        held.append(f"{r.variable} = {value:.4g} {unit} ({r.source})")
+    return f"Swept: {swept}. Held fixed: {', '.join(held) or 'nothing else'}."
+
+
+def _roll_moment_note(ev, v, ref: float, angle: float) -> str:
+    """Where a one-variable sweep's roll moment at the limit angle meets the ACS bars', said as it is: it meets
+    it at a value, lies above it everywhere or below it everywhere."""
+    x = ev.sort_values(v.name)
+    moment = x.M_roll_limit.to_numpy(float)
+    finite = moment[np.isfinite(moment)]
+    deg = np.degrees(angle)
+    limit = figures.crossing(x[v.name].to_numpy(float), moment, ref, log=v.scale == "log")
+    if not finite.size:
+        return "No design of the sweep has a roll moment (every one failed)."
+    span = f"{finite.min():.0f} to {finite.max():.0f} N m"
+    if np.isfinite(limit):
+        return (
+            f"Handling limit: the roll moment at {deg:.2f} deg ({span} over the sweep) meets the ACS bars' "
+            f"{ref:.0f} N m at {v.name} = {limit:.3g} {v.unit}."
+        )
+    if finite.min() >= ref:
+        return (
+            f"The roll moment at {deg:.2f} deg ({span}) is at or above the ACS bars' {ref:.0f} N m over the whole "
+            f"sweep: handling does not limit {v.name} here."
+        )
+    return (
+        f"The roll moment at {deg:.2f} deg ({span}) stays below the ACS bars' {ref:.0f} N m over the whole sweep: "
+        f"no {v.name} in it meets the handling requirement."
+    )
 
 
 def report_pages(data) -> list[Page]:

@@ -482,6 +482,26 @@ def _sweep_summary(run: RunResults, campaign: Campaign, acs: pd.Series) -> pd.Da
     return pd.DataFrame(rows)
 
 
+PARTNERS = ("C_a", "Z_A", "Z_H", "Z_R", "k_s_front", "k_s_rear", "c_s_front", "c_s_rear")
+
+
+def _sweep_partners(ctx: DesignContext, campaign: Campaign) -> pd.DataFrame:
+    """The swept variables' fixed partners: each design variable of :data:`PARTNERS` that is not swept, its
+    value over the sweep (``[fixed]`` or the start configuration's) and where it comes from."""
+    x = np.array([v.low for v in campaign.variables], dtype=float)
+    model = ctx.model(x)
+    rows = []
+    for name in PARTNERS:
+        if name in campaign.variable_names:
+            continue
+        value = variable_value(model, name)
+        if not np.isfinite(value):
+            continue
+        source = "fixed" if name in campaign.base.fixed else f"from {campaign.base.start}"
+        rows.append({"variable": name, "value": value, "unit": VARIABLE_UNITS.get(name, ""), "source": source})
+    return pd.DataFrame(rows, columns=["variable", "value", "unit", "source"])
+
+
 def _roll_moment_family(ctx: DesignContext, campaign: Campaign, limit: float, n: int = 6) -> pd.DataFrame:
     """Fig. 9 as a family: the static roll moment curve at ``n`` values spread over a swept C_a."""
     v = next(v for v in campaign.variables if v.name == "C_a")
@@ -567,6 +587,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
         tables["workable"] = pd.DataFrame(
             {"workable": workable(run.evaluations, refs.loc["acs"], constraints).to_numpy()}
         )
+        tables["sweep_partners"] = _sweep_partners(ctx, campaign)
         if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
             tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
     warnings = verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])

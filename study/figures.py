@@ -62,8 +62,9 @@ NAMES = {
 SHORT = {"acs": "ACS", "apr_ihps_original": "original", "apr_ihps_optimized": "Table 1", "compromise": "compromise"}
 LABELS = {
     "R_I": "R_I [m/s²]",
-    "sigma_PAD": "σ_PAD [rad]",
-    "sigma_RAD": "σ_RAD [rad]",
+    "sigma_PAD": "σ_PAD [deg]",
+    "sigma_RAD": "σ_RAD [deg]",
+    "phi_static": "φ_static [deg]",
     "D_bounce": "D_bounce [J]",
     "D_pitch": "D_pitch [J]",
     "D_roll": "D_roll [J]",
@@ -82,8 +83,73 @@ COMFORT_BANDS = (
     (1.25, 2.5, "very uncomfortable"),
     (2.0, np.inf, "extremely uncomfortable"),
 )
+MODE_LABEL_GAP = 0.045  # decades: mode lines closer than this on a log frequency axis share one label
 MAX_LINES = 600  # parallel coordinates: at most about this many front designs drawn
 PAPER_CA_RANGE = (3e-10, 6.19e-10)  # m^3/Pa, the paper's design range for C_a (Section 4)
+
+
+OVERLAY = "overlay"  # gid of a text drawn over another on purpose (a table's bold header)
+
+
+def _text_artists(fig: Figure) -> list:
+    """Every visible, non-empty text of ``fig``: figure texts, and per axes its texts, title, axis labels, tick
+    labels and legend texts (a polar axes' labels included)."""
+    texts = list(fig.texts)
+    for ax in fig.axes:
+        texts += [*ax.texts, ax.title, ax._left_title, ax._right_title]
+        for axis in (ax.xaxis, ax.yaxis):
+            texts.append(axis.label)
+            lo, hi = sorted(axis.get_view_interval())
+            span = (hi - lo) * 1e-9
+            drawn = [t for t in axis.get_major_ticks() if lo - span <= t.get_loc() <= hi + span]  # the others are not
+            texts += [t.label1 for t in drawn] + [t.label2 for t in drawn]
+        legend = ax.get_legend()
+        if legend is not None:
+            texts += list(legend.get_texts())
+    for legend in fig.legends:
+        texts += list(legend.get_texts())
+    return [t for t in texts if t.get_visible() and t.get_text().strip() and t.get_gid() != OVERLAY]
+
+
+def layout_problems(fig: Figure, tolerance: float = 1.0) -> list[str]:
+    """Texts of ``fig`` that overlap another text or leave the figure, as plain descriptions (empty: clean).
+
+    Every text's extent is taken from a real draw (``get_window_extent``, pixels at the figure's dpi); two
+    texts overlap when their boxes share more than ``tolerance`` pixels in both directions; a text leaves the
+    figure when its box extends more than ``tolerance`` pixels beyond it. Tick labels hidden by the axis (outside
+    the view limits) are not drawn and not counted."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    renderer = canvas.get_renderer()
+    fig.draw(renderer)
+    page = fig.bbox
+    boxes = []
+    for t in _text_artists(fig):
+        try:
+            box = Text.get_window_extent(t, renderer)  # the text alone (an annotation's includes its arrow)
+        except (RuntimeError, ValueError):
+            continue
+        if box.width <= 0 or box.height <= 0:
+            continue
+        boxes.append((t, box))
+    out = []
+    for t, box in boxes:
+        if (
+            box.x0 < page.x0 - tolerance
+            or box.y0 < page.y0 - tolerance
+            or box.x1 > page.x1 + tolerance
+            or box.y1 > page.y1 + tolerance
+        ):
+            out.append(f"leaves the page: {t.get_text()[:60]!r}")
+    for i, (a, box_a) in enumerate(boxes):
+        for b, box_b in boxes[i + 1 :]:
+            dx = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
+            dy = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
+            if dx > tolerance and dy > tolerance:
+                out.append(f"overlap: {a.get_text()[:40]!r} and {b.get_text()[:40]!r}")
+    return out
 
 
 def _colour(name: str, i: int = 0) -> str:
@@ -215,6 +281,7 @@ def _table(ax, frame: pd.DataFrame, fontsize: float = 7, col_labels=None) -> Non
         family="monospace",
         weight="bold",
         linespacing=1.45,
+        gid=OVERLAY,  # drawn over the table's own first line on purpose: not an overlap
     )
 
 
@@ -398,6 +465,25 @@ def verdict_figure(
     return verdict_figures(title, info, recommended, changes, warnings, headline)[0]
 
 
+UNITS = {"phi_static": "rad", "sigma_PAD": "rad", "sigma_RAD": "rad", "M_roll_limit": "N m", "R_I": "m/s^2"}
+
+
+def _unit_of(index: str) -> str:
+    """The SI unit of a report index (``D_*``: J; a ratio: 1)."""
+    if index in UNITS:
+        return UNITS[index]
+    return "J" if index.startswith("D_") else "1"
+
+
+def _degrees(frame, columns: list[str]):
+    """A copy of ``frame`` (DataFrame or Series) with ``columns`` (angles in rad) in degrees."""
+    out = frame.copy()
+    for c in columns:
+        if c in out.index if isinstance(out, pd.Series) else c in out.columns:
+            out[c] = np.degrees(out[c].astype(float)) if not isinstance(out, pd.Series) else np.degrees(float(out[c]))
+    return out
+
+
 def _in_unit(value: float, unit: str) -> tuple[float, str]:
     """A value in the unit its table shows: angles in degrees, others as given (``1`` for a ratio)."""
     v, u = _engineering(value, unit)
@@ -565,11 +651,17 @@ def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame, scope: str = "the ru
     names = list(ranges["index"])
     lo, hi = ranges["min"].to_numpy(float), ranges["max"].to_numpy(float)
     span = np.where(hi > lo, hi - lo, 1.0)
+    flip = (ranges["best"] == "higher").to_numpy(bool) if "best" in ranges else np.zeros(len(names), bool)
     angles = np.linspace(0, 2 * np.pi, len(names), endpoint=False)
     extra = 0
+
+    def chi_of(values: np.ndarray) -> np.ndarray:  # 0 at the best end of each axis (the centre), 1 at the worst
+        chi = (values - lo) / span
+        return np.where(flip, 1.0 - chi, chi)
+
     for _, row in radar.iterrows():
         design = row["design"]
-        chi = (row[names].to_numpy(float) - lo) / span
+        chi = chi_of(row[names].to_numpy(float))
         if design in COLOURS:
             colour, style, width = COLOURS[design], "-", 2.0
         else:
@@ -585,17 +677,24 @@ def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame, scope: str = "the ru
             marker=MARKERS.get(design, "."),
             ms=4,
         )
-    top = max(1.0, float(np.nanmax([(radar[n].max() - lo[k]) / span[k] for k, n in enumerate(names)])))
+    top = max(1.0, float(np.nanmax(chi_of(radar[names].to_numpy(float)))))
     ax.set_rlim(0, top * 1.02)
     ax.set_rticks([0, 0.25, 0.5, 0.75, 1.0])
     ax.tick_params(axis="y", labelsize=7)
     ax.set_xticks(angles)
-    ax.set_xticklabels([LABELS.get(n, n) for n in names], fontsize=8)
+    ax.set_xticklabels([LABELS.get(n, n).split(" [")[0] for n in names], fontsize=8)
     ax.tick_params(axis="x", pad=12)
-    ax.set_title("Normalised indexes χ (0: lowest, 1: highest)", fontsize=11, pad=28)
+    ax.set_title("Normalised indexes χ: the centre is best (0), the rim worst (1)", fontsize=11, pad=28)
     fig.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=2, fontsize=8, bbox_to_anchor=(0.5, 0.30))
-    rows = [f"{LABELS.get(n, n)}: {lo[k]:.4g} to {hi[k]:.4g}" for k, n in enumerate(names)]
-    fig.text(0.08, 0.20, "χ = 0 and 1 are:\n" + "\n".join(rows), fontsize=7, va="top", family="monospace")
+    rows = []
+    for k, n in enumerate(names):
+        a, unit = _in_unit(lo[k], _unit_of(n))
+        b, _ = _in_unit(hi[k], _unit_of(n))
+        best, worst = (b, a) if flip[k] else (a, b)
+        rows.append(f"{LABELS.get(n, n).split(' [')[0]} [{unit}]: {best:.4g} to {worst:.4g}")
+    fig.text(
+        0.08, 0.20, "χ = 0 (best) and 1 (worst) are:\n" + "\n".join(rows), fontsize=7, va="top", family="monospace"
+    )
     _caption(fig, f"Fig. 14 (paper): χ(•) = (• − min)/(max − min), min and max over {scope} and every design drawn.")
     return fig
 
@@ -619,6 +718,11 @@ def pareto_figure(
     n = len(objectives)
     fig = _page()
     front = pareto.rename(columns=lambda c: c.split(" [")[0])
+    angles = [o for o in objectives if units.get(o) == "rad"]  # drawn in degrees
+    if angles:
+        evaluations, front, references = (_degrees(f, angles) for f in (evaluations, front, references))
+        compromise = None if compromise is None else _degrees(compromise, angles)
+        units = units | dict.fromkeys(angles, "deg")
     feas = evaluations[evaluations.feasible]
     infeas = evaluations[~evaluations.feasible]
     pairs = [(i, j) for i in range(n) for j in range(n) if i < j]
@@ -646,6 +750,7 @@ def pareto_figure(
             )
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
+        off = 0  # off-axis references: their labels listed down the axes' left edge, one line each
         for _, ref in references.iterrows():
             name = ref["configuration"]
             x, y = float(ref[xi]), float(ref[yj])
@@ -667,12 +772,16 @@ def pareto_figure(
                 ax.annotate(
                     f"{label} ({x:.3g}, {y:.3g})",
                     xy=(cx, cy),
-                    xytext=(0.5 * (cx + np.mean(xlim)), 0.5 * (cy + np.mean(ylim))),
+                    xytext=(0.02, 0.96 - 0.11 * off),
+                    textcoords="axes fraction",
+                    ha="left",
+                    va="top",
                     fontsize=6.5,
                     color=_colour(name),
                     arrowprops={"arrowstyle": "->", "color": _colour(name), "lw": 0.8},
                     zorder=4,
                 )
+                off += 1
         if xi == "R_I":
             _comfort_bands(ax, "x")
         if yj == "R_I":
@@ -706,6 +815,11 @@ def parallel_figure(
     scaled to the front's range (its ends labelled with the values), the reference designs' values listed."""
     fig = _page()
     ax = fig.add_axes([0.1, 0.35, 0.8, 0.55])
+    angles = [o for o in objectives if units.get(o) == "rad"]  # drawn in degrees
+    if angles:
+        front, references = _degrees(front, angles), _degrees(references, angles)
+        compromise = None if compromise is None else _degrees(compromise, angles)
+        units = units | dict.fromkeys(angles, "deg")
     f = front[objectives].to_numpy(float)
     lo, hi = f.min(axis=0), f.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
@@ -787,25 +901,32 @@ def _mark_modes(ax, modes: pd.DataFrame | None, configuration: str, f_range: tup
     if modes is None or f"f_{configuration} [Hz]" not in modes:
         return
     colour = _colour(configuration)
-    last = -np.inf
-    for _, row in modes.sort_values(f"f_{configuration} [Hz]").iterrows():
-        f = float(row[f"f_{configuration} [Hz]"])
-        if not f_range[0] <= f <= f_range[1]:
-            continue
-        ax.axvline(f, color=colour, lw=0.7, ls=":", zorder=1)
-        if np.log10(f) - last > 0.035:
-            ax.text(
-                f,
-                1.0,
-                " " + row["mode"].replace("_", " "),
-                transform=ax.get_xaxis_transform(),
-                rotation=90,
-                fontsize=5.5,
-                va="top",
-                ha="right",
-                color=colour,
-            )
-            last = np.log10(f)
+    rows = modes.sort_values(f"f_{configuration} [Hz]")
+    shown = [
+        (float(r[f"f_{configuration} [Hz]"]), r["mode"].replace("_", " "))
+        for _, r in rows.iterrows()
+        if f_range[0] <= float(r[f"f_{configuration} [Hz]"]) <= f_range[1]
+    ]
+    groups: list[list[tuple[float, str]]] = []
+    for f, name in shown:  # modes closer than MODE_LABEL_GAP decades share one label: never stacked
+        if groups and np.log10(f) - np.log10(groups[-1][-1][0]) < MODE_LABEL_GAP:
+            groups[-1].append((f, name))
+        else:
+            groups.append([(f, name)])
+    for group in groups:
+        for f, _ in group:
+            ax.axvline(f, color=colour, lw=0.7, ls=":", zorder=1)
+        ax.text(
+            group[0][0],
+            1.0,
+            " " + ", ".join(name for _, name in group),
+            transform=ax.get_xaxis_transform(),
+            rotation=90,
+            fontsize=5.5,
+            va="top",
+            ha="right",
+            color=colour,
+        )
 
 
 def _stacked_spectra(
@@ -814,10 +935,13 @@ def _stacked_spectra(
     caption: str,
     modes: pd.DataFrame | None = None,
     weighting: bool = False,
+    f_range: tuple[float, float] | None = None,
 ) -> Figure:
-    """One log-log panel per ``(column, y label)``, a line per configuration, mode frequencies marked."""
+    """One log-log panel per ``(column, y label)``, a line per configuration, mode frequencies marked; the
+    frequency axis over ``f_range`` (Hz; default: the whole grid)."""
     fig = _page()
     f = spectra.frequency_hz
+    f_lo, f_hi = f_range if f_range is not None else (float(f.min()), float(f.max()))
     marked = "compromise" if "compromise" in set(spectra.configuration) else "acs"
     for k, (column, label) in enumerate(panels):
         ax = fig.add_subplot(len(panels), 1, k + 1)
@@ -825,11 +949,11 @@ def _stacked_spectra(
             ax.loglog(g.frequency_hz, g[column], label=NAMES.get(name, name), color=_colour(name, i), lw=1.3)
         peak = float(spectra[column].max())
         ax.set_ylim(peak * 1e-5, peak * 3)
-        ax.set_xlim(float(f.min()), float(f.max()))
+        ax.set_xlim(f_lo, f_hi)
         _log_ticks(ax.xaxis)
         _decades(ax.yaxis)
         ax.grid(True, which="major", lw=0.3, color="#cccccc")
-        _mark_modes(ax, modes, marked, (float(f.min()), float(f.max())))
+        _mark_modes(ax, modes, marked, (f_lo, f_hi))
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if weighting and k == 0 and "wk" in spectra:
@@ -844,7 +968,7 @@ def _stacked_spectra(
         if k == 0:
             ax.legend(fontsize=7, loc="lower center")
     ax.set_xlabel("frequency [Hz]", fontsize=8)
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(fig, caption + f" Dotted: the natural frequencies of the {SHORT.get(marked, marked)}.")
     return fig
 
@@ -866,17 +990,87 @@ def acceleration_psd_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = 
     )
 
 
+BELOW_RESONANCE = 0.7
+"""A mode's energy "below its resonance band" is the part of its MESD below this fraction of its undamped
+natural frequency: quasi-static road following rather than the mode's resonance (docs/reports.md)."""
+ENERGY_TRIM = (1e-3, 0.999)  # the MESD page's frequency axis spans the cumulative energy between these shares
+
+
+def band_shares(spectra: pd.DataFrame, modes: pd.DataFrame | None, mode: str) -> dict[str, tuple[float, float]]:
+    """Per configuration, the share of ``mode``'s MESD integral below :data:`BELOW_RESONANCE` x its natural
+    frequency, and that frequency (Hz): ``{configuration: (share 0-1, f_below)}``."""
+    out = {}
+    if modes is None:
+        return out
+    table = modes.set_index("mode")
+    for name, g in spectra.groupby("configuration", sort=False):
+        column = f"f_{name} [Hz]"
+        if column not in table.columns or mode not in table.index:
+            continue
+        f, e = g.frequency_hz.to_numpy(float), g[f"mesd_{mode}"].to_numpy(float)
+        total = float(np.trapezoid(e, f))
+        edge = BELOW_RESONANCE * float(table.loc[mode, column])
+        below = f <= edge
+        part = float(np.trapezoid(e[below], f[below])) if below.sum() > 1 else 0.0
+        out[name] = (part / total if total > 0 else float("nan"), edge)
+    return out
+
+
+def _energy_range(spectra: pd.DataFrame, columns: list[str]) -> tuple[float, float]:
+    """The frequency range holding all but the :data:`ENERGY_TRIM` tails of every configuration's energy in
+    ``columns``, widened by 20 % each side and kept within the grid."""
+    lo, hi = np.inf, -np.inf
+    for _, g in spectra.groupby("configuration", sort=False):
+        f = g.frequency_hz.to_numpy(float)
+        for c in columns:
+            e = g[c].to_numpy(float)
+            cum = np.concatenate([[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(f))])
+            if not cum[-1] > 0:
+                continue
+            cum /= cum[-1]
+            lo = min(lo, float(f[np.searchsorted(cum, ENERGY_TRIM[0])]))
+            hi = max(hi, float(f[min(np.searchsorted(cum, ENERGY_TRIM[1]), len(f) - 1)]))
+    f = spectra.frequency_hz
+    if not np.isfinite(lo):
+        return float(f.min()), float(f.max())
+    return max(float(f.min()), lo / 1.2), min(float(f.max()), hi * 1.2)
+
+
 def mesd_spectra_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = None) -> Figure:
-    """Fig. 5: MESD spectra of the body modes (log-log)."""
-    panels = [
-        (f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in ("body_bounce", "body_pitch", "body_roll")
-    ]
-    return _stacked_spectra(
+    """Fig. 5: MESD spectra of the body modes (log-log), the frequency axis trimmed to where the energy is, and
+    in each panel the share of each configuration's D_j below its own resonance band (:func:`band_shares`)."""
+    body = ("body_bounce", "body_pitch", "body_roll")
+    panels = [(f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in body]
+    fig = _stacked_spectra(
         spectra,
         panels,
-        "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes.",
+        "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes; in each "
+        f"panel, the share of D_j below {BELOW_RESONANCE:g} x the mode's own natural frequency (quasi-static road "
+        "following, not the mode's resonance). D_j depends on the band it is integrated over.",
         modes,
+        f_range=_energy_range(spectra, [c for c, _ in panels]),
     )
+    axes = [ax for ax in fig.axes if ax.get_ylabel().endswith("MESD [J/Hz]")]
+    for ax, mode in zip(axes, body, strict=False):
+        shares = band_shares(spectra, modes, mode)
+        lines = [
+            f"{SHORT.get(name, name)}: {100 * share:.0f} % below {edge:.2g} Hz"
+            for name, (share, edge) in shares.items()
+            if np.isfinite(share)
+        ]
+        if lines:
+            ax.text(
+                0.01,
+                0.03,
+                "\n".join(lines),
+                transform=ax.transAxes,
+                fontsize=6,
+                va="bottom",
+                ha="left",
+                color="#333333",
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+            )
+    return fig
 
 
 def mode_energy_figure(energy: pd.DataFrame) -> Figure:
@@ -1094,7 +1288,7 @@ def sweep_figure(
     axes[-1].set_xlabel(f"{variable} [{unit}]", fontsize=8)
     for ax in axes:
         ax.tick_params(labelsize=7)
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(
         fig,
         f"{figure}: body-mode energies against the ACS, R_I (ISO 2631-1 bands shaded), the roll moment at the limit "
@@ -1190,11 +1384,20 @@ def contour_figure(
 
 
 def _versus_table(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
-    """Rows of ``index, acs, <label>, <label> vs ACS [%]...`` as text: value and change per run."""
+    """Rows of ``index, unit, acs, <label>, <label> vs ACS [%]...`` as text: value (angles in degrees) and change
+    per run."""
+    k = [_in_unit(1.0, _unit_of(str(i).split(".", 1)[-1])) for i in frame["index"]]
     return pd.DataFrame(
-        {"index": [LABELS.get(i, i) for i in frame["index"]], "ACS": [_fmt(v) for v in frame["acs"]]}
+        {
+            "index": [LABELS.get(i, i).split(" [")[0] for i in frame["index"]],
+            "unit": [u for _, u in k],
+            "ACS": [_fmt(f * v) for (f, _), v in zip(k, frame["acs"], strict=True)],
+        }
         | {
-            label: [f"{_fmt(v)} ({c:+.1f} %)" for v, c in zip(frame[label], frame[f"{label} vs ACS [%]"], strict=True)]
+            f"{label} (vs ACS [%])": [
+                f"{_fmt(f * v)} ({c:+.1f})"
+                for (f, _), v, c in zip(k, frame[label], frame[f"{label} vs ACS [%]"], strict=True)
+            ]
             for label in labels
         }
     )

@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from . import figures  # matplotlib only when a page is drawn (study.figures imports it lazily)
+from .report_data import reference_designs
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -47,6 +48,7 @@ def _nsga2_pages(data) -> list[Page]:
     run, campaign, t = data.run, data.campaign, data.tables
     units = {v.name: v.unit for v in campaign.variables} | _output_units(t["summary"])
     refs = t["references"]
+    refs = refs[refs.configuration.isin(reference_designs(campaign))]  # markers of this run's references only
     compromise = t["selected"].iloc[0] if len(t["selected"]) else None
     objectives = list(campaign.objectives)
     title = f"Verdict: {campaign.name}"
@@ -127,7 +129,7 @@ def _nsga2_pages(data) -> list[Page]:
     # each scenario's outputs are on the scenario page (and in data/summary.csv); the tables keep the base's
     scenarios = tuple(f"{s.name}." for s in campaign.base.scenarios)
     modal |= t["summary"].quantity.str.startswith(scenarios) if scenarios else False
-    summary = t["summary"][~modal].rename(columns=figures.SHORT)
+    summary = _in_degrees(t["summary"][~modal]).rename(columns=figures.SHORT)
     table_title = "All indexes: the paper's designs and the selected ones"
     for k in range(figures.table_page_count(summary)):
         pages.append(
@@ -216,6 +218,16 @@ def _grid_pages(data) -> list[Page]:
                 )
             )
     return pages
+
+
+def _in_degrees(summary):
+    """The summary table with every angle (unit ``rad``) in degrees, for the page (data/summary.csv stays SI)."""
+    out = summary.copy()
+    angles = out["unit"] == "rad"
+    numeric = [c for c in out.columns if c not in ("quantity", "unit")]
+    out.loc[angles, numeric] = out.loc[angles, numeric].astype(float) * (180.0 / np.pi)
+    out.loc[angles, "unit"] = "deg"
+    return out
 
 
 def _partners_note(campaign, partners) -> str:

@@ -37,6 +37,7 @@ __all__ = [
     "RADAR_INDEXES",
     "ReportData",
     "compute_report_data",
+    "reference_designs",
     "scenario_tables",
     "select_designs",
 ]
@@ -55,6 +56,12 @@ RADAR_INDEXES = (
 )
 PAPER_DESIGNS = ("acs", "apr_ihps_original", "apr_ihps_optimized")
 CHANGE_INDEXES = (*RADAR_INDEXES, "M_roll_limit", "phi_static")
+
+
+def reference_designs(campaign: Campaign) -> tuple[str, ...]:
+    """The reference configurations a run's report shows: the ACS and, for a PR-IHPS study, the paper's two
+    PR-IHPS designs (for a study of the conventional suspension they mean nothing)."""
+    return ("acs",) if campaign.base.suspension == "acs" else PAPER_DESIGNS
 
 
 def select_designs(pareto: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
@@ -545,7 +552,9 @@ def compute_report_data(directory: str | Path) -> ReportData:
         else None
     )
     refs = (pd.concat([refs, extra]) if extra is not None else refs).copy()
-    summary = refs.loc[list(PAPER_DESIGNS), [c for c in ctx.columns if c in refs.columns]].T
+    # the paper's PR-IHPS designs mean nothing for a study of the conventional suspension: only the ACS there
+    designs = list(reference_designs(campaign))
+    summary = refs.loc[designs, [c for c in ctx.columns if c in refs.columns]].T
     for _, row in selected.iterrows():
         summary[row["label"]] = [row.get(c, np.nan) for c in summary.index]
     summary.index.name = "quantity"
@@ -556,7 +565,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
         {"label": row["label"]} | {v: row[v] for v in campaign.variable_names} for _, row in selected.iterrows()
     ]
     tables["selected_parameters"] = pd.DataFrame(design_rows)
-    models = {name: campaign.base.paper_model(name) for name in PAPER_DESIGNS}
+    models = {name: campaign.base.paper_model(name) for name in designs}
     tables["paper_values"] = pd.DataFrame(
         [{"configuration": n} | {v: variable_value(m, v) for v in campaign.variable_names} for n, m in models.items()]
     )
@@ -571,13 +580,13 @@ def compute_report_data(directory: str | Path) -> ReportData:
         if len(front)
         else verdict.front_spans(front.iloc[0:0], [])
     )
-    shown = [c for c in PAPER_DESIGNS if c in summary.columns] + (["compromise"] if compromise is not None else [])
+    shown = [c for c in designs if c in summary.columns] + (["compromise"] if compromise is not None else [])
     tables["modes"] = verdict.modal_table(tables["summary"], shown)
     if compromise is not None:
         tables["recommended"] = _recommended(ctx, campaign, compromise)
         # the optimised objectives first (a scenario campaign's aggregates are not among the usual indexes)
         shown = list(dict.fromkeys([*campaign.objectives, *CHANGE_INDEXES]))
-        changes = verdict.percent_changes(tables["summary"], "compromise", shown, list(PAPER_DESIGNS))
+        changes = verdict.percent_changes(tables["summary"], "compromise", shown, designs)
         senses = dict(zip(campaign.objectives, campaign.objective_senses, strict=True))
         if len(changes):
             changes.loc[changes["index"].map(senses) == "max", "better"] = "higher"
@@ -631,18 +640,24 @@ def compute_report_data(directory: str | Path) -> ReportData:
         tables["headline"] = pd.DataFrame({"line": lines})
     feasible = run.evaluations[run.evaluations.feasible]
     radar = []
-    for name in PAPER_DESIGNS:
-        radar.append({"design": name} | {i: refs.loc[name, i] for i in RADAR_INDEXES})
+    # an axis per objective too (phi_static is one and not among the usual indexes); a maximised one is flipped
+    # so that the centre is the best everywhere
+    senses = dict(zip(campaign.objectives, campaign.objective_senses, strict=True))
+    axes = list(dict.fromkeys([*RADAR_INDEXES, *(o for o in campaign.objectives if o in refs.columns)]))
+    axes = [i for i in axes if i in feasible.columns]
+    for name in designs:
+        radar.append({"design": name} | {i: refs.loc[name, i] for i in axes})
     for _, row in selected.iterrows():
-        radar.append({"design": row["label"]} | {i: row[i] for i in RADAR_INDEXES})
+        radar.append({"design": row["label"]} | {i: row[i] for i in axes})
     tables["radar"] = pd.DataFrame(radar)
     # chi's range: the run's feasible designs and every design drawn, so that no line leaves the chart
     drawn = tables["radar"]
     tables["radar_range"] = pd.DataFrame(
         {
-            "index": RADAR_INDEXES,
-            "min": [np.nanmin([feasible[i].min(), drawn[i].min()]) for i in RADAR_INDEXES],
-            "max": [np.nanmax([feasible[i].max(), drawn[i].max()]) for i in RADAR_INDEXES],
+            "index": axes,
+            "min": [np.nanmin([feasible[i].min(), drawn[i].min()]) for i in axes],
+            "max": [np.nanmax([feasible[i].max(), drawn[i].max()]) for i in axes],
+            "best": ["higher" if senses.get(i) == "max" or i == "M_roll_limit" else "lower" for i in axes],
         }
     )
     if compromise is not None:

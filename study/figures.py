@@ -204,17 +204,28 @@ def _decades(axis) -> None:
 
 
 def _comfort_bands(ax, axis: str = "y") -> None:
-    """Shade the ISO 2631-1 Annex C bands that the current R_I axis range crosses and name them."""
+    """Shade the ISO 2631-1 Annex C bands that the current R_I axis range crosses and name those whose name fits
+    in its band's visible part without touching the previous name (the bands overlap; a name never leaves the
+    axes)."""
     lo, hi = ax.get_ylim() if axis == "y" else ax.get_xlim()
     shades = ("#e8f5e9", "#fffde7", "#fff3e0", "#ffebee", "#fce4ec", "#f3e5f5")
+    box = ax.get_position()
+    size = ax.figure.get_size_inches() * 72.0  # points
+    length = (box.height * size[1]) if axis == "y" else (box.width * size[0])  # the axis's length, points
+    fontsize, taken = 6.0, -np.inf  # taken: where the last name ends, points along the axis
     for k, (a, b, name) in enumerate(COMFORT_BANDS):
         if b < lo or a > hi:
             continue
         span = ax.axhspan if axis == "y" else ax.axvspan
-        span(max(a, lo), min(b, hi), color=shades[k], zorder=0, lw=0)
-        mid = (max(a, lo) + min(b, hi)) / 2
+        a_in, b_in = max(a, lo), min(b, hi)
+        span(a_in, b_in, color=shades[k], zorder=0, lw=0)
         text = f"ISO 2631-1: {name}"
+        start, end = ((a_in - lo) / (hi - lo) * length, (b_in - lo) / (hi - lo) * length)
+        need = 1.4 * fontsize if axis == "y" else 0.62 * fontsize * (len(text) + 1)
+        if end - start < need or start < taken:
+            continue
         if axis == "y":
+            mid = (a_in + b_in) / 2
             ax.text(
                 0.99,
                 mid,
@@ -222,22 +233,24 @@ def _comfort_bands(ax, axis: str = "y") -> None:
                 transform=ax.get_yaxis_transform(),
                 ha="right",
                 va="center",
-                fontsize=6,
+                fontsize=fontsize,
                 color="#555555",
                 zorder=1,
             )
+            taken = (start + end) / 2 + 0.7 * fontsize
         else:
             ax.text(
-                max(a, lo),
+                a_in,
                 0.01,
                 " " + text,
                 transform=ax.get_xaxis_transform(),
                 ha="left",
                 va="bottom",
-                fontsize=6,
+                fontsize=fontsize,
                 color="#555555",
                 zorder=1,
             )
+            taken = start + need
     (ax.set_ylim if axis == "y" else ax.set_xlim)(lo, hi)
 
 
@@ -1430,13 +1443,13 @@ def comparison_verdict_figure(tables: dict[str, pd.DataFrame], labels: list[str]
         fig.text(
             0.06,
             y,
-            "Hypervolume: objectives / own ACS (a maximised one: ACS / value), reference point 2 in each; larger is "
-            "better. Dominated: no better in any shared objective.",
+            "Hypervolume: objectives / own ACS (a maximised one: ACS / value), reference point 2 in each; larger\n"
+            "is better. Dominated: another front's design is no worse in every shared objective and better in one.",
             fontsize=6.5,
             va="top",
             color="#444444",
         )
-        y -= 0.03
+        y -= 0.04
     for (a, b), group in wins.groupby(["a", "b"], sort=False) if len(wins) else []:
         for at, what in (("best", "at its best (among its feasible designs)"), ("compromise", "at its compromise")):
             part = group[group["at"] == at]
@@ -1556,7 +1569,7 @@ def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]
         ax.grid(True, lw=0.3, color="#dddddd")
         if k == 0:
             ax.legend(fontsize=7, loc="best")
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(
         fig,
         "Pareto fronts of every run, each index divided by the ACS's (1 = the conventional ambulance, below 1 = "

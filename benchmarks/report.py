@@ -1,12 +1,15 @@
 """Report build time: ``python benchmarks/report.py RUN_DIR [REPEAT]``.
 
-Builds RUN_DIR's report with one drawing process and with two (this one and a loky worker), REPEAT times
-each, and prints the best wall time, the CPU time of this process and their ratio. The machine is shared:
-read the best of several runs, and compare the two settings within one invocation.
+Builds RUN_DIR's report with one drawing process and with two (this one and a forked one), REPEAT times
+each, and prints the best wall time, the CPU time of this process and their ratio; then times the command as a
+user runs it, ``python -m study report RUN_DIR`` from a fresh interpreter (imports included), against the
+import of ``study.report`` alone in a fresh interpreter. The machine is shared: read the best of several runs,
+and compare the settings within one invocation.
 """
 
 import study  # noqa: F401  (pins BLAS threads before numpy loads)
 
+import subprocess
 import sys
 import time
 
@@ -29,6 +32,18 @@ def main(directory: str, repeat: int = 3) -> None:
             f"this process's CPU {min(cpus):.2f} s"
         )
     print(f"two processes over one: {results[1] / results[2]:.2f}x")
+    command, imports = [], []
+    for _ in range(repeat):
+        wall = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "study", "report", directory], check=True, capture_output=True)
+        command.append(time.perf_counter() - wall)
+        wall = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import study.report"], check=True)
+        imports.append(time.perf_counter() - wall)
+    print(
+        f"command `python -m study report`: best {min(command):.2f} s (all {', '.join(f'{w:.2f}' for w in command)});"
+        f" fresh `import study.report` alone: best {min(imports):.2f} s ({min(imports) / min(command):.0%} of it)"
+    )
 
 
 if __name__ == "__main__":

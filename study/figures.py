@@ -391,7 +391,7 @@ def _verdict_head(
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
     y = 0.945
     if headline:
-        y = _text_block(fig, y, "Verdict", headline, 105, 8.5)
+        y = _text_block(fig, y, "Verdict", [_short_aggregate(line) for line in headline], 105, 8.5)
     y = _text_block(
         fig, y, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
     )
@@ -458,6 +458,11 @@ def verdict_figures(
             fig.text(0.06, 0.975, f"{title} (continued)", fontsize=15, weight="bold", va="top")
             y = 0.945
         done = sum(len(c) for c in chunks[:j])
+        if not chunks[j]:  # none fits under the head: they all start on the next page
+            fig.text(
+                0.06, y, f"Warnings ({total}): on the next page, heaviest first", fontsize=10, weight="bold", va="top"
+            )
+            return fig
         span = f"{done + 1}-{done + len(chunks[j])} of {total}" if len(chunks) > 1 else f"{total}"
         more = "; continued on the next page" if j < len(chunks) - 1 else ""
         _text_block(fig, y, f"Warnings, heaviest first ({span}{more})", chunks[j], WARNING_WIDTH, 7.5)

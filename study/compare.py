@@ -181,8 +181,8 @@ def _differences(runs: list[ComparedRun], shared: list[str]) -> list[str]:
 def comparison_tables(runs: list[ComparedRun]) -> dict[str, pd.DataFrame]:
     """Every table of a comparison (module docstring), as DataFrames."""
     shared = shared_indexes(runs)
-    radar_indexes = [i for i in RADAR_INDEXES if i in shared]
     objectives = [o for o in dict.fromkeys(o for r in runs for o in r.campaign.objectives) if o in shared]
+    radar_indexes = list(dict.fromkeys([*(i for i in RADAR_INDEXES if i in shared), *objectives]))  # + phi_static
     tables: dict[str, pd.DataFrame] = {}
     tables["runs"] = pd.DataFrame(
         [
@@ -221,6 +221,7 @@ def comparison_tables(runs: list[ComparedRun]) -> dict[str, pd.DataFrame]:
     union = pd.concat([r.feasible[radar_indexes] for r in runs] + [runs[0].acs[radar_indexes].to_frame().T])
     tables["radar_range"] = pd.DataFrame(
         {"index": radar_indexes, "min": union.min().to_numpy(float), "max": union.max().to_numpy(float)}
+        | {"best": ["higher" if i.startswith("M_roll") else "lower" for i in radar_indexes]}
     )
     tables["radar"] = pd.DataFrame(
         [{"design": "acs"} | {i: float(runs[0].acs[i]) for i in radar_indexes}]

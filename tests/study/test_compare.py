@@ -75,9 +75,10 @@ def batch(tmp_path_factory):
 def test_batch_writes_the_comparison(batch):
     compare = batch / "compare"
     pages, titles, sizes = pdf_outline(compare / "report.pdf")
-    assert titles == ["Comparison", "Fronts overlaid", "Radar of the compromises"]
-    assert pages == len(list(compare.glob("*.png"))) == 3 and sizes == {A4_POINTS}
-    for name in ("changes", "best", "fronts", "radar", "radar_range", "runs", "differences"):
+    assert titles == ["Verdict", "Comparison", "Fronts overlaid", "Radar of the compromises"]
+    assert pages == len(list(compare.glob("*.png"))) == 4 and sizes == {A4_POINTS}
+    names = ("changes", "best", "fronts", "radar", "radar_range", "runs", "differences")
+    for name in (*names, "verdict_pairs", "verdict_wins", "verdict_caveats"):
         assert (compare / "data" / f"{name}.csv").exists(), name
 
 

@@ -90,7 +90,8 @@ def test_nsga2_report_has_every_page(nsga2_run):
     )
     assert pngs[0].stem == "01-verdict"
     _, titles, _ = pdf_outline(nsga2_run / "report" / "report.pdf")
-    assert titles[:2] == ["Verdict", "Constraints, variables and modes"]
+    verdicts = [t for t in titles if t.startswith("Verdict")]  # warnings that do not fit continue on the next
+    assert titles[0] == "Verdict" and titles[len(verdicts)] == "Constraints, variables and modes"
 
 
 def test_grid_report_has_the_contour_maps(grid_run):

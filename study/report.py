@@ -17,37 +17,54 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from datetime import UTC
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-from . import figures
-from .report_data import compute_report_data
+from . import figures  # matplotlib only when a page is drawn (study.figures imports it lazily)
+from .report_data import reference_designs
 
-__all__ = ["Page", "build_report", "render_pages", "report_figures", "report_pages", "write_pages", "write_pdf"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
-Page = tuple[str, str, Callable[[], Figure]]  # (file stem, bookmark title, figure factory)
+__all__ = [
+    "Page",
+    "ReportError",
+    "build_report",
+    "build_reports",
+    "render_pages",
+    "report_figures",
+    "report_pages",
+    "write_pages",
+    "write_pdf",
+]
+
+Page = tuple[str, str, Callable[[], "Figure"]]  # (file stem, bookmark title, figure factory)
 
 
 def _nsga2_pages(data) -> list[Page]:
     run, campaign, t = data.run, data.campaign, data.tables
     units = {v.name: v.unit for v in campaign.variables} | _output_units(t["summary"])
     refs = t["references"]
+    refs = refs[refs.configuration.isin(reference_designs(campaign))]  # markers of this run's references only
     compromise = t["selected"].iloc[0] if len(t["selected"]) else None
     objectives = list(campaign.objectives)
     title = f"Verdict: {campaign.name}"
+    headline = list(t["headline"]["line"]) if "headline" in t else []
+    verdicts = figures.verdict_figures(
+        title, t["run_info"], t.get("recommended"), t.get("changes"), t["warnings"], headline
+    )
     pages = [
-        (
-            "verdict",
-            "Verdict",
-            lambda: figures.verdict_figure(title, t["run_info"], t.get("recommended"), t.get("changes"), t["warnings"]),
-        ),
+        ("verdict" if k == 0 else f"verdict-{k + 1}", "Verdict" if k == 0 else f"Verdict (warnings, {k + 1})", f)
+        for k, f in enumerate(verdicts)
+    ]
+    pages += [
         (
             "constraints-variables-modes",
             "Constraints, variables and modes",
-            lambda: figures.detail_figure(t["constraints"], t["bounds"], t["modes"]),
+            lambda: figures.detail_figure(t["constraints"], t["bounds"], t["modes"], units),
         ),
         ("radar", "Radar of the indexes (Fig. 14)", lambda: figures.radar_figure(t["radar"], t["radar_range"])),
         (
@@ -112,7 +129,7 @@ def _nsga2_pages(data) -> list[Page]:
     # each scenario's outputs are on the scenario page (and in data/summary.csv); the tables keep the base's
     scenarios = tuple(f"{s.name}." for s in campaign.base.scenarios)
     modal |= t["summary"].quantity.str.startswith(scenarios) if scenarios else False
-    summary = t["summary"][~modal].rename(columns=figures.SHORT)
+    summary = _in_degrees(t["summary"][~modal]).rename(columns=figures.SHORT)
     table_title = "All indexes: the paper's designs and the selected ones"
     for k in range(figures.table_page_count(summary)):
         pages.append(
@@ -132,19 +149,10 @@ def _grid_pages(data) -> list[Page]:
     workable = t["workable"]["workable"].to_numpy(bool)
     names = list(campaign.variable_names)
     ev = run.evaluations
-    notes = []
+    notes = [_partners_note(campaign, t.get("sweep_partners"))]
     if len(names) == 1:
         (v,) = campaign.variables
-        x = ev.sort_values(v.name)
-        limit = figures.crossing(
-            x[v.name].to_numpy(float), x.M_roll_limit.to_numpy(float), acs["M_roll_limit"], log=v.scale == "log"
-        )
-        notes.append(
-            f"Handling limit: the roll moment at {np.degrees(campaign.base.limit_roll_angle):.2f} deg meets the ACS "
-            f"bars' {acs['M_roll_limit']:.0f} N m at {v.name} = {limit:.3g} {v.unit}."
-            if np.isfinite(limit)
-            else f"The roll moment never meets the ACS bars' {acs['M_roll_limit']:.0f} N m over the sweep."
-        )
+        notes.append(_roll_moment_note(ev, v, acs["M_roll_limit"], campaign.base.limit_roll_angle))
     pages = [
         (
             "sweep-summary",
@@ -156,6 +164,7 @@ def _grid_pages(data) -> list[Page]:
                 float(workable.mean()) if len(workable) else float("nan"),
                 t["warnings"],
                 notes,
+                units,
             ),
         ),
     ]
@@ -211,6 +220,57 @@ def _grid_pages(data) -> list[Page]:
     return pages
 
 
+def _in_degrees(summary):
+    """The summary table with every angle (unit ``rad``) in degrees, for the page (data/summary.csv stays SI)."""
+    out = summary.copy()
+    angles = out["unit"] == "rad"
+    numeric = [c for c in out.columns if c not in ("quantity", "unit")]
+    out.loc[angles, numeric] = out.loc[angles, numeric].astype(float) * (180.0 / np.pi)
+    out.loc[angles, "unit"] = "deg"
+    return out
+
+
+def _partners_note(campaign, partners) -> str:
+    """One sentence: what is swept over which range, and the swept variables' fixed partners."""
+    from .verdict import engineering
+
+    swept = "; ".join(
+        f"{v.name} from {v.low:.3g} to {v.high:.3g} {v.unit} ({v.points} points, {v.scale})" for v in campaign.variables
+    )
+    held = []
+    for r in partners.itertuples() if partners is not None else ():
+        value, unit = engineering(r.value, r.unit)
+        held.append(f"{r.variable} = {value:.4g} {unit} ({r.source})")
+    return f"Swept: {swept}. Held fixed: {', '.join(held) or 'nothing else'}."
+
+
+def _roll_moment_note(ev, v, ref: float, angle: float) -> str:
+    """Where a one-variable sweep's roll moment at the limit angle meets the ACS bars', said as it is: it meets
+    it at a value, lies above it everywhere or below it everywhere."""
+    x = ev.sort_values(v.name)
+    moment = x.M_roll_limit.to_numpy(float)
+    finite = moment[np.isfinite(moment)]
+    deg = np.degrees(angle)
+    limit = figures.crossing(x[v.name].to_numpy(float), moment, ref, log=v.scale == "log")
+    if not finite.size:
+        return "No design of the sweep has a roll moment (every one failed)."
+    span = f"{finite.min():.0f} to {finite.max():.0f} N m"
+    if np.isfinite(limit):
+        return (
+            f"Handling limit: the roll moment at {deg:.2f} deg ({span} over the sweep) meets the ACS bars' "
+            f"{ref:.0f} N m at {v.name} = {limit:.3g} {v.unit}."
+        )
+    if finite.min() >= ref:
+        return (
+            f"The roll moment at {deg:.2f} deg ({span}) is at or above the ACS bars' {ref:.0f} N m over the whole "
+            f"sweep: handling does not limit {v.name} here."
+        )
+    return (
+        f"The roll moment at {deg:.2f} deg ({span}) stays below the ACS bars' {ref:.0f} N m over the whole sweep: "
+        f"no {v.name} in it meets the handling requirement."
+    )
+
+
 def report_pages(data) -> list[Page]:
     """The report's pages, in order, as (file stem, bookmark title, figure factory); stems numbered from 01.
     Figures are built only when drawn, so that each drawing process builds only its own."""
@@ -245,6 +305,8 @@ PNG_OPTIONS = {"compress_level": 1}  # zlib level 1: about 4x faster to encode t
 def render_pages(pages: list[Page], indices: list[int], target: Path, footer: str) -> dict[int, bytes]:
     """Build pages ``indices`` of ``pages``, number them (``footer``, page k of n), write each one's PNG into
     ``target`` and return each as a one-page PDF (bytes), by page index."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     n = len(pages)
     target.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -291,6 +353,8 @@ def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
 
 def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
     """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
+    from .report_data import compute_report_data
+
     data = compute_report_data(run_directory)
     pages = report_pages(data)
     footer = f"{data.campaign.name} ({run_directory.name})"
@@ -356,6 +420,8 @@ def build_report(
     ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
     (:func:`_render_in_parallel`).
     """
+    from .report_data import compute_report_data
+
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
@@ -365,7 +431,8 @@ def build_report(
     data.save(target / "data")
     pages = report_pages(data)
     if progress is not None:
-        progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({n_jobs} processes) ...")
+        processes = f"{n_jobs} process" + ("es" if n_jobs > 1 else "")
+        progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({processes}) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
     pdfs = _render_in_parallel(pages, target, footer, run_directory, n_jobs)
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
@@ -375,3 +442,81 @@ def build_report(
     if progress is not None:
         progress(f"report {data.campaign.name}: {len(pages)} pages in {time.perf_counter() - t0:.1f} s -> {paths[-1]}")
     return paths
+
+
+class ReportError(RuntimeError):
+    """The report stage failed for one or more runs whose results were already complete.
+
+    Attributes
+    ----------
+    failures : list of (run directory, exception) pairs; each traceback is appended to that run's ``run.log``
+    """
+
+    def __init__(self, failures: list[tuple[Path, BaseException]]) -> None:
+        self.failures = failures
+        parts = [f"{d}: {type(e).__name__}: {e} (traceback in {Path(d) / 'run.log'})" for d, e in failures]
+        super().__init__("; ".join(parts))
+
+    def message(self) -> str:
+        """The lines the command line prints: what failed, that the results are complete, where the traceback is
+        and the command that rebuilds the report."""
+        dirs = [str(d) for d, _ in self.failures]
+        return (
+            f"error: the report could not be written: {self}. The run's results are complete and saved "
+            f"(manifest.json, evaluations, pareto.csv); only report/ is missing or stale. Rebuild it with: "
+            f"python -m study report {' '.join(dirs)}"
+        )
+
+
+def _log_traceback(run_directory: Path, error: BaseException) -> None:
+    """Append ``error``'s traceback to ``run_directory/run.log``, time-stamped like the run's own lines."""
+    import traceback
+    from datetime import datetime
+
+    stamp = datetime.now(UTC).isoformat(timespec="seconds")
+    text = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+    with open(run_directory / "run.log", "a", encoding="utf-8") as handle:
+        handle.write(f"{stamp} report failed: {type(error).__name__}: {error}\n{text}")
+
+
+def build_reports(
+    run_directories: list[str | os.PathLike[str]],
+    n_jobs: int | None = None,
+    progress: Callable[[str], None] | None = _stderr_line,
+) -> ReportError | None:
+    """The report stage: :func:`build_report` for every run, each failure's traceback appended to its
+    ``run.log``; returns a :class:`ReportError` naming every failure (None if every report was written), so
+    that the caller decides when to raise it (after the runs' own checks).
+
+    ``n_jobs`` drawing processes (default: :func:`build_report`'s), never more than the machine's cores.
+    """
+    failures = []
+    n = None if n_jobs is None else max(1, min(int(n_jobs), os.cpu_count() or 1))
+    for directory in map(Path, run_directories):
+        try:
+            build_report(directory, progress=progress, n_jobs=n)
+        except Exception as error:  # any failure of this stage: the run itself is complete
+            _log_traceback(directory, error)
+            failures.append((directory, error))
+    return ReportError(failures) if failures else None
+
+
+def report_command(run_directories: list[Path]) -> int:
+    """``python -m study report RUN...``: rebuild each run's report; the exit status (0; 2 for a directory that
+    holds no run; 4 when a report could not be drawn, its traceback appended to that run's ``run.log``)."""
+    failures = []
+    for directory in map(Path, run_directories):
+        try:
+            paths = build_report(directory)
+        except FileNotFoundError as error:
+            print(f"error: {error}", file=sys.stderr)
+            return 2
+        except Exception as error:  # the run is complete; only its report failed
+            _log_traceback(directory, error)
+            failures.append((directory, error))
+            continue
+        print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
+    if failures:
+        print(ReportError(failures).message(), file=sys.stderr)
+        return 4
+    return 0

@@ -37,6 +37,7 @@ __all__ = [
     "RADAR_INDEXES",
     "ReportData",
     "compute_report_data",
+    "reference_designs",
     "scenario_tables",
     "select_designs",
 ]
@@ -55,6 +56,12 @@ RADAR_INDEXES = (
 )
 PAPER_DESIGNS = ("acs", "apr_ihps_original", "apr_ihps_optimized")
 CHANGE_INDEXES = (*RADAR_INDEXES, "M_roll_limit", "phi_static")
+
+
+def reference_designs(campaign: Campaign) -> tuple[str, ...]:
+    """The reference configurations a run's report shows: the ACS and, for a PR-IHPS study, the paper's two
+    PR-IHPS designs (for a study of the conventional suspension they mean nothing)."""
+    return ("acs",) if campaign.base.suspension == "acs" else PAPER_DESIGNS
 
 
 def select_designs(pareto: pd.DataFrame, campaign: Campaign) -> pd.DataFrame:
@@ -311,8 +318,15 @@ def scenario_tables(
     return pd.DataFrame(rows), pd.DataFrame(worst)
 
 
-def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) -> str:
-    """The verdict header's constraint list, a constraint that holds in every scenario as one entry."""
+def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...], units: dict | None = None) -> str:
+    """The verdict header's constraint list, a constraint that holds in every scenario as one entry; bounds with
+    their units (angles in degrees)."""
+    units = units or {}
+
+    def bound(index: str, value: float) -> str:
+        unit = units.get(index.split(".", 1)[-1], units.get(index, ""))
+        return verdict.shown(value, unit)
+
     out, groups = [], {}
     for c in constraints:
         prefix, _, rest = c["index"].partition(".")
@@ -322,7 +336,7 @@ def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) ->
             if len(groups[(rest, sign)]) == 1:
                 out.append((rest, sign))
         else:
-            out.append(f"{c['index']} {sign} {c['bound']:.4g}")
+            out.append(f"{c['index']} {sign} {bound(c['index'], c['bound'])}")
     text = []
     for item in out:
         if isinstance(item, str):
@@ -330,7 +344,7 @@ def _grouped_constraints(constraints: list[dict], scenarios: tuple[str, ...]) ->
             continue
         bounds = groups[item]
         where = "every scenario" if len(bounds) == len(scenarios) else f"{len(bounds)} scenarios"
-        text.append(f"{item[0]} {item[1]} {min(bounds):.4g}..{max(bounds):.4g} in {where}")
+        text.append(f"{item[0]} {item[1]} {bound(item[0], min(bounds))}..{bound(item[0], max(bounds))} in {where}")
     return "; ".join(text)
 
 
@@ -366,7 +380,7 @@ def _grouped_warnings(warnings: list[str], scenarios: tuple[str, ...]) -> list[s
     return [w if isinstance(w, str) else kinds[w[0]][1].format(w[1], w[2], ", ".join(found[w])) for w in out]
 
 
-def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
+def _run_info(run: RunResults, campaign: Campaign, units: dict[str, str] | None = None) -> pd.DataFrame:
     """What was run, one ``item, value`` row per line of the verdict page's header."""
     b, m, ev = campaign.base, run.manifest, run.evaluations
     road = f"ISO 8608 class {b.road_class}" if b.roughness is None else f"G_d(n0) = {b.roughness:.3g} m^3"
@@ -378,7 +392,7 @@ def _run_info(run: RunResults, campaign: Campaign) -> pd.DataFrame:
         for v in campaign.variables
     )
     names = tuple(s.name for s in b.scenarios)
-    constraints = _grouped_constraints(m.get("constraints", []), names)
+    constraints = _grouped_constraints(m.get("constraints", []), names, units)
     if campaign.kind == "nsga2":
         algorithm = (
             f"NSGA-II, population {campaign.population}, {campaign.generations} generations, seed {campaign.seed}"
@@ -476,6 +490,26 @@ def _sweep_summary(run: RunResults, campaign: Campaign, acs: pd.Series) -> pd.Da
     return pd.DataFrame(rows)
 
 
+PARTNERS = ("C_a", "Z_A", "Z_H", "Z_R", "k_s_front", "k_s_rear", "c_s_front", "c_s_rear")
+
+
+def _sweep_partners(ctx: DesignContext, campaign: Campaign) -> pd.DataFrame:
+    """The swept variables' fixed partners: each design variable of :data:`PARTNERS` that is not swept, its
+    value over the sweep (``[fixed]`` or the start configuration's) and where it comes from."""
+    x = np.array([v.low for v in campaign.variables], dtype=float)
+    model = ctx.model(x)
+    rows = []
+    for name in PARTNERS:
+        if name in campaign.variable_names:
+            continue
+        value = variable_value(model, name)
+        if not np.isfinite(value):
+            continue
+        source = "fixed" if name in campaign.base.fixed else f"from {campaign.base.start}"
+        rows.append({"variable": name, "value": value, "unit": VARIABLE_UNITS.get(name, ""), "source": source})
+    return pd.DataFrame(rows, columns=["variable", "value", "unit", "source"])
+
+
 def _roll_moment_family(ctx: DesignContext, campaign: Campaign, limit: float, n: int = 6) -> pd.DataFrame:
     """Fig. 9 as a family: the static roll moment curve at ``n`` values spread over a swept C_a."""
     v = next(v for v in campaign.variables if v.name == "C_a")
@@ -519,7 +553,9 @@ def compute_report_data(directory: str | Path) -> ReportData:
         else None
     )
     refs = (pd.concat([refs, extra]) if extra is not None else refs).copy()
-    summary = refs.loc[list(PAPER_DESIGNS), [c for c in ctx.columns if c in refs.columns]].T
+    # the paper's PR-IHPS designs mean nothing for a study of the conventional suspension: only the ACS there
+    designs = list(reference_designs(campaign))
+    summary = refs.loc[designs, [c for c in ctx.columns if c in refs.columns]].T
     for _, row in selected.iterrows():
         summary[row["label"]] = [row.get(c, np.nan) for c in summary.index]
     summary.index.name = "quantity"
@@ -530,11 +566,11 @@ def compute_report_data(directory: str | Path) -> ReportData:
         {"label": row["label"]} | {v: row[v] for v in campaign.variable_names} for _, row in selected.iterrows()
     ]
     tables["selected_parameters"] = pd.DataFrame(design_rows)
-    models = {name: campaign.base.paper_model(name) for name in PAPER_DESIGNS}
+    models = {name: campaign.base.paper_model(name) for name in designs}
     tables["paper_values"] = pd.DataFrame(
         [{"configuration": n} | {v: variable_value(m, v) for v in campaign.variable_names} for n, m in models.items()]
     )
-    tables["run_info"] = _run_info(run, campaign)
+    tables["run_info"] = _run_info(run, campaign, ctx.outputs)
     front = run.pareto.rename(columns=lambda c: c.split(" [")[0])
     compromise = selected.iloc[0] if len(selected) else None
     constraints = run.manifest.get("constraints", [])
@@ -545,13 +581,13 @@ def compute_report_data(directory: str | Path) -> ReportData:
         if len(front)
         else verdict.front_spans(front.iloc[0:0], [])
     )
-    shown = [c for c in PAPER_DESIGNS if c in summary.columns] + (["compromise"] if compromise is not None else [])
+    shown = [c for c in designs if c in summary.columns] + (["compromise"] if compromise is not None else [])
     tables["modes"] = verdict.modal_table(tables["summary"], shown)
     if compromise is not None:
         tables["recommended"] = _recommended(ctx, campaign, compromise)
         # the optimised objectives first (a scenario campaign's aggregates are not among the usual indexes)
         shown = list(dict.fromkeys([*campaign.objectives, *CHANGE_INDEXES]))
-        changes = verdict.percent_changes(tables["summary"], "compromise", shown, list(PAPER_DESIGNS))
+        changes = verdict.percent_changes(tables["summary"], "compromise", shown, designs)
         senses = dict(zip(campaign.objectives, campaign.objective_senses, strict=True))
         if len(changes):
             changes.loc[changes["index"].map(senses) == "max", "better"] = "higher"
@@ -561,9 +597,16 @@ def compute_report_data(directory: str | Path) -> ReportData:
         tables["workable"] = pd.DataFrame(
             {"workable": workable(run.evaluations, refs.loc["acs"], constraints).to_numpy()}
         )
+        tables["sweep_partners"] = _sweep_partners(ctx, campaign)
         if "C_a" in campaign.variable_names and len(campaign.variables) == 1:
             tables["roll_moment_family"] = _roll_moment_family(ctx, campaign, campaign.base.limit_roll_angle)
     warnings = verdict.verdict_warnings(tables["spans"], tables["bounds"], tables["constraints"])
+    valves = verdict.valve_warnings(tables["bounds"])
+    if valves:  # said once, as what the bound means for the valve
+        named = tuple(f"{v} is pinned" for v in verdict.VALVES) + tuple(
+            f"The recommended design has {v} at" for v in verdict.VALVES
+        )
+        warnings = [w for w in warnings if not w.startswith(named)]
     if campaign.kind == "grid":
         warnings += verdict.mode_warnings(run.evaluations, "grid points")
     else:
@@ -571,23 +614,51 @@ def compute_report_data(directory: str | Path) -> ReportData:
     if campaign.base.scenarios:
         warnings = _grouped_warnings(warnings, tuple(sc.name for sc in campaign.base.scenarios))
         tables["scenario_changes"], tables["scenario_worst"] = scenario_tables(campaign, selected, refs, units)
+    decisive = []
+    if campaign.kind == "nsga2":
+        plain = run.evaluations.rename(columns=lambda c: c.split(" [")[0])
+        decisive = verdict.consequence_warnings(
+            list(campaign.objectives),
+            list(campaign.objective_senses),
+            plain[plain.feasible.astype(bool)],
+            compromise,
+            refs,
+            constraints,
+            units,
+            campaign.base.limit_roll_angle,
+            campaign.base.suspension,
+        )
+        decisive += [("convergence", w) for w in verdict.convergence_warnings(run.history, len(front), len(plain))]
+    decisive += [("valve", w) for w in valves]
+    decisive += [("modes", w) for w in verdict.wheel_mode_warnings(compromise)]
     if run.manifest.get("model_warning"):  # made by another model than the installed one: say so first
-        warnings.insert(0, f"MODEL MISMATCH: {run.manifest['model_warning']}")
-    tables["warnings"] = pd.DataFrame({"warning": warnings})
+        decisive.insert(0, ("model", f"MODEL MISMATCH: {run.manifest['model_warning']}"))
+    tables["warnings"] = verdict.ranked_warnings(decisive, warnings)
+    if campaign.kind == "nsga2":
+        lines = verdict.headline(
+            tables.get("changes"), list(campaign.objectives), tables["warnings"], campaign.base.suspension
+        )
+        tables["headline"] = pd.DataFrame({"line": lines})
     feasible = run.evaluations[run.evaluations.feasible]
     radar = []
-    for name in PAPER_DESIGNS:
-        radar.append({"design": name} | {i: refs.loc[name, i] for i in RADAR_INDEXES})
+    # an axis per objective too (phi_static is one and not among the usual indexes); a maximised one is flipped
+    # so that the centre is the best everywhere
+    senses = dict(zip(campaign.objectives, campaign.objective_senses, strict=True))
+    axes = list(dict.fromkeys([*RADAR_INDEXES, *(o for o in campaign.objectives if o in refs.columns)]))
+    axes = [i for i in axes if i in feasible.columns]
+    for name in designs:
+        radar.append({"design": name} | {i: refs.loc[name, i] for i in axes})
     for _, row in selected.iterrows():
-        radar.append({"design": row["label"]} | {i: row[i] for i in RADAR_INDEXES})
+        radar.append({"design": row["label"]} | {i: row[i] for i in axes})
     tables["radar"] = pd.DataFrame(radar)
     # chi's range: the run's feasible designs and every design drawn, so that no line leaves the chart
     drawn = tables["radar"]
     tables["radar_range"] = pd.DataFrame(
         {
-            "index": RADAR_INDEXES,
-            "min": [np.nanmin([feasible[i].min(), drawn[i].min()]) for i in RADAR_INDEXES],
-            "max": [np.nanmax([feasible[i].max(), drawn[i].max()]) for i in RADAR_INDEXES],
+            "index": axes,
+            "min": [np.nanmin([feasible[i].min(), drawn[i].min()]) for i in axes],
+            "max": [np.nanmax([feasible[i].max(), drawn[i].max()]) for i in axes],
+            "best": ["higher" if senses.get(i) == "max" or i == "M_roll_limit" else "lower" for i in axes],
         }
     )
     if compromise is not None:

@@ -9,7 +9,17 @@ import os as _os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     _os.environ.setdefault(_var, "1")
 
-from .campaign import Campaign, CampaignError, load_campaign, parse_campaign  # noqa: E402
-from .results import RunResults, load_run  # noqa: E402
+try:
+    from .campaign import Campaign, CampaignError, load_campaign, parse_campaign
+    from .results import RunResults, load_run
+except KeyboardInterrupt:
+    import sys as _sys
+
+    if _sys.argv[:1] != ["-m"]:  # imported by a program: its Ctrl-C is its own
+        raise
+    # `python -m study` while the package loads (sys.argv[0] is "-m" until its __main__ runs): one line, no
+    # traceback, as at any other moment of a command
+    print("\ninterrupted before the command started; nothing was written", file=_sys.stderr)
+    _os._exit(130)
 
 __all__ = ["Campaign", "CampaignError", "RunResults", "load_campaign", "load_run", "parse_campaign"]

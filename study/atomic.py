@@ -1,4 +1,8 @@
-"""Atomic file output: write to a temporary file in the same directory, then rename over the target."""
+"""Atomic file output: write to a temporary file in the same directory, then rename over the target.
+
+The rename replaces whatever is at the target, a symbolic link included (the link, not its target, is
+replaced), and the new file gets the permissions the user's umask gives (:func:`study.safety.creation_mode`;
+``mkstemp`` alone would give 0600)."""
 
 from __future__ import annotations
 
@@ -11,6 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .safety import creation_mode
+
 __all__ = ["csv_text", "write_csv", "write_text"]
 
 
@@ -22,6 +28,7 @@ def write_text(path: str | os.PathLike[str], text: str, *, durable: bool = True)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, creation_mode())
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
             handle.write(text)
             handle.flush()

@@ -620,6 +620,11 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     n_jobs = ex.get("n_jobs", int, 1, within=(1, 1024))
     backend = ex.get("backend", str, "loky", allowed=BACKENDS)
     scheduler = ex.get("scheduler", str, "local")
+    from .cluster import campaign_scheduler_allowed  # a campaign file chooses no remote machine by itself
+
+    refused = campaign_scheduler_allowed(scheduler)
+    if refused is not None:
+        raise ex.fail("scheduler", f"= {scheduler!r} is not allowed: {refused}")
     chunks = ex.get("chunks_per_worker", int, 1, within=(1, 64))
     ex.done()
     out = top.table_at("output")

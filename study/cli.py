@@ -1,10 +1,12 @@
 """Command line: ``python -m study <command>``; ``python -m study --help`` lists the commands.
 
-Bad input (an unreadable or invalid campaign, a run directory that holds another run, an unusable scheduler)
-prints one message naming the file and the key and exits with status 2 before anything is written. A run that
-stops early prints one line saying what happened and the command that continues it: Ctrl-C exits with 130, a
-lost cluster or a programming error in an evaluation with 1 (the traceback is in ``run.log``), a run in which
-every design failed with 3.
+Bad input (an unreadable or invalid campaign, a run directory that holds another run or an unreadable file, a
+symbolic link inside a run directory, an unusable scheduler, contradictory options) prints one line naming the
+file and the key and exits with status 2, for every command, before anything is written; ``validate`` checks
+what ``run`` checks and reports every bad file of its list. A run that stops early prints one line saying what
+happened and the command that continues it (with the interpreter that ran this one): Ctrl-C, at any moment,
+exits with 130, a lost cluster or a programming error in an evaluation with 1 (the traceback is in
+``run.log``), a run in which every design failed with 3.
 """
 
 from __future__ import annotations
@@ -22,25 +24,45 @@ EXIT_ALL_FAILED = 3
 EXIT_INTERRUPTED = 130
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2, as every bad input)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="python -m study", description="Multi-objective design studies of vehicle suspensions."
-    )
+    parser = _Parser(prog="python -m study", description="Multi-objective design studies of vehicle suspensions.")
     commands = parser.add_subparsers(dest="command", required=True)
 
     def execution(p: argparse.ArgumentParser) -> None:
         p.add_argument("--n-jobs", type=int, help="worker processes (overrides the campaign's [execution] n_jobs)")
         p.add_argument("--backend", choices=("loky", "dask"), help="worker pool (overrides [execution] backend)")
-        p.add_argument("--scheduler", help="dask scheduler address, or 'local' to start a LocalCluster")
         p.add_argument(
+            "--scheduler",
+            help="dask scheduler address (tcp://HOST:PORT, tls://HOST:PORT), or 'local' to start a LocalCluster; "
+            "the only way besides dask's configuration (DASK_SCHEDULER_ADDRESS) to name a non-loopback one",
+        )
+        p.add_argument("--tls-ca-file", help="CA certificate of a tls:// dask cluster (docs/safety.md)")
+        p.add_argument("--tls-cert", help="client certificate for a tls:// dask cluster")
+        p.add_argument("--tls-key", help="client private key (if not in --tls-cert)")
+        again = p.add_mutually_exclusive_group()
+        again.add_argument(
             "--resume",
             action="store_true",
             help="continue an interrupted run (or replay a finished one); the default when the directory holds a "
             "run of the same campaign and key",
         )
-        p.add_argument("--restart", action="store_true", help="start over in place a run whose campaign or key changed")
-        p.add_argument("--cache", type=Path, help="shared evaluation cache directory (overrides [output] cache)")
-        p.add_argument("--no-cache", action="store_true", help="use no shared evaluation cache")
+        again.add_argument(
+            "--restart", action="store_true", help="start over in place a run whose campaign or key changed"
+        )
+        cache = p.add_mutually_exclusive_group()
+        cache.add_argument(
+            "--cache",
+            type=Path,
+            help="shared evaluation cache directory (overrides [output] cache; with --out, the only way to have one)",
+        )
+        cache.add_argument("--no-cache", action="store_true", help="use no shared evaluation cache")
         p.add_argument("--no-progress", action="store_true", help="plain log lines even on a terminal")
         p.add_argument(
             "--no-report", action="store_true", help="skip writing report/ (python -m study report DIR later)"
@@ -69,8 +91,12 @@ def _parser() -> argparse.ArgumentParser:
         metavar="CAMPAIGN",
         help="also evaluate each run's selected designs at the operating points of this scenario campaign",
     )
-    val = commands.add_parser("validate", help="check campaign files without running them")
+    val = commands.add_parser(
+        "validate", help="check campaign files as run would (directories, cache, scheduler), without running them"
+    )
     val.add_argument("campaigns", type=Path, nargs="+")
+    val.add_argument("--out", type=Path, help="run directory to check (one campaign: as run --out)")
+    execution(val)
     rep = commands.add_parser(
         "reproduce", help="evaluate the paper's three configurations and compare with every printed number"
     )
@@ -93,29 +119,43 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _resume_hint(argv: list[str]) -> str:
+    """The command that continues this one: the same interpreter (a venv's python), arguments and --resume."""
     args = [a for a in argv if a not in ("--resume", "--restart")]
-    return shlex.join(["python", "-m", "study", *args, "--resume"])
+    return shlex.join([sys.executable, "-m", "study", *args, "--resume"])
+
+
+def _plan_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of :func:`study.plan.plan_batch` that the execution options give; contradictory
+    ones are a :class:`~study.campaign.CampaignError`."""
+    from .campaign import CampaignError
+
+    if args.scheduler and args.backend == "loky":
+        raise CampaignError("--scheduler is for --backend dask; --backend loky runs no scheduler")
+    security = None
+    if args.tls_ca_file or args.tls_cert or args.tls_key:
+        from .cluster import make_security
+
+        security = make_security(args.tls_ca_file, args.tls_cert, args.tls_key)
+    return {
+        "n_jobs": args.n_jobs,
+        "backend": args.backend,
+        "scheduler": args.scheduler,
+        "cache": False if args.no_cache else args.cache,
+        "restart": args.restart,
+        "security": security,
+    }
 
 
 def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path | None, per_campaign: bool) -> int:
     from .campaign import CampaignError
-    from .engine import AllDesignsFailed, Run, execute
+    from .engine import AllDesignsFailed, Run, RunError, execute
     from .observers import ReplayMismatch
     from .parallel import ClusterLost, Executor
     from .plan import RunLock, check_directory, plan_batch
     from .progress import Progress
+    from .store import StoreError
 
-    cache = False if args.no_cache else args.cache
-    plan = plan_batch(
-        paths,
-        out=out,
-        per_campaign_out=per_campaign,
-        n_jobs=args.n_jobs,
-        backend=args.backend,
-        scheduler=args.scheduler,
-        cache=cache,
-        restart=args.restart,
-    )
+    plan = plan_batch(paths, out=out, per_campaign_out=per_campaign, **_plan_options(args))
     locks: list[RunLock] = []
     try:
         try:  # nothing is written before every run is planned; then each directory is locked and checked again
@@ -133,7 +173,9 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path
         caches: dict = {}
         runs = [Run(rp, caches, default_observers(progress)) for rp in plan.runs]
         try:
-            with Executor(plan.n_jobs, plan.backend, plan.scheduler, plan.chunks_per_worker) as executor:
+            with Executor(
+                plan.n_jobs, plan.backend, plan.scheduler, plan.chunks_per_worker, security=plan.security
+            ) as executor:
                 execute(runs, executor, report=not args.no_report)
         except KeyboardInterrupt:
             print(f"\ninterrupted; continue with: {_resume_hint(argv)}", file=sys.stderr)
@@ -144,7 +186,7 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path
                 file=sys.stderr,
             )
             return 1
-        except ReplayMismatch as error:
+        except (ReplayMismatch, CampaignError, RunError, StoreError) as error:  # a damaged or unsafe directory
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
         except AllDesignsFailed as error:
@@ -187,70 +229,144 @@ def _compare_batch(campaigns, dirs: list[Path], out: Path | None) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
+    import signal
+
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = _parser().parse_args(argv)
+    command = None
     try:
+        args = _parser().parse_args(argv)
+        command = args.command
         return _main(args, argv)
     except KeyboardInterrupt:
-        print("\ninterrupted before the run started; nothing was written", file=sys.stderr)
+        if threading_main():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C does not cut this line in two
+        if command in ("run", "batch"):
+            print("\ninterrupted before the run started; nothing was written", file=sys.stderr)
+        else:
+            print("\ninterrupted (every file written so far is whole: each is written atomically)", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def threading_main() -> bool:
+    """Whether this is the main thread (the only one that may set a signal handler)."""
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _bad_file_errors() -> tuple[type[BaseException], ...]:
+    """What reading a damaged or unreadable run file raises (report, export, compare): each is one line."""
+    import json
+
+    import pandas as pd
+    import pyarrow as pa
+
+    from .campaign import CampaignError
+    from .results import RunFileError
+
+    return (
+        RunFileError,
+        OSError,
+        UnicodeDecodeError,
+        json.JSONDecodeError,
+        pd.errors.EmptyDataError,
+        pd.errors.ParserError,
+        pa.ArrowException,
+        CampaignError,
+    )
+
+
+def _one_line(error: BaseException) -> str:
+    """The message of a bad-input error on one line (a library's error with its type name)."""
+    from .campaign import CampaignError
+    from .compare import CompareError
+    from .results import RunFileError
+
+    text = " ".join(str(error).split())
+    return text if isinstance(error, CampaignError | CompareError | RunFileError) else f"{type(error).__name__}: {text}"
+
+
+def _validate(args: argparse.Namespace) -> int:
+    """``validate``: for every file, what ``run FILE`` checks (plan: campaign, references, bounds, directory,
+    cache, scheduler; and that no run holds the directory); every bad file is reported."""
+    from .campaign import CampaignError
+    from .plan import plan_batch
+    from .safety import lock_is_held
+
+    bad = 0
+    for path in args.campaigns:
+        try:
+            plan = plan_batch([path], out=args.out, per_campaign_out=False, **_plan_options(args))
+            rp = plan.runs[0]
+            if lock_is_held(rp.directory):
+                raise CampaignError(
+                    f"{rp.directory}: is in use by another run; wait for it to end or choose another --out"
+                )
+        except CampaignError as error:
+            print(f"error: {error}", file=sys.stderr)
+            bad += 1
+            continue
+        c = rp.campaign
+        print(
+            f"{path}: valid {c.kind} campaign {c.name!r}: {len(c.variables)} variables, "
+            f"{len(c.objectives)} objectives, {len(c.constraints)} constraints; run directory {rp.directory} "
+            f"({rp.state})"
+        )
+    if bad and len(args.campaigns) > 1:
+        print(f"{bad} of {len(args.campaigns)} campaign files refused", file=sys.stderr)
+    return EXIT_BAD_INPUT if bad else 0
 
 
 def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.command in ("run", "batch", "validate"):
-        from .campaign import CampaignError, load_campaign
+        from .campaign import CampaignError
         from .engine import RunError
         from .store import StoreError
 
         try:
             if args.command == "validate":
-                from .plan import check_campaign
-
-                for path in args.campaigns:
-                    c = load_campaign(path)
-                    check_campaign(c)  # references evaluated, bounds resolved: what a run would refuse
-                    print(
-                        f"{path}: valid {c.kind} campaign {c.name!r}: {len(c.variables)} variables, "
-                        f"{len(c.objectives)} objectives, {len(c.constraints)} constraints"
-                    )
-                return 0
+                if args.out is not None and len(args.campaigns) > 1:
+                    raise CampaignError("validate --out: takes one campaign file (a run directory holds one run)")
+                return _validate(args)
             if args.command == "run":
                 return _run(args, argv, [args.campaign], args.out, per_campaign=False)
             return _run(args, argv, list(args.campaigns), args.out, per_campaign=True)
         except (CampaignError, RunError, StoreError) as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
-    if args.command == "report":
-        from .report import build_report
+    if args.command in ("report", "export", "compare"):
+        from .compare import CompareError
 
+        bad = (*_bad_file_errors(), CompareError)
+        if args.command == "compare":
+            from .safety import check_output_directory
+
+            try:
+                check_output_directory(args.out, "compare --out")
+                paths = build_comparison_cli(args)
+            except bad as error:
+                print(f"error: {_one_line(error)}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            print(f"compared {len(args.run_dirs)} runs: wrote {paths[-1]} and {len(paths) - 1} figures")
+            return 0
         for directory in args.run_dirs:
             try:
-                paths = build_report(directory)
-            except FileNotFoundError as error:
-                print(f"error: {error}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
-        return 0
-    if args.command == "export":
-        from .results import export_csv
+                if args.command == "report":
+                    from .report import build_report
 
-        for directory in args.run_dirs:
-            try:
-                path = export_csv(directory)
-            except FileNotFoundError as error:
-                print(f"error: {error}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-            print(f"{directory}: wrote {path}")
-        return 0
-    if args.command == "compare":
-        from .compare import CompareError, build_comparison
+                    paths = build_report(directory)
+                    message = f"wrote {paths[-1]} and {len(paths) - 1} figures"
+                else:
+                    from .results import export_csv
+                    from .safety import check_run_directory
 
-        try:
-            paths = build_comparison(args.run_dirs, args.out, args.scenarios)
-        except CompareError as error:
-            print(f"error: {error}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        print(f"compared {len(args.run_dirs)} runs: wrote {paths[-1]} and {len(paths) - 1} figures")
+                    check_run_directory(directory)
+                    message = f"wrote {export_csv(directory)}"
+            except bad as error:
+                text = _one_line(error)
+                print(f"error: {text if str(directory) in text else f'{directory}: {text}'}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+            print(f"{directory}: {message}")
         return 0
     if args.command == "reproduce":
         from .reproduce import reproduce
@@ -261,6 +377,17 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
 
         return convergence(args.configuration)
     raise AssertionError(args.command)
+
+
+def build_comparison_cli(args: argparse.Namespace) -> list[Path]:
+    """``compare``: the runs, checked (none may be the output directory), compared into ``--out``."""
+    from .compare import CompareError, build_comparison
+
+    out = os.path.abspath(args.out)
+    for d in args.run_dirs:
+        if os.path.abspath(d) == out:
+            raise CompareError(f"compare --out: {args.out} is one of the runs compared; choose another directory")
+    return build_comparison(args.run_dirs, args.out, args.scenarios)
 
 
 if __name__ == "__main__":

@@ -50,6 +50,7 @@ from .observers import Observer, default_observers, now
 from .parallel import Executor, Task, _fork_safe, forking, lower_priority
 from .plan import RunPlan, clear_run
 from .results import RunResults
+from .safety import append_line
 from .scoring import Scoring, normalised_hypervolume
 from .store import ResultStore
 
@@ -523,9 +524,8 @@ class Run:
         }
 
     def log(self, line: str) -> None:
-        """Append a time-stamped line to ``run.log``."""
-        with open(self.log_path, "a", encoding="utf-8") as handle:
-            handle.write(f"{now()} {line}\n")
+        """Append a time-stamped line to ``run.log`` (never through a symbolic link)."""
+        append_line(self.log_path, f"{now()} {line}")
 
 
 def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list[RunResults]:

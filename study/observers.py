@@ -86,7 +86,7 @@ class CheckpointObserver(Observer):
         if run.plan.state == "continue" and path.exists():
             try:
                 self.expected = list(json.loads(path.read_text(encoding="utf-8"))["populations"])
-            except (json.JSONDecodeError, KeyError, TypeError):
+            except (OSError, ValueError, KeyError, TypeError):  # ValueError: JSONDecodeError, UnicodeDecodeError
                 raise ReplayMismatch(f"{path}: unreadable checkpoint; pass --restart to start the run over") from None
 
     def _write(self, run, hashes: list[str], finished: bool) -> None:
@@ -156,7 +156,14 @@ class HistoryObserver(Observer):
 
 class ManifestObserver(Observer):
     """``manifest.json``: written at the start ("running"), updated after every step (counts, generation)
-    and at the end ("finished", or "interrupted" / "stopped" with the reason)."""
+    and at the end ("finished", or "interrupted" / "stopped" with the reason).
+
+    A continued run whose manifest said "running" was killed (this process holds the directory's lock now):
+    that is reported. A finished run whose replay is interrupted keeps its finished manifest: the results beside
+    it are still that run's, whole (a replay changes none of them)."""
+
+    def __init__(self) -> None:
+        self._finished_text: str | None = None  # the manifest of the finished run being replayed
 
     def _write(self, run, status: str, reason: str | None = None) -> None:
         text = json.dumps(run.manifest(status, reason), indent=2)
@@ -164,6 +171,21 @@ class ManifestObserver(Observer):
 
     def start(self, run) -> None:
         """Before the first step."""
+        self._finished_text = None
+        path = run.directory / "manifest.json"
+        if run.plan.state == "continue" and path.exists():
+            try:
+                text = path.read_text(encoding="utf-8")
+                status = json.loads(text).get("status")
+            except (OSError, ValueError, AttributeError):
+                text, status = None, None
+            if status == "running":
+                _warn(
+                    run,
+                    f"{run.directory}: the last run here was killed (status 'running', no live process); continuing it",
+                )
+            elif status == "finished" and (run.directory / "evaluations.parquet").exists():
+                self._finished_text = text
         self._write(run, "running")
 
     def step(self, run) -> None:
@@ -176,7 +198,10 @@ class ManifestObserver(Observer):
 
     def stop(self, run, error: BaseException) -> None:
         """When the run ends early."""
-        if isinstance(error, KeyboardInterrupt):
+        if self._finished_text is not None:  # a replay of a finished run: its results stand
+            write_text(run.directory / "manifest.json", self._finished_text)
+            run.log(f"the replay stopped ({type(error).__name__}); the finished run's manifest and results stand")
+        elif isinstance(error, KeyboardInterrupt):
             self._write(run, "interrupted", "interrupted (Ctrl-C)")
         else:
             self._write(run, "stopped", f"{getattr(error, 'original_type', type(error).__name__)}: {error}")
@@ -194,8 +219,11 @@ class LogObserver(Observer):
             + (f" {c.algorithm}" if c.kind != "grid" else "")
             + f", seed {c.seed}, namespace {run.ctx.fingerprint()}"
         )
+        for store in (run.evaluator.store, run.evaluator.cache):
+            if store is not None and store.repaired:
+                _warn(run, store.repaired)
         if run.evaluator.damaged:
-            run.log(f"WARNING: {run.evaluator.damaged} damaged store record(s) skipped; their designs are recomputed")
+            _warn(run, f"{run.evaluator.damaged} damaged store record(s) skipped; their designs are recomputed")
 
     def step(self, run) -> None:
         """After each step."""
@@ -227,6 +255,14 @@ class LogObserver(Observer):
         # an error from another process (the bookkeeper's parent) comes with its traceback formatted there
         trace = getattr(error, "formatted_traceback", None)
         run.log(trace or "".join(traceback.format_exception(error)).rstrip())
+
+
+def _warn(run, message: str) -> None:
+    """Damage found: one line on the terminal (standard error) and a WARNING line in ``run.log``."""
+    import sys
+
+    print(f"warning: {run.campaign.name}: {message}", file=sys.stderr, flush=True)
+    run.log(f"WARNING: {message}")
 
 
 class ProgressObserver(Observer):

@@ -470,13 +470,21 @@ class Executor:
     scheduler : str; for dask, "local" starts a LocalCluster on loopback with ``n_jobs`` single-threaded worker
         processes, otherwise the address of a running scheduler (e.g. ``tcp://10.0.0.5:8786``)
     chunks_per_worker : int; chunks per worker per dispatch
+    security : distributed.security.Security, optional; TLS settings for a remote scheduler (None: dask's
+        configuration; :func:`study.cluster.make_security`)
 
     With loky, ``n_jobs`` :class:`LocalPool` processes evaluate; the calling process keeps the bookkeeping.
     """
 
     def __init__(
-        self, n_jobs: int = 1, backend: str = "loky", scheduler: str = "local", chunks_per_worker: int = 1
+        self,
+        n_jobs: int = 1,
+        backend: str = "loky",
+        scheduler: str = "local",
+        chunks_per_worker: int = 1,
+        security=None,
     ) -> None:
+        self.security = security
         self.n_jobs, self.backend, self.scheduler, self.chunks_per_worker = (
             n_jobs,
             backend,
@@ -514,7 +522,9 @@ class Executor:
                 )
                 client = self._stack.enter_context(Client(cluster, set_as_default=False))
             else:
-                client = self._stack.enter_context(Client(self.scheduler, timeout="10s", set_as_default=False))
+                client = self._stack.enter_context(
+                    Client(self.scheduler, timeout="10s", set_as_default=False, security=self.security)
+                )
             self._client = client
             self.workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_jobs)
         elif self.n_jobs > 1:

@@ -23,19 +23,21 @@ import shutil
 import socket
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import urlsplit
 
 import numpy as np
 
 from .campaign import Campaign, CampaignError, load_campaign
+from .cluster import parse_address, resolve_scheduler
 from .design import FAILURES, DesignContext
 from .provenance import changed_entries
+from .safety import check_run_directory, clean_temporaries, is_temporary, open_nofollow, refuse_symlinks
 from .scoring import ResolvedBound
 
 __all__ = ["BatchPlan", "RunLock", "RunPlan", "check_campaign", "check_directory", "check_scheduler", "plan_batch"]
 
 RUN_FILES = (
     "manifest.json",
+    "evaluations.parquet",
     "checkpoint.json",
     "campaign.toml",
     "evaluations.csv",
@@ -77,6 +79,7 @@ class BatchPlan:
     scheduler: str
     chunks_per_worker: int
     argv: list[str] = field(default_factory=list)
+    security: object = None  # distributed.security.Security for a dask scheduler
 
 
 def _no_file_on_the_way(path: Path, where: str) -> None:
@@ -94,7 +97,8 @@ def check_directory(directory: Path, campaign: Campaign, key: dict[str, str], wh
     _no_file_on_the_way(directory, where)
     if not directory.exists():
         return "new"
-    entries = {e.name for e in directory.iterdir()} - {".lock"}
+    check_run_directory(directory)
+    entries = {e.name for e in directory.iterdir() if not is_temporary(e.name)} - {".lock"}
     manifest_path = directory / "manifest.json"
     if not manifest_path.exists():
         if entries:
@@ -104,7 +108,9 @@ def check_directory(directory: Path, campaign: Campaign, key: dict[str, str], wh
         return "new"
     try:
         old = json.loads(manifest_path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as error:
+        if not isinstance(old, dict):
+            raise ValueError(f"expected a JSON object, got {type(old).__name__}")
+    except (OSError, ValueError) as error:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
         raise CampaignError(
             f"{where}: {manifest_path} is unreadable ({error}); pass --restart or another --out"
         ) from None
@@ -125,12 +131,16 @@ def check_directory(directory: Path, campaign: Campaign, key: dict[str, str], wh
 
 
 def clear_run(directory: Path) -> None:
-    """Remove a run's files from ``directory`` (``--restart``), nothing else."""
+    """Remove a run's files from ``directory`` (``--restart``), nothing else (a symbolic link is removed, never
+    followed)."""
     for name in RUN_FILES:
         (directory / name).unlink(missing_ok=True)
     for name in RUN_DIRS:
-        if (directory / name).is_dir():
-            shutil.rmtree(directory / name)
+        path = directory / name
+        if path.is_symlink():
+            path.unlink()
+        elif path.is_dir():
+            shutil.rmtree(path)
 
 
 def _resolve_bounds(campaign: Campaign, references: dict[str, dict[str, float]]) -> list[ResolvedBound]:
@@ -184,12 +194,17 @@ def check_campaign(campaign: Campaign) -> tuple[DesignContext, dict[str, dict[st
     return ctx, references, _resolve_bounds(campaign, references)
 
 
-def check_scheduler(address: str, where: str, *, timeout: float = 5.0, worker_wait: float = 10.0) -> None:
-    """Check that a dask scheduler with workers answers at ``address`` (``tcp://HOST:PORT``; "local" passes).
+def check_scheduler(
+    address: str, where: str, *, timeout: float = 5.0, worker_wait: float = 10.0, security=None
+) -> None:
+    """Check that a dask scheduler with workers answers at ``address`` (``tcp://HOST:PORT`` or
+    ``tls://HOST:PORT``; "local" passes).
 
-    Every step is bounded: a TCP connection (``timeout`` s), the scheduler's handshake, which a dask scheduler
-    sends unasked on every connection (``timeout`` s; an HTTP server sends nothing), a dask client, and at
-    least one worker (``worker_wait`` s).
+    Every step is bounded: a TCP connection (``timeout`` s), for tcp the scheduler's handshake, which a dask
+    scheduler sends unasked on every connection (``timeout`` s; an HTTP server sends nothing), then dask's own
+    handshake and an ``identity`` request with nothing unpickled (:func:`study.cluster.probe_scheduler`), until
+    it has at least one worker (``worker_wait`` s). ``security``: a :class:`distributed.security.Security`
+    (default: dask's configuration).
 
     Raises
     ------
@@ -198,14 +213,12 @@ def check_scheduler(address: str, where: str, *, timeout: float = 5.0, worker_wa
     """
     if address == "local":
         return
-    try:
-        parts = urlsplit(address if "://" in address else f"tcp://{address}")
-        host, port = parts.hostname, parts.port
-    except ValueError:
-        host = port = None
-        parts = None
-    if parts is None or parts.scheme != "tcp" or not host or port is None or parts.path not in ("", "/"):
-        raise CampaignError(f"{where} = {address!r} is not allowed; expected 'local' or tcp://HOST:PORT")
+    parsed = parse_address(address)
+    if parsed is None:
+        raise CampaignError(
+            f"{where} = {address!r} is not allowed; expected 'local' or tcp://HOST:PORT (tls://HOST:PORT with TLS)"
+        )
+    scheme, host, port = parsed
     try:
         sock = socket.create_connection((host, port), timeout=timeout)
     except OSError as error:
@@ -214,32 +227,24 @@ def check_scheduler(address: str, where: str, *, timeout: float = 5.0, worker_wa
     with sock:
         sock.settimeout(timeout)
         try:
-            while HANDSHAKE_MARKER not in data and len(data) < 4096:
+            while scheme == "tcp" and HANDSHAKE_MARKER not in data and len(data) < 4096:
                 chunk = sock.recv(4096)
                 if not chunk:
                     break
                 data += chunk
         except OSError:
             pass
-    if HANDSHAKE_MARKER not in data:
+    if scheme == "tcp" and HANDSHAKE_MARKER not in data:
         raise CampaignError(
             f"{where} = {address!r}: something answers there, but not a dask scheduler "
             f"(no dask handshake within {timeout:g} s)"
         )
     try:
-        from dask.distributed import Client
+        from .cluster import make_security, probe_scheduler
     except ImportError:
         raise CampaignError(f"{where}: the dask backend needs dask.distributed: pip install -e '.[dask]'") from None
-    try:
-        with Client(f"tcp://{host}:{port}", timeout=f"{timeout}s", set_as_default=False) as client:
-            client.wait_for_workers(1, timeout=worker_wait)
-    except (TimeoutError, OSError) as error:
-        if "worker" in str(error).lower() or isinstance(error, TimeoutError):
-            raise CampaignError(
-                f"{where} = {address!r}: the dask scheduler has no workers (waited {worker_wait:g} s); "
-                f"start some with: dask worker {address} --nthreads 1"
-            ) from None
-        raise CampaignError(f"{where} = {address!r}: cannot reach the dask scheduler: {error}") from None
+    security = make_security() if security is None else security
+    probe_scheduler(f"{scheme}://{host}:{port}", where, security, timeout=timeout, worker_wait=worker_wait)
 
 
 def plan_batch(
@@ -253,6 +258,7 @@ def plan_batch(
     cache: Path | bool | None = None,
     restart: bool = False,
     scheduler_timeout: float = 5.0,
+    security=None,
 ) -> BatchPlan:
     """Check every input of a ``run`` (one path, ``per_campaign_out`` false) or ``batch`` command.
 
@@ -265,6 +271,7 @@ def plan_batch(
     cache : command-line override of ``[output] cache``: a directory, False for none, None for the campaigns'
     restart : start runs over in place when their directory holds a run
     scheduler_timeout : seconds for each step of the scheduler check
+    security : :class:`distributed.security.Security` for a dask scheduler (None: dask's configuration)
 
     Raises
     ------
@@ -280,7 +287,6 @@ def plan_batch(
     first = campaigns[0]
     n_jobs = n_jobs or max(c.n_jobs for c in campaigns)
     backend = backend or first.backend
-    scheduler = scheduler or first.scheduler
     runs = []
     seen: dict[Path, str] = {}
     for c in campaigns:
@@ -294,21 +300,37 @@ def plan_batch(
         seen[directory] = c.name
         ctx, references, bounds = check_campaign(c)
         state = check_directory(directory, c, ctx.key(), where, restart=restart)
-        cache_root = c.cache if cache is None else (cache or None)
+        # the command line's --out wins over the file's [output], its cache included: only --cache adds one
+        cache_root = (c.cache if out is None else None) if cache is None else (cache or None)
         cache_dir = None
         if cache_root is not None:
             cache_dir = Path(os.path.abspath(cache_root)) / ctx.fingerprint()
             _no_file_on_the_way(cache_dir, "--cache" if cache else f"{c.path}: [output.cache]")
+            refuse_symlinks(cache_dir.parent, [cache_dir.name])
+            refuse_symlinks(cache_dir, recursive=True)
         runs.append(RunPlan(c, directory, ctx, references, bounds, cache_dir, state))
     if backend == "dask":
-        where = "--scheduler" if scheduler != first.scheduler else f"{first.path}: [execution.scheduler]"
-        check_scheduler(scheduler, where, timeout=scheduler_timeout)
-    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker)
+        # a remote address only from the command line or the user's dask configuration (study.cluster)
+        scheduler, where = resolve_scheduler(scheduler, first.scheduler)
+        if where == "[execution.scheduler]":
+            where = f"{first.path}: [execution.scheduler]"
+        try:
+            from .cluster import make_security
+
+            security = make_security() if security is None else security
+        except ImportError:
+            raise CampaignError(f"{where}: the dask backend needs dask.distributed: pip install -e '.[dask]'") from None
+        check_scheduler(scheduler, where, timeout=scheduler_timeout, security=security)
+    else:
+        scheduler = scheduler or first.scheduler
+    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker, security=security)
 
 
 class RunLock:
     """An exclusive lock on a run directory (``DIR/.lock``, ``fcntl.flock``), released by :meth:`release` or
-    when the process ends (even by ``kill -9``)."""
+    when the process ends (even by ``kill -9``). A ``.lock`` that is a symbolic link is refused, never
+    followed. Once it holds the lock, it removes the temporary files a killed run left
+    (:func:`study.safety.clean_temporaries`; ``removed`` lists them)."""
 
     def __init__(self, directory: Path) -> None:
         import fcntl
@@ -316,7 +338,8 @@ class RunLock:
         self.directory = directory
         self.created = not directory.exists()
         directory.mkdir(parents=True, exist_ok=True)
-        self._handle = open(directory / ".lock", "a+", encoding="utf-8")
+        fd = open_nofollow(directory / ".lock", os.O_RDWR | os.O_CREAT)
+        self._handle = os.fdopen(fd, "r+", encoding="utf-8")
         try:
             fcntl.flock(self._handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -330,6 +353,7 @@ class RunLock:
         self._handle.truncate()
         self._handle.write(str(os.getpid()))
         self._handle.flush()
+        self.removed = clean_temporaries(directory)
 
     def release(self, *, remove_created: bool = False) -> None:
         """Release the lock; with ``remove_created``, remove the directory if this lock created it (and it

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 from . import figures
 from .report_data import compute_report_data
+from .safety import check_run_directory, creation_mode
 
 __all__ = ["Page", "build_report", "render_pages", "report_figures", "report_pages", "write_pages", "write_pdf"]
 
@@ -229,6 +230,7 @@ def _output_units(summary) -> dict[str, str]:
 
 def _atomic_save(path: Path, save) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.fchmod(fd, creation_mode())  # the user's umask, not mkstemp's 0600
     os.close(fd)
     try:
         save(tmp)
@@ -358,6 +360,7 @@ def build_report(
     """
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
+    check_run_directory(run_directory)  # report/ linked elsewhere would be written, and its PNGs deleted, there
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
     data = compute_report_data(run_directory)
     target = run_directory / "report"

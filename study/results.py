@@ -12,7 +12,55 @@ from pathlib import Path
 
 import pandas as pd
 
-__all__ = ["RunResults", "evaluations_path", "export_csv", "load_evaluations", "load_run", "model_mismatch"]
+from .safety import creation_mode
+
+__all__ = [
+    "RunFileError",
+    "RunResults",
+    "effective_status",
+    "evaluations_path",
+    "export_csv",
+    "load_evaluations",
+    "load_run",
+    "model_mismatch",
+]
+
+
+class RunFileError(ValueError):
+    """A file of a run directory is unreadable or malformed (named in the message)."""
+
+
+def _read(path: Path, reader):
+    """``reader(path)``, or :class:`RunFileError` naming ``path`` if the file cannot be read or parsed."""
+    import json
+
+    import pyarrow as pa
+
+    try:
+        return reader(path)
+    except FileNotFoundError:
+        raise
+    except (
+        OSError,
+        UnicodeDecodeError,
+        json.JSONDecodeError,
+        pd.errors.EmptyDataError,
+        pd.errors.ParserError,
+        pa.ArrowException,
+    ) as error:
+        text = " ".join(str(error).split())
+        raise RunFileError(f"{path}: unreadable or damaged ({type(error).__name__}: {text})") from None
+
+
+def effective_status(directory: str | os.PathLike[str], manifest: dict) -> tuple[str, str | None]:
+    """The run's status and reason as they stand: a manifest's "running" with no live process holding the
+    directory's lock (:func:`study.safety.lock_is_held`) is stale, "interrupted" (the process was killed)."""
+    from .safety import lock_is_held
+
+    status, reason = manifest.get("status"), manifest.get("reason")
+    if status == "running" and not lock_is_held(directory):
+        return "interrupted", "stale status 'running': no process holds the run (killed?); continue it with --resume"
+    return status, reason
 
 
 def model_mismatch(manifest: dict) -> str | None:
@@ -100,6 +148,7 @@ def export_csv(directory: str | os.PathLike[str]) -> Path:
         raise FileNotFoundError(f"{d}: no evaluations.parquet (the run has not finished, or made no Parquet file)")
     fd, tmp = tempfile.mkstemp(prefix=".evaluations.csv.", suffix=".tmp", dir=d)
     try:
+        os.fchmod(fd, creation_mode())
         with os.fdopen(fd, "wb") as handle:
             parquet = pq.ParquetFile(source)
             with pcsv.CSVWriter(handle, parquet.schema_arrow) as writer:
@@ -182,14 +231,13 @@ def load_run(directory: str | os.PathLike[str]) -> RunResults:
     manifest_path = d / "manifest.json"
     if not manifest_path.exists():
         raise FileNotFoundError(f"{d}: no manifest.json; not a run directory")
-    manifest = json.loads(manifest_path.read_text(encoding="utf-8"))
+    manifest = _read(manifest_path, lambda p: json.loads(p.read_text(encoding="utf-8")))
+    if not isinstance(manifest, dict):
+        raise RunFileError(f"{manifest_path}: damaged (expected a JSON object, got {type(manifest).__name__})")
+    manifest["status"], manifest["reason"] = effective_status(d, manifest)
     manifest["model_warning"] = model_mismatch(manifest)
     if evaluations_path(d) is None:
         raise FileNotFoundError(f"{d}: the run has not finished (no evaluations.parquet); resume it with --resume")
     return RunResults(
-        d,
-        manifest,
-        pd.read_csv(d / "pareto.csv"),
-        pd.read_csv(d / "history.csv"),
-        pd.read_csv(d / "references.csv"),
+        d, manifest, *(_read(d / name, pd.read_csv) for name in ("pareto.csv", "history.csv", "references.csv"))
     )

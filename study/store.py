@@ -14,6 +14,12 @@ bytes) into an index that maps a design's bytes to where its record lies (about 
 again (a few microseconds). A damaged record (bad CRC, truncated by a crash) is skipped and counted, and its
 design is recomputed; a damaged entry is never returned. No pickle is involved.
 
+Damaged metadata (an empty, garbage or partial ``meta.json``) of a store whose namespace the caller knows is
+rebuilt from that namespace: a cache namespace's directory and a run's store are named by what determines their
+records, and every record is checked on its own (CRC, and, after a rebuild, that its length is the layout's), so
+the valid ones are kept and the rest recomputed. :attr:`ResultStore.repaired` then says what was done. Nothing
+here follows a symbolic link: a link in place of ``meta.json`` or a segment is refused.
+
 Appends are buffered: :meth:`ResultStore.put_many` makes the records visible to :meth:`ResultStore.get` at
 once, and with ``durable=True`` (the default) writes and fsyncs them before it returns; with ``durable=False``
 they reach the disk at the next :meth:`ResultStore.flush` (a run flushes after each step, while the workers
@@ -68,18 +74,36 @@ class ResultStore:
         if namespace is not None:
             meta["namespace"] = namespace
         meta_path = self.directory / "meta.json"
+        self.repaired: str | None = None  # what was done about damaged metadata, if anything
+        self._strict = False  # after a rebuild: each record's length must be this layout's too
+        from .safety import refuse_symlinks
+
+        refuse_symlinks(self.directory, ["meta.json", *(p.name for p in self.directory.glob("*.seg"))])
+        existing = None
         if meta_path.exists():
             try:
                 existing = json.loads(meta_path.read_text(encoding="utf-8"))
-            except (OSError, json.JSONDecodeError) as error:
-                raise StoreError(f"{meta_path}: unreadable store metadata: {error}") from None
+                if not isinstance(existing, dict) or not {"format", "n_var", "columns"} <= set(existing):
+                    raise ValueError(f"expected a JSON object with format, n_var and columns, got {existing!r:.60}")
+            except (OSError, UnicodeDecodeError, ValueError) as error:
+                if namespace is None:
+                    raise StoreError(f"{meta_path}: unreadable store metadata: {error}") from None
+                why = " ".join(f"{type(error).__name__}: {error}".split())[:160]
+                self.repaired = (
+                    f"{meta_path}: damaged store metadata ({why}); rebuilt for namespace {namespace}, keeping the "
+                    "records that check"
+                )
+                self._strict = True
+                existing = None
+        if existing is not None:
             if namespace is None:
                 meta.pop("namespace", None)
                 existing.pop("namespace", None)
             elif existing.get("namespace") != namespace:
                 raise StoreError(
                     f"{meta_path}: the store holds namespace {existing.get('namespace')}, not {meta.get('namespace')} "
-                    "(made by another model, library versions or base)"
+                    "(made by another model, library versions or base); remove that directory, or choose another "
+                    "with --out, --cache or --no-cache"
                 )
             if existing != meta:
                 raise StoreError(f"{meta_path}: the store holds other columns or another design length")
@@ -138,7 +162,13 @@ class ResultStore:
                         magic, length, crc = HEADER.unpack_from(data, pos)
                         end = pos + HEADER.size + length
                         payload = data[pos + HEADER.size : end]
-                        if magic != MAGIC or len(payload) < length or zlib.crc32(payload) != crc or length < fixed + 2:
+                        if (
+                            magic != MAGIC
+                            or len(payload) < length
+                            or zlib.crc32(payload) != crc
+                            or length < fixed + 2
+                            or (self._strict and struct.unpack_from("<H", payload, fixed)[0] != length - fixed - 2)
+                        ):
                             self.damaged += 1
                             pos, searching = pos + 1, True
                             continue

@@ -82,10 +82,11 @@ def test_infeasible_designs_are_never_on_the_front(tiny_campaign, tmp_path):
 
 def test_same_front_bit_for_bit_for_n_jobs_1_and_2_and_rerun_evaluates_nothing(tiny_campaign, tmp_path):
     path = tiny_campaign(generations=3)
-    run_cli("run", path, "--out", tmp_path / "one", "--n-jobs", "1")
+    cache = ("--cache", tmp_path / "cache")  # with --out, only --cache gives a shared cache
+    run_cli("run", path, "--out", tmp_path / "one", "--n-jobs", "1", *cache)
     assert manifest(tmp_path / "one")["evaluations_computed"] == 36
     # a new run of the same campaign shares the cache: nothing is evaluated again
-    run_cli("run", path, "--out", tmp_path / "two", "--n-jobs", "2")
+    run_cli("run", path, "--out", tmp_path / "two", "--n-jobs", "2", *cache)
     assert manifest(tmp_path / "two")["evaluations_computed"] == 0
     # without the cache, two workers compute everything and reach the same front, bit for bit
     nocache = Path(str(path).replace("tiny.toml", "nocache.toml"))
@@ -309,7 +310,7 @@ def test_concurrent_writers_do_not_corrupt_the_cache(tmp_path):
 
 def test_corrupted_entry_is_detected_and_recomputed(tiny_campaign, tmp_path):
     path = tiny_campaign(generations=2)
-    run_cli("run", path, "--out", tmp_path / "a")
+    run_cli("run", path, "--out", tmp_path / "a", "--cache", tmp_path / "cache")
     cache_dirs = [d for d in (tmp_path / "cache").iterdir() if d.is_dir()]
     segment = next(cache_dirs[0].glob("*.seg"))
     data = bytearray(segment.read_bytes())
@@ -322,7 +323,7 @@ def test_corrupted_entry_is_detected_and_recomputed(tiny_campaign, tmp_path):
         and DesignContext(load_campaign(path).base, load_campaign(path).variable_names).columns,
     )
     assert store.damaged == 1 and len(store) == 23
-    run_cli("run", path, "--out", tmp_path / "b")
+    run_cli("run", path, "--out", tmp_path / "b", "--cache", tmp_path / "cache")
     assert manifest(tmp_path / "b")["evaluations_computed"] == 1
     # and it is reported, not only recomputed
     assert manifest(tmp_path / "b")["damaged_records"] == 1

@@ -44,7 +44,7 @@ def patch_outputs(monkeypatch):
 def test_a_programming_error_stops_the_run_and_nothing_is_cached(tiny_campaign, tmp_path, patch_outputs, capsys):
     # a numpy shape error is a ValueError, but not a failed design
     patch_outputs(lambda m: ValueError("operands could not be broadcast together with shapes (7,) (4,)"))
-    status = _run(tiny_campaign(generations=2), tmp_path / "r")
+    status = _run(tiny_campaign(generations=2), tmp_path / "r", "--cache", str(tmp_path / "cache"))
     err = capsys.readouterr().err
     assert status == 1
     assert "ValueError: operands could not be broadcast" in err and "run.log" in err and "Traceback" not in err

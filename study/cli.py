@@ -276,14 +276,19 @@ def _bad_file_errors() -> tuple[type[BaseException], ...]:
     )
 
 
-def _one_line(error: BaseException) -> str:
-    """The message of a bad-input error on one line (a library's error with its type name)."""
+def _naming_errors() -> tuple[type[BaseException], ...]:
+    """The errors whose message names the file already."""
     from .campaign import CampaignError
     from .compare import CompareError
     from .results import RunFileError
 
+    return CampaignError, CompareError, RunFileError
+
+
+def _one_line(error: BaseException) -> str:
+    """The message of a bad-input error on one line (a library's error with its type name)."""
     text = " ".join(str(error).split())
-    return text if isinstance(error, CampaignError | CompareError | RunFileError) else f"{type(error).__name__}: {text}"
+    return text if isinstance(error, _naming_errors()) else f"{type(error).__name__}: {text}"
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -364,7 +369,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                     message = f"wrote {export_csv(directory)}"
             except bad as error:
                 text = _one_line(error)
-                print(f"error: {text if str(directory) in text else f'{directory}: {text}'}", file=sys.stderr)
+                named = isinstance(error, _naming_errors())  # messages that name the file already
+                print(f"error: {text if named else f'{directory}: {text}'}", file=sys.stderr)
                 return EXIT_BAD_INPUT
             print(f"{directory}: {message}")
         return 0

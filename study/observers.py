@@ -159,8 +159,8 @@ class ManifestObserver(Observer):
     and at the end ("finished", or "interrupted" / "stopped" with the reason).
 
     A continued run whose manifest said "running" was killed (this process holds the directory's lock now):
-    that is reported. A finished run whose replay is interrupted keeps its finished manifest: the results beside
-    it are still that run's, whole (a replay changes none of them)."""
+    that is reported. A finished run whose replay is interrupted by Ctrl-C keeps its finished manifest: the
+    results beside it are still that run's, whole (a replay changes none of them)."""
 
     def __init__(self) -> None:
         self._finished_text: str | None = None  # the manifest of the finished run being replayed
@@ -198,7 +198,8 @@ class ManifestObserver(Observer):
 
     def stop(self, run, error: BaseException) -> None:
         """When the run ends early."""
-        if self._finished_text is not None:  # a replay of a finished run: its results stand
+        if self._finished_text is not None and isinstance(error, KeyboardInterrupt):
+            # a Ctrl-C in the replay of a finished run: its results stand (a failed replay check does not)
             write_text(run.directory / "manifest.json", self._finished_text)
             run.log(f"the replay stopped ({type(error).__name__}); the finished run's manifest and results stand")
         elif isinstance(error, KeyboardInterrupt):

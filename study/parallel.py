@@ -504,22 +504,29 @@ class Executor:
             from dask.distributed import Client, LocalCluster
 
             # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
-            names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+            names = [
+                "distributed",
+                "asyncio",
+                *(n for n in logging.root.manager.loggerDict if n.startswith("distributed.")),
+            ]
             for logger in map(logging.getLogger, names):
                 self._stack.callback(logger.setLevel, logger.level)
                 logger.setLevel(logging.CRITICAL)
 
             if self.scheduler == "local":
-                cluster = self._stack.enter_context(
-                    LocalCluster(
+                from .safety import sigint_ignored
+
+                # its worker processes inherit an ignored SIGINT: a Ctrl-C is this process's alone to report
+                with sigint_ignored():
+                    cluster = LocalCluster(
                         n_workers=self.n_jobs,
                         threads_per_worker=1,
                         processes=True,
                         host="127.0.0.1",
                         dashboard_address=None,
-                        silence_logs=40,
+                        silence_logs=logging.CRITICAL,  # a worker that loses the scheduler at a Ctrl-C logs pages
                     )
-                )
+                    self._stack.enter_context(cluster)
                 client = self._stack.enter_context(Client(cluster, set_as_default=False))
             else:
                 client = self._stack.enter_context(

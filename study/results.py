@@ -109,7 +109,8 @@ def load_evaluations(directory: str | os.PathLike[str], columns: Sequence[str] |
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        parquet = pq.ParquetFile(path, read_dictionary=["error"])  # a few distinct messages, a million rows
+        # a few distinct messages, a million rows
+        parquet = _read(path, lambda p: pq.ParquetFile(p, read_dictionary=["error"]))
         names = parquet.schema_arrow.names
         missing = [c for c in columns or () if c not in names]
         if missing:
@@ -123,7 +124,7 @@ def load_evaluations(directory: str | os.PathLike[str], columns: Sequence[str] |
             data["error"] = data["error"].astype(object)
         frame = pd.DataFrame(data, copy=False)
     else:
-        frame = pd.read_csv(path, usecols=columns, dtype={"error": object})
+        frame = _read(path, lambda p: pd.read_csv(p, usecols=columns, dtype={"error": object}))
     if "error" in frame.columns:
         frame["error"] = frame["error"].fillna("").astype(object)
     return frame
@@ -150,7 +151,7 @@ def export_csv(directory: str | os.PathLike[str]) -> Path:
     try:
         os.fchmod(fd, creation_mode())
         with os.fdopen(fd, "wb") as handle:
-            parquet = pq.ParquetFile(source)
+            parquet = _read(source, pq.ParquetFile)
             with pcsv.CSVWriter(handle, parquet.schema_arrow) as writer:
                 for i in range(parquet.num_row_groups):
                     writer.write_table(parquet.read_row_group(i))

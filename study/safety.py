@@ -12,6 +12,7 @@ directory" before that (:func:`is_temporary`).
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import os
 import time
@@ -31,6 +32,7 @@ __all__ = [
     "lock_is_held",
     "open_nofollow",
     "refuse_symlinks",
+    "sigint_ignored",
 ]
 
 TEMPORARY_PATTERNS = (".*.tmp", ".*.partial", ".*.png", ".*.pdf")
@@ -154,6 +156,27 @@ def clean_temporaries(directory: str | os.PathLike[str], *, older_than: float = 
             except FileNotFoundError:
                 continue
     return removed
+
+
+@contextlib.contextmanager
+def sigint_ignored():
+    """Ignore SIGINT while the block runs (main thread only; elsewhere nothing is done). Processes started
+    inside inherit the ignored signal across ``exec``, and Python (and asyncio) then install no Ctrl-C handler
+    of their own: the worker processes a dask ``LocalCluster`` spawns never see the terminal's Ctrl-C (which
+    reaches every process of the foreground group), so they print no traceback and the run reports the Ctrl-C
+    in one line. (A blocked signal would not do: ``subprocess`` clears the signal mask of a child.) A Ctrl-C
+    while the block runs (the cluster's start, a few seconds) is lost: press it again."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def lock_is_held(directory: str | os.PathLike[str]) -> bool:

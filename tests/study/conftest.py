@@ -1,3 +1,6 @@
+import shutil
+import subprocess
+import sys
 import textwrap
 
 import pytest
@@ -62,3 +65,26 @@ def tiny_campaign(tmp_path):
         return path
 
     return make
+
+
+@pytest.fixture(scope="session")
+def finished_run(tmp_path_factory):
+    """One finished tiny run (no report, no cache) and its campaign file, made once; tests that change it
+    take a copy (``run_copy``)."""
+    tmp = tmp_path_factory.mktemp("finished")
+    path = tmp / "tiny.toml"
+    path.write_text(
+        textwrap.dedent(TINY.format(population=8, generations=2, out=(tmp / "run").as_posix(), cache="unused"))
+    )
+    args = ["run", str(path), "--out", str(tmp / "run"), "--no-cache", "--no-report", "--no-progress"]
+    proc = subprocess.run([sys.executable, "-m", "study", *args], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return tmp / "run", path
+
+
+@pytest.fixture
+def run_copy(finished_run, tmp_path):
+    """A copy of :func:`finished_run`'s directory in this test's tmp_path, and the campaign file."""
+    source, campaign = finished_run
+    shutil.copytree(source, tmp_path / "run")
+    return tmp_path / "run", campaign

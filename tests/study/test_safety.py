@@ -8,7 +8,6 @@ import signal
 import stat
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
@@ -31,27 +30,6 @@ def _assert_one_line(proc, status, *needles):
     assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
     for needle in needles:
         assert needle in proc.stderr, (needle, proc.stderr)
-
-
-@pytest.fixture(scope="module")
-def finished_run(tmp_path_factory):
-    """One finished tiny run (no report), copied by each test that damages it."""
-    from tests.study.conftest import TINY
-
-    tmp = tmp_path_factory.mktemp("finished")
-    path = tmp / "tiny.toml"
-    path.write_text(
-        textwrap.dedent(TINY.format(population=8, generations=2, out=(tmp / "run").as_posix(), cache="unused"))
-    )
-    run_cli("run", path, "--out", tmp / "run", "--no-cache")
-    return tmp / "run", path
-
-
-@pytest.fixture
-def run_copy(finished_run, tmp_path):
-    source, campaign = finished_run
-    shutil.copytree(source, tmp_path / "run")
-    return tmp_path / "run", campaign
 
 
 # ----- symbolic links ------------------------------------------------------------------------------------------

@@ -235,3 +235,17 @@ def test_no_damage_leaves_a_directory_that_restart_refuses(run_copy, name):
     again = run_cli("run", campaign, "--out", run, "--no-cache", "--restart", check=False)
     assert again.returncode == 0, again.stderr
     assert manifest(run)["status"] == "finished"
+
+
+def test_the_pyarrow_bound_excludes_the_releases_with_the_deserialisation_cve():
+    """CVE-2023-47248 (arbitrary code on reading an IPC, Feather or Parquet file) affects pyarrow 0.14.0-14.0.0;
+    14.0.1 fixed it."""
+    import tomllib
+    from importlib.metadata import version
+
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())["project"]
+    (spec,) = [Requirement(r).specifier for r in project["dependencies"] if Requirement(r).name == "pyarrow"]
+    assert not any(spec.contains(v) for v in ("0.14.0", "1.0.1", "13.0.0", "14.0.0"))
+    assert spec.contains("14.0.1") and spec.contains(version("pyarrow"))

@@ -193,6 +193,13 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path
             print(f"error: {error}", file=sys.stderr)
             return EXIT_ALL_FAILED
         except Exception as error:
+            import contextlib
+            import traceback
+
+            for r in runs:  # a run that stopped before its observers started: its traceback is logged here
+                if r.evaluator is None:
+                    with contextlib.suppress(OSError, ValueError):
+                        r.log("stopped before it started: " + "".join(traceback.format_exception(error)).rstrip())
             where = ", ".join(str(r.directory / "run.log") for r in runs)
             print(
                 f"error: the run stopped: {type(error).__name__}: {error} (not a failed design: nothing of this "
@@ -219,9 +226,13 @@ def _compare_batch(campaigns, dirs: list[Path], out: Path | None) -> None:
     if len(runs) < 2:
         return
     target = (out if out is not None else Path(os.path.commonpath([d.resolve() for d in runs]))) / "compare"
+    from .campaign import CampaignError
+    from .safety import check_output_directory
+
     try:
+        check_output_directory(target, "the batch's comparison")
         paths = build_comparison(runs, target)
-    except CompareError as error:  # e.g. a run without a feasible front: the runs themselves are done
+    except (CompareError, CampaignError) as error:  # e.g. a run without a feasible front: the runs are done
         print(f"comparison not written: {error}", file=sys.stderr)
         return
     print(f"comparison of {len(runs)} runs: wrote {paths[-1]}", file=sys.stderr)

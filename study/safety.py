@@ -199,8 +199,9 @@ def lock_is_held(directory: str | os.PathLike[str]) -> bool:
 
 
 def check_output_directory(out: str | os.PathLike[str], where: str) -> Path:
-    """Check a directory that a command writes into (``compare --out``): not a symbolic link, not a file or
-    below one, not a run directory or inside one (a run's files are the run's alone); returns it.
+    """Check a directory that a command writes into (``compare --out``, a batch's comparison): not a symbolic
+    link and holding none, not a file or below one, not a run directory or inside one (a run's files are the
+    run's alone); returns it.
 
     Raises
     ------
@@ -210,6 +211,7 @@ def check_output_directory(out: str | os.PathLike[str], where: str) -> Path:
     out = Path(out)
     if out.is_symlink():
         raise UnsafePath(f"{where}: {out} is a symbolic link (to {os.readlink(out)}); pass the directory itself")
+    refuse_symlinks(out, recursive=True)  # out/data linked elsewhere would be written through
     for p in (out, *out.parents):
         if p.exists() and not p.is_dir():
             what = "is a file" if p == out else f"is below {p}, which is a file"

@@ -86,6 +86,16 @@ def test_a_link_inside_a_cache_namespace_is_refused(tiny_campaign, tmp_path):
     assert not (tmp_path / "b").exists()
 
 
+def test_a_compare_out_holding_a_link_is_refused_and_the_target_untouched(run_copy, tmp_path):
+    run, _ = run_copy
+    elsewhere, out = tmp_path / "elsewhere", tmp_path / "cmp"
+    elsewhere.mkdir()
+    out.mkdir()
+    (out / "data").symlink_to(elsewhere)
+    _assert_one_line(cli("compare", run, "--out", out), 2, str(out / "data"), "symbolic link")
+    assert not list(elsewhere.iterdir())
+
+
 # ----- where files go, and with which permissions --------------------------------------------------------------
 def test_out_wins_over_the_files_cache_unless_cache_is_given(tiny_campaign, tmp_path):
     path = tiny_campaign(generations=1)  # its [output] cache is tmp_path/cache

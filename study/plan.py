@@ -106,6 +106,8 @@ def check_directory(directory: Path, campaign: Campaign, key: dict[str, str], wh
                 f"{where}: {directory} is not empty and holds no run (no manifest.json); choose another directory"
             )
         return "new"
+    if restart:  # whatever the manifest holds, damaged included: the run starts over in place
+        return "restart"
     try:
         old = json.loads(manifest_path.read_text(encoding="utf-8"))
         if not isinstance(old, dict):
@@ -114,8 +116,6 @@ def check_directory(directory: Path, campaign: Campaign, key: dict[str, str], wh
         raise CampaignError(
             f"{where}: {manifest_path} is unreadable ({error}); pass --restart or another --out"
         ) from None
-    if restart:
-        return "restart"
     if old.get("campaign_source_sha256") != campaign.source_sha256:
         raise CampaignError(
             f"{where}: {directory} holds a run of another campaign file ({old.get('campaign_file')}); "

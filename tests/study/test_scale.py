@@ -78,7 +78,8 @@ cache = "{cache}"
 
 
 def _grid_run(path, out, row_group):
-    plan = plan_batch([path], out=out, per_campaign_out=False, n_jobs=1)
+    # with an out directory, only an explicit cache is shared (the command line's --out wins over [output] cache)
+    plan = plan_batch([path], out=out, per_campaign_out=False, n_jobs=1, cache=out.parent / "cache")
     observers = [o if not isinstance(o, ResultsObserver) else ResultsObserver(row_group) for o in default_observers()]
     run = Run(plan.runs[0], {}, observers)
     with Executor(1) as executor:

@@ -470,13 +470,21 @@ class Executor:
     scheduler : str; for dask, "local" starts a LocalCluster on loopback with ``n_jobs`` single-threaded worker
         processes, otherwise the address of a running scheduler (e.g. ``tcp://10.0.0.5:8786``)
     chunks_per_worker : int; chunks per worker per dispatch
+    security : distributed.security.Security, optional; TLS settings for a remote scheduler (None: dask's
+        configuration; :func:`study.cluster.make_security`)
 
     With loky, ``n_jobs`` :class:`LocalPool` processes evaluate; the calling process keeps the bookkeeping.
     """
 
     def __init__(
-        self, n_jobs: int = 1, backend: str = "loky", scheduler: str = "local", chunks_per_worker: int = 1
+        self,
+        n_jobs: int = 1,
+        backend: str = "loky",
+        scheduler: str = "local",
+        chunks_per_worker: int = 1,
+        security=None,
     ) -> None:
+        self.security = security
         self.n_jobs, self.backend, self.scheduler, self.chunks_per_worker = (
             n_jobs,
             backend,
@@ -496,25 +504,34 @@ class Executor:
             from dask.distributed import Client, LocalCluster
 
             # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
-            names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+            names = [
+                "distributed",
+                "asyncio",
+                *(n for n in logging.root.manager.loggerDict if n.startswith("distributed.")),
+            ]
             for logger in map(logging.getLogger, names):
                 self._stack.callback(logger.setLevel, logger.level)
                 logger.setLevel(logging.CRITICAL)
 
             if self.scheduler == "local":
-                cluster = self._stack.enter_context(
-                    LocalCluster(
+                from .safety import sigint_ignored
+
+                # its worker processes inherit an ignored SIGINT: a Ctrl-C is this process's alone to report
+                with sigint_ignored():
+                    cluster = LocalCluster(
                         n_workers=self.n_jobs,
                         threads_per_worker=1,
                         processes=True,
                         host="127.0.0.1",
                         dashboard_address=None,
-                        silence_logs=40,
+                        silence_logs=logging.CRITICAL,  # a worker that loses the scheduler at a Ctrl-C logs pages
                     )
-                )
+                    self._stack.enter_context(cluster)
                 client = self._stack.enter_context(Client(cluster, set_as_default=False))
             else:
-                client = self._stack.enter_context(Client(self.scheduler, timeout="10s", set_as_default=False))
+                client = self._stack.enter_context(
+                    Client(self.scheduler, timeout="10s", set_as_default=False, security=self.security)
+                )
             self._client = client
             self.workers = max(1, len(client.scheduler_info().get("workers", {})) or self.n_jobs)
         elif self.n_jobs > 1:

@@ -339,6 +339,9 @@ MAX_BOTTOMED_TRIALS = 200
 """Evaluations of the gas law past a bottomed-out diaphragm after which the integration stops (it creeps along
 the end of the gas law otherwise, with ever smaller steps)."""
 
+NONLINEAR_METHODS = ("compiled", "reference")
+"""Integrations of :func:`simulate_nonlinear`: compiled (numba) or ``solve_ivp``, step for step the same."""
+
 MAX_CONTACT_EVENTS = 2000
 """More lift-off and touchdown events than this in one manoeuvre is chatter, reported as a failed integration."""
 
@@ -352,6 +355,7 @@ def simulate_nonlinear(
     atol: float = 1e-11,
     unilateral: bool = True,
     tyre_damping: float = 0.0,
+    method: str = "compiled",
 ) -> TransientResponse:
     """Response with the PR-IHPS accumulators' polytropic gas law and unilateral tyre contact (module
     docstring); an ACS model is linear in its suspension and is solved the same way.
@@ -365,6 +369,9 @@ def simulate_nonlinear(
     unilateral : bool; False lets the tyres pull (bilateral contact, as the linear model)
     tyre_damping : float, N s/m; viscous damping of each tyre, acting only while it is compressed (0: none,
         as in the linear model)
+    method : {"compiled", "reference"}; the same integration compiled (:mod:`model.compiled`), or run through
+        ``scipy.integrate.solve_ivp`` (the reference, slower; the compiled path falls back to it when its
+        integration stops: a bottomed-out accumulator, chatter, too small a step)
 
     Returns
     -------
@@ -378,18 +385,51 @@ def simulate_nonlinear(
         If the integration fails otherwise or the contact chatters.
     """
     comfort = comfort or ComfortPoint(kind="stretcher")
+    if method not in NONLINEAR_METHODS:
+        raise ValueError(f"method = {method!r} is not allowed; expected one of {NONLINEAR_METHODS}")
     inputs = manoeuvre.inputs(model.vehicle.wheelbase)
     if not (np.isfinite(tyre_damping) and tyre_damping >= 0.0):
         raise ValueError(f"tyre_damping = {tyre_damping!r} N s/m is not allowed; expected a finite value >= 0")
     forces = _NonlinearForces(model, inputs, tyre_damping)
     t = inputs.time
+    segments = _input_segments(forces)
+    compiled = None
+    if method == "compiled":
+        from .compiled import OK, integrate  # here, not at import: numba takes a while to import
+
+        status, states, acc, flights = integrate(
+            forces, segments, rtol=rtol, atol=atol, unilateral=unilateral, max_events=MAX_CONTACT_EVENTS
+        )
+        compiled = status == OK  # otherwise the reference integrates it again, and raises what it raises
+    if not compiled:
+        states, flights = _integrate_reference(forces, segments, rtol, atol, unilateral)
+        acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
+    contact, load = forces.sampled_tyres(states, unilateral)
+    if unilateral:
+        spring = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
+        flights += _flights_seen_only_in_samples(t, spring, flights)
+    response = _response(
+        model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
+    )
+    object.__setattr__(response, "tyre_load", load)
+    i = _steady_index(inputs)
+    if i is not None:
+        object.__setattr__(response, "steady_state", forces.static_state(i, unilateral))
+    return response
+
+
+def _integrate_reference(
+    forces: _NonlinearForces, segments: list[tuple[int, bool]], rtol: float, atol: float, unilateral: bool
+) -> tuple[np.ndarray, list[tuple[int, float, float]]]:
+    """The reference integration (``solve_ivp``, DOP853): the samples, shape (n, 14), and the flights located
+    by events or seen at the ends of the input's runs (touchdown NaN for a wheel airborne at the end)."""
+    t = forces.t
     n2 = 2 * N_DOF
     states = np.empty((t.size, n2))
     airborne = np.zeros(4, dtype=bool)  # which side of its kink each tyre is on (events, records)
     lifted_at = np.full(4, np.nan)
     flights: list[tuple[int, float, float]] = []
     t0, y0, filled, first_step = float(t[0]), np.zeros(n2), 0, None
-    segments = _input_segments(forces)
     events_seen = 0
     while t0 < t[-1]:
         stop, active = next((t[j], a) for j, a in segments if t[j] > t0)
@@ -443,19 +483,7 @@ def simulate_nonlinear(
     if filled != t.size:
         raise IntegrationFailed(f"the nonlinear integration stopped at {t[filled - 1]:g} s of {t[-1]:g} s")
     flights += [(i, float(lifted_at[i]), float("nan")) for i in range(4) if airborne[i]]
-    acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
-    contact, load = forces.sampled_tyres(states, unilateral)
-    if unilateral:
-        spring = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
-        flights += _flights_seen_only_in_samples(t, spring, flights)
-    response = _response(
-        model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
-    )
-    object.__setattr__(response, "tyre_load", load)
-    i = _steady_index(inputs)
-    if i is not None:
-        object.__setattr__(response, "steady_state", forces.static_state(i, unilateral))
-    return response
+    return states, flights
 
 
 def _flip(

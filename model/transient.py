@@ -90,6 +90,9 @@ class TransientResponse:
     steady_state : shape (7,) or None
         Static equilibrium under the constant input of the manoeuvre's steady interval (None without one, or
         if the nonlinear equilibrium was not found).
+    window : float or None
+        End of the metric window, s (:func:`evaluate_transient`): the manoeuvre's own duration, also when
+        :func:`simulate` ran it longer to see it settle; None: the whole history.
     """
 
     time: np.ndarray
@@ -104,6 +107,7 @@ class TransientResponse:
     contact: np.ndarray = field(default=None)  # type: ignore[assignment]
     airborne: tuple[tuple[int, float, float], ...] = ()
     steady_state: np.ndarray | None = None
+    window: float | None = None
 
     def __post_init__(self) -> None:
         if self.contact is None:
@@ -570,12 +574,15 @@ def simulate(
     With ``settle``, a response whose body pitch or roll has not stayed inside the settling band for the last
     :data:`SETTLE_CONFIRM` seconds of its window is simulated again with the time after the input doubled,
     up to :data:`MAX_EXTENSIONS` times (where the manoeuvre allows it: a braking hold is fixed); its metrics
-    are NaN if it still has not settled (:func:`evaluate_transient` says why).
+    are NaN if it still has not settled (:func:`evaluate_transient` says why). The response's ``window`` is the
+    manoeuvre's own duration whatever the extensions: the metrics other than settling span it, so that every
+    design is measured over the same time.
     """
     if solver not in ("linear", "nonlinear"):
         raise ValueError(f"unknown solver {solver!r}; expected 'linear' or 'nonlinear'")
     run = simulate_linear if solver == "linear" else simulate_nonlinear
     response = run(model, manoeuvre, comfort)
+    window = float(response.time[-1])  # the manoeuvre's own window: every design's metrics span it
     for _ in range(MAX_EXTENSIONS):
         if not settle or not _unsettled(response):
             break
@@ -584,12 +591,19 @@ def simulate(
             break
         manoeuvre = longer
         response = run(model, manoeuvre, comfort)
+    object.__setattr__(response, "window", window)
     return response
 
 
-NOISE_ANGLE = 1e-9
-"""Body angles (rad) whose peak stays below this are not excited by a manoeuvre (e.g. roll in straight braking):
-their settling time is 0 and their overshoot NaN."""
+NOISE = {"angle": 1e-9, "rate": 1e-8, "travel": 1e-9, "acceleration": 1e-6}
+"""Noise floors of the channels, in SI units (rad, rad/s, m, m/s^2): a channel whose largest |value| over the
+metric window stays below its floor is not excited by the manoeuvre (roll in straight braking, lateral
+acceleration on a bump under both wheels; the solvers leave round-off of 1e-12 or less there). Its peaks, RMS,
+VDV and MTVV are reported as 0, its settling time and overshoot as NaN, each with a note saying so; a steady
+value below the floor is 0. The floors are far below anything a manoeuvre that does excite a channel gives
+(at least 1e-4 of those units) and far above the round-off."""
+NOISE_ANGLE = NOISE["angle"]
+"""Body angles (rad) whose peak stays below this are not excited by a manoeuvre (:data:`NOISE`)."""
 
 
 def _settling(response: TransientResponse, dof: int) -> tuple[dict[str, float], str]:
@@ -597,19 +611,21 @@ def _settling(response: TransientResponse, dof: int) -> tuple[dict[str, float], 
     any of them is NaN ("" if none is)."""
     t, inputs = response.time, response.inputs
     y = response.displacement[:, dof]
-    peak = float(np.max(np.abs(y)))
+    peak = float(np.max(np.abs(y[_in_window(response)])))
     out = {"peak": peak}
     if inputs.steady is not None:
         t0, t1 = inputs.steady
         steady_state = response.steady_state
         steady = float(steady_state[dof]) if steady_state is not None else float("nan")
+        steady = 0.0 if abs(steady) < NOISE_ANGLE else steady
         out["steady"] = steady
         reference, start, end = abs(steady), t0, t1
     else:
         steady, reference, start, end = 0.0, peak, inputs.input_end, float(t[-1])
     if peak < NOISE_ANGLE:
-        out |= {"settling": 0.0} | ({"overshoot": float("nan")} if inputs.steady is not None else {})
-        return out, ""
+        out |= {"peak": 0.0, "settling": float("nan")}
+        out |= {"overshoot": float("nan")} if inputs.steady is not None else {}
+        return out, f"not excited: |{('pitch', 'roll')[dof - 1]}| < {NOISE_ANGLE:g} rad over the window"
     if not np.isfinite(steady):
         out |= {"settling": float("nan"), "overshoot": float("nan")}
         return out, "no static equilibrium under the constant input was found"
@@ -630,6 +646,18 @@ def _settling(response: TransientResponse, dof: int) -> tuple[dict[str, float], 
     return out, ""
 
 
+def _in_window(response: TransientResponse) -> np.ndarray:
+    """Which samples lie in the metric window (:attr:`TransientResponse.window`), shape (n,) bool."""
+    if response.window is None:
+        return np.ones(response.time.size, dtype=bool)
+    return response.time <= response.window + 1e-9 * response.window  # s; the window's last sample included
+
+
+def _quiet(value: float, floor: float) -> float:
+    """``value`` (a peak), or 0 below the channel's noise ``floor``."""
+    return 0.0 if value < floor else value
+
+
 def _unsettled(response: TransientResponse) -> bool:
     return any(_settling(response, dof)[1].startswith("not inside") for dof in (1, 2))
 
@@ -639,26 +667,34 @@ TOUCHDOWN_WINDOW = 0.1
 
 
 def _contact_metrics(response: TransientResponse) -> tuple[dict[str, float], dict[str, str]]:
+    inside = _in_window(response)
+    end = float(response.time[inside][-1])
     load = response.tyre_load
+    lifting = [f for f in response.airborne if f[1] <= end]
+    if response.solver == "linear":
+        lifted = np.flatnonzero(np.any(load[inside] <= 0.0, axis=1))
+        lift_time = float(response.time[lifted[0]]) if lifted.size else float("nan")
+    else:
+        lift_time = min((lift for _, lift, _ in lifting), default=float("nan"))
     out = {
-        "tyre_load_min": float(np.min(load)),
-        "tyre_load_max": float(np.max(load)),
-        "wheel_lift": float(response.wheel_lift),
-        "lift_time": response.lift_time,
+        "tyre_load_min": float(np.min(load[inside])),
+        "tyre_load_max": float(np.max(load[inside])),
+        "wheel_lift": float(np.isfinite(lift_time)),
+        "lift_time": lift_time,
     }
     notes = {}
     if response.solver == "linear":
-        if response.wheel_lift:
+        if np.isfinite(lift_time):
             out["airborne_time"] = out["touchdown_load_peak"] = float("nan")
             notes["airborne_time"] = notes["touchdown_load_peak"] = (
-                f"a tyre load reaches zero at {response.lift_time:.4g} s: the linear solver's tyres pull after "
+                f"a tyre load reaches zero at {lift_time:.4g} s: the linear solver's tyres pull after "
                 "it; use the nonlinear solver"
             )
         else:
             out["airborne_time"] = out["touchdown_load_peak"] = 0.0
         return out, notes
     t = response.time
-    flights = response.airborne
+    flights = tuple(lifting)  # the flights that start in the window (their touchdown may come after it)
     if any(np.isnan(touch) for _, _, touch in flights):
         out["airborne_time"] = float("nan")
         notes["airborne_time"] = "a wheel is still airborne at the end of the window"
@@ -668,7 +704,7 @@ def _contact_metrics(response: TransientResponse) -> tuple[dict[str, float], dic
     for wheel, _, touch in flights:
         if np.isnan(touch):
             continue
-        later = [lift for w, lift, _ in flights if w == wheel and lift > touch]
+        later = [lift for w, lift, _ in response.airborne if w == wheel and lift > touch]
         until = min([touch + TOUCHDOWN_WINDOW, *later])
         window = (t >= touch) & (t <= until)
         if window.any():
@@ -709,8 +745,15 @@ def evaluate_transient(response: TransientResponse) -> TransientEvaluation:
     Wj head vertical, Wd longitudinal and lateral, ISO 2631-1): ``*_rms`` weighted RMS over the event,
     ``*_mtvv`` the maximum transient vibration value (largest 1 s running RMS) and ``*_vdv`` the vibration dose
     value ``(int a_w^4 dt)^(1/4)`` (m/s^1.75), and ``*_peak`` the largest unweighted |a| (m/s^2).
+
+    Every metric but the settling time (and the steady value) spans the response's metric window,
+    ``window`` (s, :attr:`TransientResponse.window`): the manoeuvre's own duration, the same for every design,
+    also when :func:`simulate` ran longer for the settling time; a flight counts if it lifts in the window.
+    A channel that the manoeuvre does not excite (below its :data:`NOISE` floor) has peaks, RMS, VDV and MTVV 0
+    and a NaN settling time and overshoot, each with a note that says so.
     """
     h = response.time[1] - response.time[0]
+    inside = _in_window(response)
     out: dict[str, float] = {}
     notes: dict[str, str] = {}
     for dof, prefix in ((1, "pitch"), (2, "roll")):
@@ -718,15 +761,30 @@ def evaluate_transient(response: TransientResponse) -> TransientEvaluation:
         out |= {f"{prefix}_{k}": v for k, v in values.items()}
         if reason:
             notes |= {f"{prefix}_{k}": reason for k, v in values.items() if np.isnan(v)}
-    out["pitch_rate_peak"] = float(np.max(np.abs(response.velocity[:, 1])))
-    out["roll_rate_peak"] = float(np.max(np.abs(response.velocity[:, 2])))
-    out["travel_peak"] = float(np.max(np.abs(response.travel)))
+            if reason.startswith("not excited"):
+                notes[f"{prefix}_peak"] = reason
+    for dof, prefix in ((1, "pitch"), (2, "roll")):
+        rate = float(np.max(np.abs(response.velocity[inside, dof])))
+        out[f"{prefix}_rate_peak"] = _quiet(rate, NOISE["rate"])
+        if rate < NOISE["rate"]:
+            notes[f"{prefix}_rate_peak"] = f"not excited: |{prefix} rate| < {NOISE['rate']:g} rad/s over the window"
+    travel = float(np.max(np.abs(response.travel[inside])))
+    out["travel_peak"] = _quiet(travel, NOISE["travel"])
+    if travel < NOISE["travel"]:
+        notes["travel_peak"] = f"not excited: |travel| < {NOISE['travel']:g} m over the window"
     contact, contact_notes = _contact_metrics(response)
     out |= contact
     notes |= contact_notes
     for name, weighting in PATIENT_CHANNELS.items():
-        for metric, value in iso_metrics(response.patient[name], h, weighting).items():
-            out[f"{name}_{metric}"] = value
+        a = response.patient[name][inside]
+        metrics = iso_metrics(a, h, weighting)
+        if metrics["peak"] < NOISE["acceleration"]:
+            metrics = dict.fromkeys(metrics, 0.0)
+            notes |= {
+                f"{name}_{m}": f"not excited: |a| < {NOISE['acceleration']:g} m/s^2 over the window" for m in metrics
+            }
+        out |= {f"{name}_{metric}": value for metric, value in metrics.items()}
+    out["window"] = float(response.time[inside][-1])
     return TransientEvaluation(out, notes)
 
 
@@ -780,6 +838,7 @@ TRANSIENT_UNITS = {
     "lift_time": "s",
     "airborne_time": "s",
     "touchdown_load_peak": "N",
+    "window": "s",
 } | {
     f"{c}_{m}": u
     for c in ("pelvis_vertical", "head_vertical", "longitudinal", "lateral")

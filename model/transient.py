@@ -568,6 +568,7 @@ def simulate(
     *,
     solver: str = "linear",
     settle: bool = True,
+    method: str = "compiled",
 ) -> TransientResponse:
     """:func:`simulate_linear` or :func:`simulate_nonlinear`, with a window long enough to settle.
 
@@ -576,11 +577,18 @@ def simulate(
     up to :data:`MAX_EXTENSIONS` times (where the manoeuvre allows it: a braking hold is fixed); its metrics
     are NaN if it still has not settled (:func:`evaluate_transient` says why). The response's ``window`` is the
     manoeuvre's own duration whatever the extensions: the metrics other than settling span it, so that every
-    design is measured over the same time.
+    design is measured over the same time. ``method`` is :func:`simulate_nonlinear`'s (the nonlinear
+    solver's integration: "compiled" or "reference").
     """
     if solver not in ("linear", "nonlinear"):
         raise ValueError(f"unknown solver {solver!r}; expected 'linear' or 'nonlinear'")
-    run = simulate_linear if solver == "linear" else simulate_nonlinear
+    if solver == "linear":
+        run = simulate_linear
+    else:
+
+        def run(m: LinearModel, man: Manoeuvre, c: ComfortPoint | None) -> TransientResponse:
+            return simulate_nonlinear(m, man, c, method=method)
+
     response = run(model, manoeuvre, comfort)
     window = float(response.time[-1])  # the manoeuvre's own window: every design's metrics span it
     for _ in range(MAX_EXTENSIONS):

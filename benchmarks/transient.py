@@ -1,12 +1,17 @@
-"""Cost of one manoeuvre evaluation (simulation and metrics) against one random-road evaluation.
+"""Cost of one manoeuvre evaluation (simulation and metrics): the compiled gas-law solver against the
+``solve_ivp`` reference, and the linear manoeuvres against one random-road evaluation.
 
-Both run in this process on the Table 1 design: the random-road evaluation is ``model.Evaluator`` on its
-default grid; each manoeuvre is simulated with the exact linear solver on its default step and evaluated with
-:func:`model.transient.transient_metrics`; the gas-law solver with unilateral tyre contact is timed on the
-manoeuvres of ``campaigns/transient-liftoff.toml`` (a bump that lifts a wheel, a step steer) and on braking,
-and once with bilateral tyres for the cost of the contact events. The ISO 2631-1 weighting (frequency domain,
-exact) is timed against the recursive bilinear filter it replaced. The last line ends with the worst ratio of
-a linear manoeuvre evaluation to a random-road evaluation. Run: ``python benchmarks/transient.py``.
+Everything runs in this process on the Table 1 design (process CPU time, the least disturbed of several calls:
+the machine may be shared). The random-road evaluation is ``model.Evaluator`` on its default grid; each linear
+manoeuvre is simulated with the exact linear solver on its default step. The gas-law solver with unilateral tyre
+contact is timed on the manoeuvres of ``campaigns/transient-liftoff.toml`` (a bump that lifts a wheel, a
+3.5 m/s^2 step steer) and on braking, with ``method="compiled"`` (numba) and ``method="reference"``
+(``solve_ivp``), and the worst metric difference between the two is printed (relative to the reference's value;
+times in s). ``--compile`` also measures, in fresh processes, numba's import and the first call with an empty
+cache (compilation) and with the cache it left (a later run).
+
+The last line ends with the smallest nonlinear speed-up (reference / compiled) over transient-liftoff's
+manoeuvres, as ``Nx``. Run: ``python benchmarks/transient.py [--compile]``.
 """
 
 from __future__ import annotations
@@ -14,53 +19,96 @@ from __future__ import annotations
 import study  # noqa: F401  (first: one BLAS thread per process)
 
 
+import os
+import subprocess
+import sys
+import tempfile
+
 import numpy as np
-from _timing import best_time
-from scipy.signal import bilinear, sosfilt
+from _timing import best_cpu_time
 
 from model import Evaluator
-from model.iso2631 import weighted_history, weighting_stages
 from model.manoeuvres import Braking, Bump, DoubleLaneChange, SteadySteer, StepSteer
 from model.paper import configuration
-from model.transient import simulate, simulate_nonlinear, transient_metrics
+from model.transient import TRANSIENT_UNITS, simulate, transient_metrics
+
+_FIRST_CALL = """
+import time
+t = time.perf_counter()
+import numba
+t_import = time.perf_counter() - t
+import study
+from model.manoeuvres import Bump
+from model.paper import configuration
+from model.transient import simulate_nonlinear
+m = configuration("apr_ihps_optimized")
+t = time.perf_counter()
+simulate_nonlinear(m, Bump())
+print(f"{t_import:.3f} {time.perf_counter() - t:.3f}")
+"""
 
 
-def _bilinear_sections(step: float, name: str) -> np.ndarray:
-    """The replaced discretisation: each stage through the bilinear transform (no pre-warping)."""
-    sos = []
-    for b, a in weighting_stages(name):
-        bz, az = bilinear(b, a, fs=1.0 / step)
-        sos.append(np.concatenate([np.pad(bz, (3 - len(bz), 0)), np.pad(az, (3 - len(az), 0))]))
-    return np.array(sos)
+def _worst_difference(fast: dict[str, float], ref: dict[str, float]) -> tuple[float, str]:
+    """Largest difference over the metrics: absolute (s) for times, relative to the reference otherwise."""
+    worst = (0.0, "")
+    for k, b in ref.items():
+        a = fast[k]
+        if np.isnan(a) and np.isnan(b):
+            continue
+        d = abs(a - b) if TRANSIENT_UNITS[k] == "s" else abs(a - b) / abs(b) if b else abs(a)
+        worst = max(worst, (float(d), k))
+    return worst
+
+
+def _compile_cost() -> None:
+    with tempfile.TemporaryDirectory() as cache:
+        env = os.environ | {"NUMBA_CACHE_DIR": cache}
+        for label in ("empty numba cache (first run)", "with its cache (later run)"):
+            out = subprocess.run(
+                [sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True, check=True
+            ).stdout.split()
+            print(f"numba import {float(out[0]):.2f} s; first bump simulation, {label}: {float(out[1]):.2f} s")
 
 
 def main() -> None:
+    if "--compile" in sys.argv[1:]:
+        _compile_cost()
     model = configuration("apr_ihps_optimized")
     evaluator = Evaluator()
-    t_road = best_time(lambda: evaluator(model), 30)
+    t_road = best_cpu_time(lambda: evaluator(model), 30)
     print(f"random-road evaluation: {t_road * 1e3:.2f} ms")
-    worst = 0.0
+    worst_linear = 0.0
     for manoeuvre in (Braking(), SteadySteer(), StepSteer(), DoubleLaneChange(), Bump()):
-        t = best_time(lambda m=manoeuvre: transient_metrics(simulate(model, m)), 20)
+        t = best_cpu_time(lambda m=manoeuvre: transient_metrics(simulate(model, m)), 20)
         steps = manoeuvre.inputs(model.vehicle.wheelbase).time.size
-        worst = max(worst, t / t_road)
+        worst_linear = max(worst_linear, t / t_road)
         print(f"{manoeuvre.kind:20s} linear: {t * 1e3:6.2f} ms for {steps} steps ({t / t_road:.2f} x random road)")
-    for label, manoeuvre in (
-        ("bump (lifts a wheel)", Bump()),
-        ("step steer 3.5 m/s^2", StepSteer(lateral_acceleration=3.5)),
-        ("braking", Braking()),
+    transient_metrics(simulate(model, Bump(), solver="nonlinear"))  # numba loads (or compiles) its code once
+    speedups, worst = [], (0.0, "")
+    for label, manoeuvre, liftoff in (
+        ("bump (lifts a wheel)", Bump(), True),
+        ("step steer 3.5 m/s^2", StepSteer(lateral_acceleration=3.5), True),
+        ("braking", Braking(), False),
     ):
-        t_nl = best_time(lambda m=manoeuvre: transient_metrics(simulate(model, m, solver="nonlinear")), 2)
-        print(f"{label:20s} gas law, unilateral tyres: {t_nl * 1e3:.0f} ms ({t_nl / t_road:.0f} x random road)")
-    t_bi = best_time(lambda: simulate_nonlinear(model, Bump(), unilateral=False), 2)
-    t_uni = best_time(lambda: simulate_nonlinear(model, Bump()), 2)
-    print(f"bump simulation, unilateral / bilateral tyres: {t_uni / t_bi:.2f}x")
-    x = np.random.default_rng(0).standard_normal(Braking().inputs(3.1).time.size)
-    t_fft = best_time(lambda: weighted_history(x, 2e-3, "Wk"), 50)
-    sos = _bilinear_sections(2e-3, "Wk")  # designed once, as the old code cached it
-    t_iir = best_time(lambda: sosfilt(sos, x), 50)
-    print(f"Wk weighting of {x.size} samples: exact {t_fft * 1e3:.2f} ms, bilinear {t_iir * 1e3:.2f} ms")
-    print(f"worst linear manoeuvre evaluation / random-road evaluation: {worst:.2f}x")
+        runs = {}
+        for method, repeat in (("compiled", 10), ("reference", 2)):
+            runs[method] = best_cpu_time(
+                lambda m=manoeuvre, k=method: transient_metrics(simulate(model, m, solver="nonlinear", method=k)),
+                repeat,
+            )
+        fast = transient_metrics(simulate(model, manoeuvre, solver="nonlinear"))
+        ref = transient_metrics(simulate(model, manoeuvre, solver="nonlinear", method="reference"))
+        worst = max(worst, (*_worst_difference(fast, ref), label))
+        ratio = runs["reference"] / runs["compiled"]
+        if liftoff:
+            speedups.append(ratio)
+        print(
+            f"{label:20s} gas law: compiled {runs['compiled'] * 1e3:.1f} ms, solve_ivp {runs['reference'] * 1e3:.0f} "
+            f"ms ({ratio:.0f}x; compiled {runs['compiled'] / t_road:.1f} x random road)"
+        )
+    print(f"worst metric difference, compiled against solve_ivp: {worst[0]:.2e} ({worst[2]}: {worst[1] or '-'})")
+    print(f"worst linear manoeuvre evaluation / random-road evaluation: {worst_linear:.2f}x")
+    print(f"gas-law manoeuvres of transient-liftoff, solve_ivp / compiled (the smaller): {min(speedups):.0f}x")
 
 
 if __name__ == "__main__":

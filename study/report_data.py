@@ -146,16 +146,32 @@ def _roll_moments(models: dict[str, LinearModel], limit: float) -> pd.DataFrame:
     return pd.concat(rows, ignore_index=True)
 
 
-def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> pd.DataFrame:
-    """Time histories of every campaign manoeuvre for the ACS and the compromise (every 5th sample)."""
-    from model.transient import simulate
+def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Time histories of every campaign manoeuvre for the ACS and the compromise (every 5th sample; ``window_s``
+    is the end of the metric window, the same for both), and their metrics: one row per manoeuvre,
+    configuration and metric, with its unit and note (why it is NaN, or "not excited: ..." below the channel's
+    noise floor; "" otherwise)."""
+    from model.transient import TRANSIENT_UNITS, evaluate_transient, simulate
 
-    frames = []
+    frames, metrics = [], []
     for name, solver, manoeuvre in ctx.manoeuvres:
         for config in ("acs", "compromise"):
             if config not in models:
                 continue
             r = simulate(models[config], manoeuvre, ctx.transient_comfort, solver=solver)
+            evaluation = evaluate_transient(r)
+            metrics.append(
+                pd.DataFrame(
+                    {
+                        "manoeuvre": name,
+                        "configuration": config,
+                        "metric": list(evaluation.metrics),
+                        "value": list(evaluation.metrics.values()),
+                        "unit": [TRANSIENT_UNITS[k] for k in evaluation.metrics],
+                        "note": [evaluation.notes.get(k, "") for k in evaluation.metrics],
+                    }
+                )
+            )
             keep = slice(None, None, 5)
             frame = pd.DataFrame(
                 {
@@ -168,6 +184,7 @@ def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> pd.DataFra
                     "pitch_rad": r.displacement[keep, 1],
                     "roll_rad": r.displacement[keep, 2],
                     "tyre_load_min_n": r.tyre_load[keep].min(axis=1),
+                    "window_s": evaluation.metrics["window"],
                 }
             )
             for corner, column in zip(("fl", "fr", "rl", "rr"), r.travel.T, strict=True):
@@ -175,7 +192,9 @@ def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> pd.DataFra
             for channel, values in r.patient.items():
                 frame[f"{channel}_m_s2"] = values[keep]
             frames.append(frame)
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    if not frames:
+        return pd.DataFrame(), pd.DataFrame()
+    return pd.concat(frames, ignore_index=True), pd.concat(metrics, ignore_index=True)
 
 
 def variable_value(model: LinearModel, name: str) -> float:
@@ -595,6 +614,6 @@ def compute_report_data(directory: str | Path) -> ReportData:
         tables["spectra"], tables["mode_energy"] = _spectra(ctx, models)
         tables["hydraulic_forces"] = _forces(ctx, models)
     tables["roll_moment"] = _roll_moments(models, campaign.base.limit_roll_angle)
-    tables["manoeuvres"] = _histories(ctx, models)
+    tables["manoeuvres"], tables["manoeuvre_metrics"] = _histories(ctx, models)
     tables["references"] = refs.reset_index()
     return ReportData(run, campaign, tables)

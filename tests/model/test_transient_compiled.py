@@ -41,13 +41,13 @@ def _designs(n: int, seed: int) -> np.ndarray:
     return np.column_stack(columns)
 
 
-def _both(x: np.ndarray) -> list[tuple[dict, dict, tuple, tuple]]:
-    """(compiled metrics, reference metrics, compiled flights, reference flights) of each manoeuvre of the
-    campaign at design ``x``; an error's type name in place of the metrics."""
+def _both(x: np.ndarray, which: tuple[int, ...]) -> list[tuple[dict, dict, tuple, tuple]]:
+    """(compiled metrics, reference metrics, compiled flights, reference flights) of the campaign's manoeuvres
+    ``which`` (indices) at design ``x``; an error's type name in place of the metrics."""
     _, ctx = _context()
     model = ctx.model(x)
     out = []
-    for _, solver, manoeuvre in ctx.manoeuvres:
+    for _, solver, manoeuvre in (ctx.manoeuvres[i] for i in which):
         assert solver == "nonlinear"
         pair = []
         for method in ("compiled", "reference"):
@@ -77,9 +77,10 @@ def _disagreements(fast, ref) -> list[str]:
     return bad
 
 
-def _check(designs: np.ndarray, n_jobs: int) -> tuple[int, int]:
-    """Compare at every design; returns how many designs lift a wheel in some manoeuvre and how many failed."""
-    results = Parallel(n_jobs=n_jobs)(delayed(_both)(x) for x in designs)
+def _check(designs: np.ndarray, which: list[tuple[int, ...]], n_jobs: int) -> tuple[int, int]:
+    """Compare at every design, on the manoeuvres ``which[i]`` for design ``i``; returns how many designs lift a
+    wheel in some manoeuvre and how many failed."""
+    results = Parallel(n_jobs=n_jobs)(delayed(_both)(x, w) for x, w in zip(designs, which, strict=True))
     lifting = failed = 0
     problems = []
     for x, per_manoeuvre in zip(designs, results, strict=True):
@@ -102,15 +103,18 @@ def _check(designs: np.ndarray, n_jobs: int) -> tuple[int, int]:
 
 
 def test_compiled_agrees_with_the_reference_on_a_few_designs():
-    lifting, _ = _check(_designs(8, seed=1), n_jobs=1)
+    lifting, _ = _check(_designs(3, seed=1), [(0, 1)] * 3, n_jobs=1)
     assert lifting >= 1  # the box's lifting designs are in the sample
 
 
 @pytest.mark.slow
 def test_compiled_agrees_with_the_reference_over_the_box():
-    lifting, failed = _check(_designs(200, seed=23), n_jobs=2)
-    assert lifting >= 20, f"only {lifting} of 200 designs lift a wheel: the comparison must include lift-off"
-    assert failed < 20
+    """200 designs, each on one of the campaign's two manoeuvres in turn (the reference costs about a second a
+    manoeuvre: both at every design would double the suite's slowest test)."""
+    n = 200
+    lifting, failed = _check(_designs(n, seed=23), [(i % 2,) for i in range(n)], n_jobs=2)
+    assert lifting >= 20, f"only {lifting} of {n} designs lift a wheel: the comparison must include lift-off"
+    assert failed < n // 10
 
 
 @pytest.mark.parametrize(

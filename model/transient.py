@@ -603,13 +603,14 @@ def simulate(
     return response
 
 
-NOISE = {"angle": 1e-9, "rate": 1e-8, "travel": 1e-9, "acceleration": 1e-6}
+NOISE = {"angle": 1e-8, "rate": 1e-6, "travel": 1e-9, "acceleration": 1e-6}
 """Noise floors of the channels, in SI units (rad, rad/s, m, m/s^2): a channel whose largest |value| over the
 metric window stays below its floor is not excited by the manoeuvre (roll in straight braking, lateral
-acceleration on a bump under both wheels; the solvers leave round-off of 1e-12 or less there). Its peaks, RMS,
-VDV and MTVV are reported as 0, its settling time and overshoot as NaN, each with a note saying so; a steady
-value below the floor is 0. The floors are far below anything a manoeuvre that does excite a channel gives
-(at least 1e-4 of those units) and far above the round-off."""
+acceleration on a bump under both wheels). Its peaks, RMS, VDV and MTVV are reported as 0, its settling time
+and overshoot as NaN, each with a note saying so; a steady value below the floor is 0. The solvers' round-off
+there reaches about 4e-11 rad, 1.2e-8 rad/s and 4e-10 m/s^2 over transient-liftoff's box (the rate the
+largest: it carries the integration's high-frequency error): each floor is at least 80 times that, and far
+below anything a manoeuvre that does excite a channel gives (1e-4 of those units or more)."""
 NOISE_ANGLE = NOISE["angle"]
 """Body angles (rad) whose peak stays below this are not excited by a manoeuvre (:data:`NOISE`)."""
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
+from .energy import coalescence_weights, coalescing_pairs, energy_rows, split_energies
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
@@ -63,6 +64,7 @@ def _index_units() -> dict[str, str]:
     units |= {f"D_{short}": "J" for short in BODY_MODES}
     units |= {f"D_{label}": "J" for label in MODE_LABELS}
     units["D_total"] = "J"
+    units["D_sum_ratio"] = "1"
     units |= {f"f_{label}": "Hz" for label in MODE_LABELS}
     units |= {f"zeta_{label}": "1" for label in MODE_LABELS}
     return units
@@ -157,6 +159,9 @@ class _Group:
     power: np.ndarray  # (m, 2, R, C); per source and output: |F|^2 + |R|^2
     cross: np.ndarray  # (m, 2, 2, R, C); per source: the real and imaginary parts of F conj(R) per output
     products: np.ndarray  # (m, 7, 4, C); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
+    clusters: np.ndarray  # (k,), the places in StackResponses.clusters of the group's coalescing pairs
+    cluster_power: np.ndarray  # (k, 2, C); per source: the pair's response energy |E x_F|^2 + |E x_R|^2
+    cluster_cross: np.ndarray  # (k, 2, 2, C); per source: Re and Im of (E x_F)^H (E x_R)
 
     def view(self, flat: np.ndarray) -> np.ndarray:
         """A flat-layout array (..., N) at the group's nodes as (m, ..., C), a view (:func:`_per_design`)."""
@@ -178,7 +183,10 @@ class StackResponses:
     frequency_hz, damping_ratio : numpy.ndarray, shape (n, 7); the modes', :data:`MODE_LABELS` order
     nodes, weights : numpy.ndarray, shape (N,), Hz; the nodes and quadrature weights (zero on padding)
     forms : numpy.ndarray, shape (n, 7, 2, 2, 2, 2); per mode and source the plain and cross energy forms
-    reliable : numpy.ndarray, shape (n,), bool; False: the energies are not defined (NaN)
+    reliable : numpy.ndarray, shape (n,), bool; False: the modes' energies are not defined (NaN)
+    clusters : numpy.ndarray, shape (k, 3), int; design and the two modes of each coalescing pair
+        (:func:`model.energy.coalescing_pairs`)
+    cluster_weights : numpy.ndarray, shape (k,); their weights, in (0, 1]
     """
 
     basis: tuple
@@ -190,6 +198,8 @@ class StackResponses:
     weights: np.ndarray
     forms: np.ndarray
     reliable: np.ndarray
+    clusters: np.ndarray
+    cluster_weights: np.ndarray
 
 
 EVALUATION_METHODS = ("grid", "adaptive")
@@ -231,6 +241,31 @@ def _outer(v_re: np.ndarray, v_im: np.ndarray, a_re: np.ndarray, a_im: np.ndarra
     other designs of its stack."""
     v_re, v_im = v_re[:, :, None, :], v_im[:, :, None, :]
     return v_re * a_re - v_im * a_im, v_re * a_im + v_im * a_re
+
+
+def _power_and_cross(y_re: np.ndarray, y_im: np.ndarray, n_out: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per source ``s`` of responses ``y`` (m, 4 columns, R rows, C) to the four unit inputs, with ``F_s`` the
+    front axle's column and ``R_s`` the rear's: ``|F_s|^2 + |R_s|^2`` (m, 2, n_out + 1, C) and the real and
+    imaginary parts of ``F_s conj(R_s)`` (m, 2, 2, n_out + 1, C) of the first ``n_out`` rows, and as the last
+    row those of the other rows summed (an energy: the squares of its energy rows). ``y`` is overwritten."""
+    m, _, n_rows, n_f = y_re.shape
+    f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, C)
+    cross = np.empty((m, 2, 2, n_rows, n_f))  # (source, real | imaginary, output)
+    np.multiply(f_re, r_re, out=cross[:, :, 0])
+    scratch = f_im * r_im
+    cross[:, :, 0] += scratch
+    np.multiply(f_im, r_re, out=cross[:, :, 1])
+    np.multiply(f_re, r_im, out=scratch)
+    cross[:, :, 1] -= scratch
+    np.multiply(y_re, y_re, out=y_re)  # then the squares, in place
+    np.multiply(y_im, y_im, out=y_im)
+    y_re += y_im
+    power = y_re[:, 0:2] + y_re[:, 2:4]
+    if n_out == n_rows:
+        return power, cross
+    summed_power = np.concatenate([power[:, :, :n_out], power[:, :, n_out:].sum(axis=2, keepdims=True)], axis=2)
+    summed_cross = np.concatenate([cross[..., :n_out, :], cross[..., n_out:, :].sum(axis=3, keepdims=True)], axis=3)
+    return summed_power, summed_cross
 
 
 class Evaluator:
@@ -340,21 +375,24 @@ class Evaluator:
 
     def _responses(
         self, model: LinearModel, modal: ModalDecomposition, b: np.ndarray, nodes: _Nodes
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Displacement outputs ``x`` (10, n), acceleration-row velocities ``v`` (n_ch + 3, n) and the modal
-        coordinates ``q`` (14, n; None where the solve was direct), per unit source at the nodes."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+        """Displacement outputs ``x`` (10, n), acceleration-row velocities ``v`` (n_ch + 3, n), the modal
+        coordinates ``q`` (14, n; None where the solve was direct) and the state ``[x, x']`` (14, n), per unit
+        source at the nodes."""
         if modal.reliable:
             q = modal_state_response(modal.eigenvalues, modal.left, b, nodes.directions, nodes.jw)
             x = (self._x_rows @ modal.right[:N_DOF]) @ q
             v = (self._a_rows @ modal.right[N_DOF:]) @ q
+            state = modal.right @ q
         else:
             q = None
             coords = direct_response(model, nodes.frequency, nodes.sources.directions)
             flat = coords.transpose(1, 0, 2).reshape(N_DOF, -1)
             x = self._x_rows @ flat
             v = nodes.jw[None, :] * (self._a_rows @ flat)
+            state = np.concatenate([flat, nodes.jw[None, :] * flat])
         x[6:10] -= nodes.directions  # wheel minus road: tyre deflection
-        return x, v, q
+        return x, v, q, state
 
     def __call__(self, model: LinearModel, *, spectra: bool = False) -> Evaluation:
         """Evaluate every random-road index of ``model`` (see the module docstring).
@@ -374,16 +412,20 @@ class Evaluator:
         modal = modal_decomposition(a, model.mass)
         density = None
         if self.method == "grid":
-            x, v, q = self._responses(model, modal, b, self._grid)
-            idx, density = self._indexes(model, modal, self._grid, x, v, q)
+            x, v, q, state = self._responses(model, modal, b, self._grid)
+            idx, density = self._indexes(model, modal, self._grid, x, v, q, state)
         else:  # the stack path with a stack of one: the batched evaluation gives the same numbers
             stack = self.evaluate_stack(model.mass[None], model.damping[None], model.stiffness[None], b[None], [modal])
             idx = {name: float(value[0]) for name, value in stack.items()}
         out = None
         if spectra:
             if self.method != "grid":
-                x, v, q = self._responses(model, modal, b, self._grid)
-                density = mode_energy_density(modal, model, q) if q is not None else None
+                x, v, q, state = self._responses(model, modal, b, self._grid)
+                density = None
+                if q is not None:
+                    density = mode_energy_density(modal, model, q)
+                    _, factor = self._split(model, modal, self._grid, q, density @ self._grid.gw)
+                    density = density * factor[:, None]
             out = self._spectra(v, density)
         return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
 
@@ -392,7 +434,8 @@ class Evaluator:
         names = [f"a_w_{name}" for name, _, _ in self._channels] + ["R_I", "sigma_PAD", "sigma_RAD"]
         for axle in ("front", "rear"):
             names += [f"{kind}_{axle}" for kind in ("sigma_SWS", "gamma_SWS", "sigma_TDF", "gamma_TDF")]
-        names += [f"D_{label}" for label in MODE_LABELS] + [f"D_{short}" for short in BODY_MODES] + ["D_total"]
+        names += [f"D_{label}" for label in MODE_LABELS] + [f"D_{short}" for short in BODY_MODES]
+        names += ["D_total", "D_sum_ratio"]
         for label in MODE_LABELS:
             names += [f"f_{label}", f"zeta_{label}"]
         return tuple(names)
@@ -450,7 +493,13 @@ class Evaluator:
         nodes, weights = f[sequence][kept], wq[sequence][kept]
         start = np.empty(n, dtype=int)
         start[sequence] = np.cumsum(counts[sequence]) - counts[sequence]
-        res, forms = self._coefficients(stiffness, mass, b, lam, right, left, reliable)
+        rows_e = energy_rows(stiffness, mass)
+        pairs, pair_weight = coalescing_pairs(
+            np.where(reliable[:, None, None], coalescence_weights(lam, right, rows_e), 0.0)
+        )
+        design, slot = np.nonzero(pair_weight > 0.0)
+        clusters = np.column_stack([design, pairs[design, slot]]).astype(int).reshape(-1, 3)
+        res, forms, cluster_res = self._coefficients(stiffness, mass, b, lam, right, left, reliable, rows_e, clusters)
         gain = self._comfort_gain(nodes)
         groups = []
         for count in np.unique(counts):
@@ -458,7 +507,10 @@ class Evaluator:
             for rows in (same[k : k + block] for k in range(0, same.size, block)):
                 first, m, c = int(start[rows[0]]), rows.size, int(count)
                 f, g = _per_design(nodes, first, m, c), _per_design(gain, first, m, c)
-                parts = self._group_responses(rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, g)
+                parts = self._group_responses(
+                    rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, g, rows_e, clusters,
+                    cluster_res,
+                )
                 groups.append(_Group(rows, first, c, *parts))
         return StackResponses(
             self.response_basis,
@@ -470,6 +522,8 @@ class Evaluator:
             weights,
             forms,
             reliable,
+            clusters,
+            pair_weight[design, slot],
         )
 
     def evaluate_stack(
@@ -510,8 +564,8 @@ class Evaluator:
             responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
         elif responses.basis != self.response_basis:
             raise ValueError("the responses were computed for another band, method or comfort point")
-        variances, energies = self._road_variances(responses)
-        x_var, comfort_var = variances[:, :10], variances[:, 10:]
+        variances, energies, cluster_energy = self._road_variances(responses)
+        x_var, comfort_var = variances[:, :10], variances[:, 10:-1]
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
             out[f"a_w_{name}"] = np.sqrt(comfort_var[:, c])
@@ -525,11 +579,19 @@ class Evaluator:
             out[f"gamma_SWS_{axle}"] = sws / float(self._d0[c].mean())
             out[f"sigma_TDF_{axle}"] = tdf
             out[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
+        clusters = responses.clusters
+        if clusters.size:  # a coalescing pair's energy split between its labels (model.energy)
+            d, j, k = clusters.T
+            pair = split_energies(
+                np.stack([energies[d, j], energies[d, k]], axis=1), responses.cluster_weights, cluster_energy
+            )
+            energies[d, j], energies[d, k] = pair[:, 0], pair[:, 1]
         for j, label in enumerate(MODE_LABELS):
             out[f"D_{label}"] = energies[:, j]
         for short, label in BODY_MODES.items():
             out[f"D_{short}"] = out[f"D_{label}"]
-        out["D_total"] = energies.sum(axis=1)
+        out["D_total"] = variances[:, -1]
+        out["D_sum_ratio"] = energies.sum(axis=1) / variances[:, -1]
         for j, label in enumerate(MODE_LABELS):
             out[f"f_{label}"] = responses.frequency_hz[:, j]
             out[f"zeta_{label}"] = responses.damping_ratio[:, j]
@@ -546,8 +608,10 @@ class Evaluator:
             return _complex(responses.weights * np.cos(phase), responses.weights * np.sin(phase))
         return oscillatory_weights(responses.nodes, responses.weights, tau)
 
-    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray]:
-        """Variances of the outputs (n, 10 + n_ch) and the modes' energies (n, 7) on this evaluator's road:
+    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Variances of the outputs (n, 10 + n_ch), then the whole response's energy (the last column, J), the
+        modes' energies (n, 7; the paper's diagonal terms) and the coalescing pairs' energies (k,) on this
+        evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
         source PSD times the quadrature weights and ``W`` the weights of the rear delay's ``exp(2 pi j f tau)``
         (:meth:`_delayed_weights`); the sums over a design's nodes are matrix products over its nodes alone."""
@@ -564,7 +628,8 @@ class Evaluator:
             np.multiply(psd, r.weights, out=columns[0:2])
             np.multiply(psd, delayed.real, out=columns[2::2])  # rows 2, 4: sources 0, 1 times Re W
             np.multiply(psd, delayed.imag, out=columns[3::2])  # rows 3, 5: times Im W
-        variances = np.empty((r.n, 10 + len(self._channels)))
+        variances = np.empty((r.n, 11 + len(self._channels)))
+        cluster_energy = np.empty(r.clusters.shape[0])
         n_modes = len(MODE_LABELS)
         sums = np.empty((r.n, n_modes * 4, columns.shape[0]))
         for grp in r.groups:
@@ -575,6 +640,16 @@ class Evaluator:
                     cross = grp.cross[:, s, 0] @ weights[:, 2 + 2 * s] - grp.cross[:, s, 1] @ weights[:, 3 + 2 * s]
                     var += 2.0 * cross
             variances[grp.rows] = var[..., 0]
+            if grp.clusters.size:  # the same sums of the coalescing pairs' energies, on their designs' weights
+                place = {int(d): i for i, d in enumerate(grp.rows)}
+                mine = weights[[place[int(d)] for d in r.clusters[grp.clusters, 0]]]  # (k, n_columns, C, 1)
+                e = np.einsum("ksc,ksc->k", grp.cluster_power, mine[:, 0:2, :, 0])
+                if delayed is not None:
+                    for s in range(2):
+                        re_w, im_w = mine[:, 2 + 2 * s, :, 0], mine[:, 3 + 2 * s, :, 0]
+                        e += 2.0 * (np.einsum("kc,kc->k", grp.cluster_cross[:, s, 0], re_w))
+                        e -= 2.0 * (np.einsum("kc,kc->k", grp.cluster_cross[:, s, 1], im_w))
+                cluster_energy[grp.clusters] = e
             # energies: each mode's basis products integrated against every weight
             sums[grp.rows] = grp.products.reshape(grp.rows.size, -1, grp.count) @ weights[:, :, :, 0].transpose(0, 2, 1)
         # then combined with each mode's quadratic forms
@@ -591,7 +666,7 @@ class Evaluator:
                 h = r.forms[:, :, s, 1]
                 energies += 2.0 * (h[..., 0, 0] * p0 + h[..., 1, 1] * p1)
                 energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
-        return variances, np.where(r.reliable[:, None], energies, np.nan)
+        return variances, np.where(r.reliable[:, None], energies, np.nan), cluster_energy
 
     def _coefficients(
         self,
@@ -602,13 +677,19 @@ class Evaluator:
         right: np.ndarray,
         left: np.ndarray,
         reliable: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
+        rows_e: np.ndarray,
+        clusters: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The frequency-free part of the responses (:meth:`_group_responses`), for a whole stack at once (every
         operation acts on each design alone, so a design's numbers do not depend on the stack): the outputs' real
         coefficients
         ``res`` (n, 4 columns x R outputs, 15) on the basis functions (``B_0, B_1`` of each mode, then 1), and the
         modes' energy ``forms`` (n, 7, 2, 2, 2, 2), both described there. Eigenvalues ``lam`` (n, 14),
         eigenvectors ``right`` and ``left`` (n, 14, 14) in mode order; ``forms`` are zero where not ``reliable``.
+        After the R outputs ``res`` holds 14 energy rows, ``rows_e`` (n, 14, 14) times the state
+        (:func:`model.energy.energy_rows`): the squares of the whole response's summed give its energy. The
+        same rows of each coalescing pair's response (``clusters`` (k, 3): design, two modes) are
+        ``cluster_res`` (k, 4 columns x 14 rows, 15), on the pair's basis functions alone.
 
         A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
         complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
@@ -634,11 +715,18 @@ class Evaluator:
         rows = np.zeros((n_out, 2 * N_DOF))
         rows[:10, :N_DOF] = self._x_rows
         rows[10:, N_DOF:] = self._a_rows[:n_ch]
-        res = np.empty((n, 4, n_out, 2 * n_modes + 1))  # (column, output, basis function)
+        n_e = 2 * N_DOF
+        res = np.empty((n, 4, n_out + n_e, 2 * n_modes + 1))  # (column, output, basis function)
         outputs = (coef.reshape(n, -1, 2 * N_DOF) @ rows.T).reshape(n, 2 * n_modes, 4, n_out)
-        res[..., :-1] = outputs.transpose(0, 2, 3, 1)
+        res[:, :, :n_out, :-1] = outputs.transpose(0, 2, 3, 1)
+        energy_out = (coef.reshape(n, -1, 2 * N_DOF) @ rows_e.transpose(0, 2, 1)).reshape(n, 2 * n_modes, 4, n_e)
+        res[:, :, n_out:, :-1] = energy_out.transpose(0, 2, 3, 1)
         res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
         res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
+        cluster_res = np.zeros((clusters.shape[0], 4, n_e, 2 * n_modes + 1))
+        for c, (d, j, k) in enumerate(clusters):
+            for mode in (j, k):
+                cluster_res[c, :, :, 2 * mode : 2 * mode + 2] = res[d, :, n_out:, 2 * mode : 2 * mode + 2]
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((n, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -650,7 +738,8 @@ class Evaluator:
             forms[:, :, s, 0] = gram[:, :, :, fc, :, fc] + gram[:, :, :, rc, :, rc]  # x_F^H E x_F + x_R^H E x_R
             forms[:, :, s, 1] = gram[:, :, :, rc, :, fc]  # x_R^H E x_F
         forms[~reliable] = 0.0
-        return res.reshape(n, 4 * n_out, -1), forms
+        cluster_res = cluster_res.reshape(clusters.shape[0], 4 * n_e, 2 * n_modes + 1)
+        return res.reshape(n, 4 * (n_out + n_e), -1), forms, cluster_res
 
     def _comfort_gain(self, nodes: np.ndarray) -> np.ndarray:
         """``w |W(f)|`` of each comfort channel at the flat ``nodes`` (N,) Hz: shape (n_ch, N), 1/s."""
@@ -669,17 +758,25 @@ class Evaluator:
         reliable: np.ndarray,
         f: np.ndarray,
         gain: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rows_e: np.ndarray,
+        clusters: np.ndarray,
+        cluster_res: np.ndarray,
+    ) -> tuple[np.ndarray, ...]:
         """Road-free responses of a group of designs (``rows`` of the stack's arrays ``mass`` .. ``b`` and
         ``reliable``) at their nodes ``f`` (m, C), per unit in-phase (``s = 0``) and anti-phase (``s = 1``)
         source, ``F_s`` the response to the front axle's input and ``R_s`` to the rear's (undelayed):
 
         - ``power`` (m, 2, R, C), ``|F_s|^2 + |R_s|^2`` of the R outputs, and ``cross`` (m, 2, 2, R, C), the
           real and imaginary parts of ``F_s conj(R_s)``; the outputs are the 10 displacements and the comfort
-          channels' accelerations, weighted (``gain`` (m, n_ch, C), :meth:`_comfort_gain`);
+          channels' accelerations, weighted (``gain`` (m, n_ch, C), :meth:`_comfort_gain`), and as the last
+          row the response's energy: the summed squares of its energy rows (``rows_e`` (n, 14, 14),
+          :func:`model.energy.energy_rows`);
         - for the modes' energies (whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`):
           ``products`` (m, 7, 4, C), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
-          ``conj(B_0) B_1``.
+          ``conj(B_0) B_1``;
+        - of the coalescing pairs of ``clusters`` (k, 3) whose designs are in the group: their places in
+          ``clusters``, and the power (k, 2, C) and cross products (k, 2, 2, C) of their responses' energy
+          (coefficients ``cluster_res``, :meth:`_coefficients`).
 
         Eigenvalues ``lam`` (m, 14) in mode order (roots 2 m, 2 m + 1 are mode m's), the outputs' coefficients
         ``res`` (m, 4 R, 15) on the basis functions (:meth:`_coefficients`). Of a complex pair ``B_0 = 2 p / D``
@@ -741,37 +838,40 @@ class Evaluator:
             products[i, k, 1] = b1_re * b1_re + b1_im * b1_im
             products[i, k, 2] = b0_re * b1_re + b0_im * b1_im
             products[i, k, 3] = b0_re * b1_im - b0_im * b1_re
-        y_re, y_im = res @ re, res @ im  # (m, 4 columns x R outputs, C)
+        y_re, y_im = res @ re, res @ im  # (m, 4 columns x (R outputs + 14 energy rows), C)
+        n_e = 2 * N_DOF
         for i in np.flatnonzero(~reliable[rows]):  # ill-conditioned eigenvectors: direct solve, no MESD
             d = rows[i]
             model = LinearModel(self.vehicle, mass[d], damping[d], stiffness[d], mass[d] @ b[d, N_DOF:], "stack")
             coords = direct_response(model, f[i], np.broadcast_to(_AXLE_INPUTS, (n_f, 4, 4)))  # (n_f, 7, 4)
+            state = np.concatenate([coords, 1j * omega[i][:, None, None] * coords], axis=1)  # (n_f, 14, 4)
             direct = np.concatenate(
                 [
                     np.einsum("od,fdc->cof", self._x_rows, coords),
                     1j * omega[i] * np.einsum("od,fdc->cof", self._a_rows[:n_ch], coords),
+                    np.einsum("od,fdc->cof", rows_e[d], state),
                 ],
                 axis=1,
             )
             direct[:, 6:10] -= _AXLE_INPUTS.T[:, :, None]  # wheel minus road
-            y_re[i], y_im[i] = direct.real.reshape(4 * n_out, n_f), direct.imag.reshape(4 * n_out, n_f)
-        y_re, y_im = y_re.reshape(m, 4, n_out, n_f), y_im.reshape(m, 4, n_out, n_f)
+            y_re[i], y_im[i] = direct.real.reshape(-1, n_f), direct.imag.reshape(-1, n_f)
+        y_re, y_im = y_re.reshape(m, 4, n_out + n_e, n_f), y_im.reshape(m, 4, n_out + n_e, n_f)
         weighting = gain[:, None]  # (m, 1, n_ch, C)
-        y_re[:, :, 10:] *= weighting  # the weighted acceleration
-        y_im[:, :, 10:] *= weighting
-        f_re, f_im, r_re, r_im = y_re[:, 0:2], y_im[:, 0:2], y_re[:, 2:4], y_im[:, 2:4]  # (m, 2 sources, R, C)
-        cross = np.empty((m, 2, 2, n_out, n_f))  # (source, real | imaginary, output)
-        np.multiply(f_re, r_re, out=cross[:, :, 0])
-        scratch = f_im * r_im
-        cross[:, :, 0] += scratch
-        np.multiply(f_im, r_re, out=cross[:, :, 1])
-        np.multiply(f_re, r_im, out=scratch)
-        cross[:, :, 1] -= scratch
-        np.multiply(y_re, y_re, out=y_re)  # then the squares, in place
-        np.multiply(y_im, y_im, out=y_im)
-        y_re += y_im
-        power = y_re[:, 0:2] + y_re[:, 2:4]
-        return power, cross, products
+        y_re[:, :, 10:n_out] *= weighting  # the weighted acceleration
+        y_im[:, :, 10:n_out] *= weighting
+        power, cross = _power_and_cross(y_re, y_im, n_out)
+        # the coalescing pairs of the group's designs: their responses' energy rows, on their basis functions
+        place = {int(d): i for i, d in enumerate(rows)}
+        mine = np.flatnonzero(np.isin(clusters[:, 0], rows))
+        k = mine.size
+        c_re = np.empty((k, 4 * n_e, n_f))
+        c_im = np.empty((k, 4 * n_e, n_f))
+        for c, cluster in enumerate(mine):
+            i = place[int(clusters[cluster, 0])]
+            np.matmul(cluster_res[cluster], re[i], out=c_re[c])
+            np.matmul(cluster_res[cluster], im[i], out=c_im[c])
+        c_power, c_cross = _power_and_cross(c_re.reshape(k, 4, n_e, n_f), c_im.reshape(k, 4, n_e, n_f), 0)
+        return power, cross, products, mine, c_power[:, :, 0], c_cross[:, :, :, 0]
 
     def _indexes(
         self,
@@ -781,8 +881,10 @@ class Evaluator:
         x: np.ndarray,
         v: np.ndarray,
         q: np.ndarray | None,
+        state: np.ndarray,
     ) -> tuple[dict[str, float], np.ndarray | None]:
-        """Every index from the responses at the nodes; also the modes' energy densities (or None)."""
+        """Every index from the responses at the nodes; also the modes' energy densities (or None), those of a
+        coalescing pair scaled as its energies are (:func:`model.energy.split_energies`)."""
         x_abs2 = x.real**2 + x.imag**2
         v_abs2 = v.real**2 + v.imag**2
         x_var = x_abs2 @ nodes.gw
@@ -804,7 +906,8 @@ class Evaluator:
             idx[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
         if q is not None:
             density = mode_energy_density(modal, model, q)  # (7, n_f * n_src)
-            energies = density @ nodes.gw
+            energies, factor = self._split(model, modal, nodes, q, density @ nodes.gw)
+            density = density * factor[:, None]
         else:
             density = None
             energies = np.full(len(MODE_LABELS), np.nan)
@@ -812,11 +915,36 @@ class Evaluator:
             idx[f"D_{label}"] = float(energy)
         for short, label in BODY_MODES.items():
             idx[f"D_{short}"] = idx[f"D_{label}"]
-        idx["D_total"] = float(np.sum(energies))
+        rows_e = energy_rows(model.stiffness[None], model.mass[None])[0]
+        e_state = rows_e @ state
+        idx["D_total"] = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ nodes.gw)
+        idx["D_sum_ratio"] = float(np.sum(energies)) / idx["D_total"]
         for mode in modal.modes:
             idx[f"f_{mode.label}"] = mode.frequency_hz
             idx[f"zeta_{mode.label}"] = mode.damping_ratio
         return idx, density
+
+    def _split(
+        self, model: LinearModel, modal: ModalDecomposition, nodes: _Nodes, q: np.ndarray, diagonal: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, with each
+        coalescing pair's energy split between its labels (:mod:`model.energy`), and the factor (7,) each
+        mode's energy was scaled by (1 outside a pair)."""
+        order = modal.groups.ravel()
+        rows_e = energy_rows(model.stiffness[None], model.mass[None])
+        weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)
+        pairs, pair_weight = coalescing_pairs(weights)
+        energies = np.array(diagonal, dtype=float)
+        for (j, k), w in zip(pairs[0], pair_weight[0], strict=True):
+            if w <= 0.0:
+                continue
+            idx = np.concatenate([modal.groups[j], modal.groups[k]])
+            y = rows_e[0] @ (modal.right[:, idx] @ q[idx])  # the pair's response in energy rows
+            cluster = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
+            energies[[j, k]] = split_energies(energies[None, [j, k]], np.array([w]), np.array([cluster]))[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            factor = np.where(diagonal != 0.0, energies / diagonal, 1.0)
+        return energies, factor
 
     def _spectra(self, v: np.ndarray, density: np.ndarray | None) -> Spectra:
         """PSDs on the grid from the grid responses ``v`` and energy densities."""

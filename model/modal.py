@@ -21,16 +21,19 @@ right) and warp ``+--+`` (in the order fl, fr, rl, rr). A real pair's shares are
 **Labels.** Body labels first: ``body_bounce``, ``body_pitch`` and ``body_roll`` go one to one to the modes with
 the largest shares of ``z_s``, ``theta`` and ``phi`` (``scipy.optimize.linear_sum_assignment`` on the shares,
 which is each body coordinate's largest-share mode whenever those differ). An overdamped body motion thus gets
-its overdamped mode. The four remaining modes get the wheel labels by the same assignment on the four-wheel
-shares. A wheel mode coupled across the axles (neither axle holds more than :data:`AXLE_CONFINED` of its wheel
-energy) is scored by the four-wheel patterns: ``wheel_bounce`` = bounce ``++++``, ``wheel_pitch`` = pitch
-``++--``, ``wheel_roll`` = roll ``+-+-``, ``articulation`` = warp ``+--+``. In the APR-IHPS the diagonal
-circuits couple the axles and the wheel modes are these patterns; the rear-right wheel is then the largest
-coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed APR-IHPS row (Appendix 3,
-``Z_urr``) says. A mode confined to one axle (as in the ACS, where an axle-confined mode is an almost even mix
-of two four-wheel patterns) is scored by the paper's per-axle patterns instead: ``wheel_bounce`` = front wheels
-in phase, ``articulation`` = front anti-phase, ``wheel_pitch`` = rear in phase, ``wheel_roll`` = rear
-anti-phase (Appendix 3). Where front and rear wheel frequencies cross (veering) per-axle names must jump.
+its overdamped mode. The four remaining modes get the wheel labels by the same assignment on their wheel
+scores. Each wheel label names two patterns that agree in the two limits of axle coupling: ``wheel_bounce`` =
+bounce ``++++`` or the front wheels in phase, ``wheel_pitch`` = pitch ``++--`` or the rear wheels in phase,
+``wheel_roll`` = roll ``+-+-`` or the rear wheels in anti-phase, ``articulation`` = warp ``+--+`` or the front
+wheels in anti-phase, and a mode's score for a label is the sum of the kinetic-energy shares of both. In the
+APR-IHPS the diagonal circuits couple the axles and the wheel modes are the four-wheel patterns (each per-axle
+pattern holds half of every one of them, so the per-axle part adds the same to both candidates); the rear-right
+wheel is then the largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed
+APR-IHPS row (Appendix 3, ``Z_urr``) says. A mode confined to one axle (as in the ACS) is an almost even mix of
+two four-wheel patterns, and the per-axle part decides: the paper's per-axle names (Appendix 3). The score is a
+continuous function of the mode shape with no threshold, so a label moves from one mode to another only where
+their scores tie: where the modes exchange character, as where front and rear wheel frequencies cross (veering)
+or two modes coalesce.
 
 Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
 (mixed units, m and rad, as in the paper's Appendix 3).
@@ -88,9 +91,6 @@ _FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, 
 REAL_ROOT_TOL = 1e-9
 """A root is real when its imaginary part is at most this share of its modulus (dimensionless): the one tolerance
 of every grouping of roots into modes, per design and as a stack (and of :mod:`model.indexes`)."""
-
-AXLE_CONFINED = 0.9
-"""Share of a wheel mode's wheel kinetic energy on one axle above which it takes the per-axle names."""
 
 ILL_CONDITIONED = 1e10
 """Eigenvector-matrix condition number above which modal superposition is not trusted."""
@@ -242,20 +242,18 @@ def _shares(u: np.ndarray) -> np.ndarray:
 
 def _wheel_scores(u: np.ndarray) -> np.ndarray:
     """Score of each mass-weighted shape ``u`` (..., 7) for each wheel label (``_WHEEL`` order), shape (..., 4):
-    the kinetic-energy share of its four-wheel pattern, or of its per-axle pattern when it is confined to one
-    axle."""
+    the kinetic-energy share of its four-wheel pattern plus that of its per-axle pattern (module docstring).
+    Both are continuous in the shape, so the labels change only where two modes' scores tie; no threshold
+    decides which reading applies."""
     tiny = np.finfo(float).tiny
     total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=-1), tiny)
     w = u[..., 3:]
     four = w @ _FOUR_WHEEL.T  # bounce, pitch, roll, warp
     fl, fr, rl, rr = (w[..., k] for k in range(4))
     axle = np.stack([fl + fr, fl - fr, rl + rr, rl - rr], axis=-1) / np.sqrt(2)
-    wheel_power = w.real**2 + w.imag**2
-    front = wheel_power[..., :2].sum(axis=-1) / np.maximum(wheel_power.sum(axis=-1), tiny)
-    confined = np.maximum(front, 1.0 - front) > AXLE_CONFINED
     by_pattern = np.abs(four[..., _WHEEL_PATTERN]) ** 2
     by_axle = np.abs(axle[..., _WHEEL_AXLE]) ** 2
-    return np.where(confined[..., None], by_axle, by_pattern) / total[..., None]
+    return (by_pattern + by_axle) / total[..., None]
 
 
 def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:

@@ -27,14 +27,15 @@ __all__ = [
 ]
 
 CLUSTER_SEPARATION = (0.05, 0.2)
-"""Separation of two complex modes, ``|lambda_j - lambda_k| / (|Re lambda_j| + |Re lambda_k|)`` (dimensionless:
-the distance of the poles over the sum of their half-power widths): at or below the first value the pair is
-fully one cluster, at or above the second not at all (weight 0), in between a smooth step."""
+"""Separation of two modes, ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` for their nearest roots
+(dimensionless: the distance of the poles over the sum of their half-power widths): at or below the first
+value the pair is fully one cluster, at or above the second not at all (weight 0), in between a smooth step."""
 
 CLUSTER_ALIGNMENT = (0.5, 0.8)
-"""Alignment of two complex modes' shapes, ``max(|v_j^H W v_k|, |v_j^T W v_k|) / (|v_j|_W |v_k|_W)`` in the energy
-norm (dimensionless, 0 orthogonal, 1 parallel): at or below the first value no cluster, at or above the second
-a full one, in between a smooth step. The cluster weight is the product of both steps."""
+"""Alignment of two modes: the cosine of the smallest principal angle between their real invariant planes in
+the energy norm (dimensionless, 0 orthogonal, 1 parallel; :func:`coalescence_weights`): at or below the first
+value no cluster, at or above the second a full one, in between a smooth step. The cluster weight is the
+product of both steps."""
 
 
 def _smooth_step(t: np.ndarray) -> np.ndarray:
@@ -62,7 +63,12 @@ def energy_rows(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
 
 def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """Cluster weight of every pair of modes: the product of the smooth steps of :data:`CLUSTER_SEPARATION`
-    and :data:`CLUSTER_ALIGNMENT`; zero unless both modes are complex pairs.
+    and :data:`CLUSTER_ALIGNMENT`.
+
+    A mode's subspace is the real plane its two roots span (``Re v, Im v`` of a complex pair, the two real
+    eigenvectors of an overdamped mode); the alignment of two modes is the cosine of the smallest principal
+    angle between their planes in energy coordinates, their separation the smallest of
+    ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` over their roots.
 
     Parameters
     ----------
@@ -75,20 +81,28 @@ def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) ->
     -------
     numpy.ndarray, shape (n, 7, 7); symmetric, zero diagonal, in [0, 1]
     """
+    n = lam.shape[0]
     first = lam[:, 0::2]
     oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)
-    u = rows @ right[:, :, 0::2]  # (n, 14, 7): each mode's upper eigenvector in energy coordinates
-    plain = np.abs(u.conj().transpose(0, 2, 1) @ u)
-    mirrored = np.abs(u.transpose(0, 2, 1) @ u)  # against the conjugate, the pair's other root
-    norm = np.sqrt(np.diagonal(plain, axis1=1, axis2=2))
+    u = rows @ right  # (n, 14 states, 14 roots) in energy coordinates
+    first_u, second_u = u[:, :, 0::2], u[:, :, 1::2]
+    planes = np.stack(
+        [
+            first_u.real,
+            np.where(oscillating[:, None, :], first_u.imag, second_u.real),
+        ],
+        axis=-1,
+    )  # (n, 14, 7 modes, 2)
+    basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2), orthonormal
+    overlap = np.einsum("njsa,nksb->njkab", basis, basis)
+    alignment = np.linalg.svd(overlap, compute_uv=False)[..., 0]  # (n, 7, 7)
+    roots = lam.reshape(n, N_DOF, 2)
+    a, b = roots[:, :, None, :, None], roots[:, None, :, None, :]
     tiny = np.finfo(float).tiny
-    alignment = np.maximum(plain, mirrored) / np.maximum(norm[:, :, None] * norm[:, None, :], tiny)
-    width = np.abs(first.real)
-    separation = np.abs(first[:, :, None] - first[:, None, :]) / np.maximum(width[:, :, None] + width[:, None, :], tiny)
+    separation = (np.abs(a - b) / np.maximum(np.abs(a.real) + np.abs(b.real), tiny)).min(axis=(3, 4))
     lo, hi = CLUSTER_SEPARATION
     a_lo, a_hi = CLUSTER_ALIGNMENT
     weight = _smooth_step((hi - separation) / (hi - lo)) * _smooth_step((alignment - a_lo) / (a_hi - a_lo))
-    weight = np.where(oscillating[:, :, None] & oscillating[:, None, :], weight, 0.0)
     weight[:, np.arange(N_DOF), np.arange(N_DOF)] = 0.0
     return weight
 

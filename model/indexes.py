@@ -409,7 +409,7 @@ class Evaluator:
         if model.vehicle.wheelbase != self.vehicle.wheelbase:
             raise ValueError("the model's wheelbase differs from the one this Evaluator was built for")
         a, b = model.state_space()
-        modal = modal_decomposition(a, model.mass)
+        modal = modal_decomposition(a, model.mass, interconnected=model.prihps is not None)
         density = None
         if self.method == "grid":
             x, v, q, state = self._responses(model, modal, b, self._grid)

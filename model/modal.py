@@ -365,13 +365,15 @@ def _pairs_stack(
     return np.concatenate([complex_pairs, real_pairs], axis=1), distinct
 
 
-def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+def modal_decomposition(a: np.ndarray, mass: np.ndarray, *, interconnected: bool = False) -> ModalDecomposition:
     """Eigen-decompose a 14x14 state matrix of the 7-DOF model and label its modes (module docstring).
 
     Parameters
     ----------
     a : numpy.ndarray, shape (14, 14); state matrix, states ``[x, x']``
     mass : numpy.ndarray, shape (7, 7); the model's mass matrix, kg and kg m^2 (weights the labels)
+    interconnected : bool; whether the suspension interconnects the wheels (a PR-IHPS): it decides which
+        wheel mode of each pair takes which name (module docstring)
 
     Returns
     -------
@@ -388,10 +390,12 @@ def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
     if a.shape != (2 * N_DOF, 2 * N_DOF):
         raise ValueError(f"state matrix has shape {a.shape}; expected ({2 * N_DOF}, {2 * N_DOF})")
     lam, right = np.linalg.eig(a)
-    return decompose(lam, right, mass)
+    return decompose(lam, right, mass, interconnected=interconnected)
 
 
-def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+def decompose(
+    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool = False
+) -> ModalDecomposition:
     """Group and label an eigendecomposition computed elsewhere (e.g. a batched ``numpy.linalg.eig``).
 
     Parameters
@@ -399,6 +403,7 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
     eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
     right : numpy.ndarray, shape (14, 14), complex; eigenvectors as columns
     mass : numpy.ndarray, shape (7, 7), kg and kg m^2
+    interconnected : bool; see :func:`modal_decomposition`
 
     Returns
     -------
@@ -421,13 +426,15 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
         )
     if mass.shape != (N_DOF, N_DOF):
         raise ValueError(f"mass matrix has shape {mass.shape}; expected ({N_DOF}, {N_DOF})")
-    (modal,) = decompose_stack(lam[None], right[None], mass[None])
+    (modal,) = decompose_stack(lam[None], right[None], mass[None], interconnected=interconnected)
     if modal is None:
         raise UnstableSystem(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
     return modal
 
 
-def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> list[ModalDecomposition | None]:
+def decompose_stack(
+    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool = False
+) -> list[ModalDecomposition | None]:
     """:func:`decompose` of a stack of designs at once; :func:`decompose` is this with a stack of one.
 
     The common case - seven complex-conjugate pairs and labels that no near-tie decides - is grouped and
@@ -440,6 +447,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
     eigenvalues : numpy.ndarray, shape (n, 14), complex, rad/s
     right : numpy.ndarray, shape (n, 14, 14), complex; eigenvectors as columns
     mass : numpy.ndarray, shape (n, 7, 7), kg and kg m^2
+    interconnected : bool; see :func:`modal_decomposition` (the same for the whole stack)
 
     Returns
     -------
@@ -490,7 +498,8 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         r = rows[:, None]
         mode_shares = 0.5 * (root_shares[r, pairs[..., 0]] + root_shares[r, pairs[..., 1]])
         mode_wheel = 0.5 * (root_wheel[r, pairs[..., 0]] + root_wheel[r, pairs[..., 1]])
-        order, decided = _assign_stack(mode_shares, mode_wheel)
+        wn = np.sqrt(np.abs(lam[r, pairs[..., 0]]) * np.abs(lam[r, pairs[..., 1]]))
+        order, decided = _assign_stack(mode_shares, mode_wheel, wn, interconnected)
         groups[rows] = np.take_along_axis(pairs, order[:, :, None], axis=1)
         shares[rows] = np.take_along_axis(mode_shares, order[:, :, None], axis=1)
         fast[rows] = distinct & decided
@@ -498,7 +507,8 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         pairs = _group_roots(lam[i], shapes[i], mass[i])
         mode_shares = np.array([0.5 * (root_shares[i, a] + root_shares[i, b]) for a, b in pairs])
         mode_wheel = np.array([0.5 * (root_wheel[i, a] + root_wheel[i, b]) for a, b in pairs])
-        order = _assign(mode_shares, mode_wheel)
+        wn = np.array([np.sqrt(abs(lam[i, a]) * abs(lam[i, b])) for a, b in pairs])
+        order = _assign(mode_shares, mode_wheel, wn, interconnected)
         groups[i] = [pairs[k] for k in order]
         shares[i] = mode_shares[order]
 
@@ -543,13 +553,15 @@ def _mass_sqrt_stack(mass: np.ndarray) -> np.ndarray:
 # exhaustive one-to-one assignments: the body labels' modes (ordered triples of 7) and the wheel labels'
 # permutations of the 4 modes left
 _BODY_CHOICES = np.array(list(permutations(range(N_DOF), len(_BODY))))
-_WHEEL_CHOICES = np.array(list(permutations(range(len(_WHEEL)))))
 _TIE = 1e-9
 
 
-def _assign_stack(shares: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _assign_stack(
+    shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_assign` of a stack: the mode index of each label (n, 7) in :data:`MODE_LABELS` order, and
-    whether each design's assignments are decided (the best beats the next by more than ``_TIE``)."""
+    whether each design's assignments are decided (the best beats the next by more than ``_TIE``, and the wheel
+    modes' frequencies are not within ``_TIE`` of each other)."""
     n = shares.shape[0]
     body = shares[:, :, list(_BODY.values())]  # (n, 7 modes, 3 body labels)
     score = sum(body[:, _BODY_CHOICES[:, c], c] for c in range(len(_BODY)))  # (n, 210)
@@ -559,11 +571,35 @@ def _assign_stack(shares: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np
     free[np.arange(n)[:, None], chosen] = False
     rest = np.nonzero(free)[1].reshape(n, len(_WHEEL))  # ascending, as _assign's
     w = np.take_along_axis(wheel, rest[:, :, None], axis=1)  # (n, 4 modes, 4 wheel labels)
-    wheel_score = sum(w[:, _WHEEL_CHOICES[:, c], c] for c in range(len(_WHEEL)))  # (n, 24)
-    best_wheel = np.argmax(wheel_score, axis=1)
-    order = np.concatenate([chosen, np.take_along_axis(rest, _WHEEL_CHOICES[best_wheel], axis=1)], axis=1)
-    decided = (_margin(score) > _TIE) & (_margin(wheel_score) > _TIE)
+    f = np.take_along_axis(wn, rest, axis=1)
+    order = np.concatenate([chosen, _wheel_order(rest, w, f, interconnected)], axis=1)
+    symmetric = np.sort(w[..., 0] + w[..., 1] - w[..., 2] - w[..., 3], axis=1)
+    in_pairs = np.sort(f, axis=1)
+    gap = np.min(np.diff(in_pairs, axis=1), axis=1) / np.maximum(in_pairs[:, -1], np.finfo(float).tiny)
+    decided = (_margin(score) > _TIE) & (symmetric[:, 2] - symmetric[:, 1] > _TIE) & (gap > _TIE)
     return order, decided
+
+
+def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool) -> np.ndarray:
+    """The wheel labels' modes (..., 4) in :data:`MODE_LABELS` order from the four wheel modes ``rest`` (..., 4),
+    their wheel scores (..., 4, 4) and natural frequencies (..., 4): the two most symmetric (left and right in
+    phase: the bounce and pitch scores against the roll and warp ones) take ``wheel_bounce`` and
+    ``wheel_pitch``, the two others ``articulation`` and ``wheel_roll``; in each pair ``wheel_bounce`` and
+    ``articulation`` go to the higher frequency in a conventional suspension (the front axle's modes, Appendix
+    3) and to the lower in an interconnected one (the four-wheel bounce and warp, which its circuits do not
+    stiffen)."""
+    symmetric = wheel[..., 0] + wheel[..., 1] - wheel[..., 2] - wheel[..., 3]
+    by_symmetry = np.argsort(-symmetric, axis=-1, kind="stable")  # two symmetric modes first
+    f = np.take_along_axis(wn, by_symmetry, axis=-1)
+    if interconnected:
+        f = -f
+    sym, anti = by_symmetry[..., :2], by_symmetry[..., 2:]
+    sym_hi = np.where(f[..., 0] >= f[..., 1], sym[..., 0], sym[..., 1])
+    sym_lo = np.where(f[..., 0] >= f[..., 1], sym[..., 1], sym[..., 0])
+    anti_hi = np.where(f[..., 2] >= f[..., 3], anti[..., 0], anti[..., 1])
+    anti_lo = np.where(f[..., 2] >= f[..., 3], anti[..., 1], anti[..., 0])
+    local = np.stack([sym_lo, sym_hi, anti_lo, anti_hi], axis=-1)  # _WHEEL order: pitch, bounce, roll, articulation
+    return np.take_along_axis(rest, local, axis=-1)
 
 
 def _margin(score: np.ndarray) -> np.ndarray:
@@ -572,16 +608,17 @@ def _margin(score: np.ndarray) -> np.ndarray:
     return top[:, 1] - top[:, 0]
 
 
-def _assign(shares: np.ndarray, wheel: np.ndarray) -> list[int]:
+def _assign(shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool = False) -> list[int]:
     """Index of the mode that gets each label, in :data:`MODE_LABELS` order: body labels first by their
-    coordinates' shares, then the wheel labels among the other modes by their wheel scores (``_WHEEL`` order)."""
+    coordinates' shares, then the wheel labels among the other modes by their symmetry and frequency
+    (:func:`_wheel_order`; ``wheel`` the wheel scores, ``_WHEEL`` order, ``wn`` the natural frequencies)."""
     chosen: dict[str, int] = {}
     body = list(_BODY)
     rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
     chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
-    rest = [k for k in range(len(shares)) if k not in chosen.values()]
-    rows, cols = linear_sum_assignment(-wheel[rest])
-    chosen |= {_WHEEL[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
+    rest = np.array([k for k in range(len(shares)) if k not in chosen.values()])
+    wheel_modes = _wheel_order(rest, wheel[rest], wn[rest], interconnected)
+    chosen |= {label: int(k) for label, k in zip(_WHEEL, wheel_modes, strict=True)}
     return [chosen[label] for label in MODE_LABELS]
 
 

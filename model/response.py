@@ -180,7 +180,7 @@ def frequency_response(
     """
     a, b = model.state_space()
     if modal is None:
-        modal = modal_decomposition(a, model.mass)
+        modal = modal_decomposition(a, model.mass, interconnected=model.prihps is not None)
     w = 2.0 * np.pi * np.asarray(frequency, dtype=float)
     if not modal.reliable:
         x = direct_response(model, frequency, sources.directions)

@@ -175,7 +175,7 @@ def _decomposed(stack: MatrixStack) -> tuple[np.ndarray, list, np.ndarray]:
     which ones those are (n,): one batched eigendecomposition, grouped and labelled as a stack."""
     a, b = state_space_stack(stack)
     lam, right = np.linalg.eig(a)  # batched, and so are the grouping and labelling
-    decomposed = decompose_stack(lam, right, stack.mass)
+    decomposed = decompose_stack(lam, right, stack.mass, interconnected=stack.circuits is not None)
     ok = np.array([m is not None for m in decomposed], dtype=bool)  # unstable: the per-design path records it
     return b, [m for m in decomposed if m is not None], ok
 

@@ -57,7 +57,7 @@ def mode_rows(models: dict[str, object]) -> pd.DataFrame:
     """``modes.csv``: configuration, mode, undamped frequency and damping ratio of every mode."""
     rows = []
     for name, model in models.items():
-        modal = modal_decomposition(model.state_space()[0], model.mass)  # type: ignore[attr-defined]
+        modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=model.prihps is not None)  # type: ignore[attr-defined]
         for mode in modal.modes:
             rows.append(
                 {

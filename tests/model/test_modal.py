@@ -30,7 +30,7 @@ BODY_COORDINATE = {"body_bounce": 0, "body_pitch": 1, "body_roll": 2}
 
 
 def modes_of(model):
-    return modal_decomposition(model.state_space()[0], model.mass)
+    return modal_decomposition(model.state_space()[0], model.mass, interconnected=model.prihps is not None)
 
 
 def design(capacity=None, z_a=None, z_h=None, z_r=None, **accumulator):
@@ -210,7 +210,8 @@ def _per_design_groups(lam, right, mass):
     root_shares, root_wheel = _shares(u), _wheel_scores(u)
     shares = np.array([0.5 * (root_shares[a] + root_shares[b]) for a, b in pairs])
     wheel = np.array([0.5 * (root_wheel[a] + root_wheel[b]) for a, b in pairs])
-    return np.array([pairs[k] for k in _assign(shares, wheel)])
+    wn = np.array([np.sqrt(abs(lam[a]) * abs(lam[b])) for a, b in pairs])
+    return np.array([pairs[k] for k in _assign(shares, wheel, wn)])
 
 
 @settings(max_examples=100, deadline=None)
@@ -239,10 +240,12 @@ def test_exhaustive_stack_assignment_is_linear_sum_assignment(seed):
     rng = np.random.default_rng(seed)
     shares = rng.dirichlet(np.ones(7), size=(6, 7))  # (designs, modes, patterns)
     wheel = rng.uniform(size=(6, 7, 4))
-    order, decided = _assign_stack(shares, wheel)
-    for k in range(6):
-        if decided[k]:
-            assert list(order[k]) == _assign(shares[k], wheel[k])
+    wn = rng.uniform(50.0, 150.0, size=(6, 7))
+    for interconnected in (False, True):
+        order, decided = _assign_stack(shares, wheel, wn, interconnected)
+        for k in range(6):
+            if decided[k]:
+                assert list(order[k]) == _assign(shares[k], wheel[k], wn[k], interconnected)
 
 
 valve = st.floats(min_value=6.0, max_value=np.log10(5e9)).map(lambda e: 10.0**e)  # the valves' physical range

@@ -18,7 +18,7 @@ from model.system import conventional_model, interconnected_model
 
 
 def modes_of(model):
-    return modal_decomposition(model.state_space()[0], model.mass)
+    return modal_decomposition(model.state_space()[0], model.mass, interconnected=model.prihps is not None)
 
 
 APPENDIX3 = {

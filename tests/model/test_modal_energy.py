@@ -1,0 +1,210 @@
+"""Modal energies where modes coalesce, the true total, and wheel labels without threshold jumps
+(docs/model-energy.md).
+
+The designs are paper-design's (C_a, Z_A, Z_H, Z_R) on its base; the coalescence point is one where the wheel
+pitch and wheel bounce eigenvalues nearly coincide (-29.2 + 98.1j rad/s, eigenvector condition 1e4) and the
+paper's diagonal terms of those two modes reach several hundred times the response's energy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.optimize import minimize
+
+from model import Evaluator
+from model.energy import coalescence_weights, energy_rows
+from model.modal import MODE_LABELS, _mass_sqrt, modal_decomposition
+from model.response import direct_response
+from study.batch import evaluate_designs
+from study.campaign import load_campaign
+from study.design import DesignContext
+
+COALESCENCE = np.array([5.52e-10, 4.86e7, 8.79e6, 5.51e6])  # C_a m^3/Pa, Z_A, Z_H, Z_R kg/(s m^4)
+LOW = np.array([6.5e-11, 1e7, 1e5, 1e5])  # paper-design's box
+HIGH = np.array([6.19e-10, 2e9, 2e9, 2e9])
+D_LABELS = [f"D_{label}" for label in MODE_LABELS]
+WHEEL_F = ["f_wheel_pitch", "f_wheel_bounce", "f_wheel_roll", "f_articulation"]
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    campaign = load_campaign("campaigns/paper-design.toml")
+    return DesignContext(campaign.base, tuple(v.name for v in campaign.variables))
+
+
+@pytest.fixture(scope="module")
+def grid(ctx):
+    e = ctx.evaluator
+    return Evaluator(e.road, e.grid, e.comfort, e.vehicle)  # the 1200-point grid path
+
+
+def _table(ctx, xs):
+    values, errors = evaluate_designs(ctx, np.asarray(xs, dtype=float))
+    assert not any(errors), [e for e in errors if e][:3]
+    return {name: values[:, k] for k, name in enumerate(ctx.columns)}
+
+
+def _state_energy(model, evaluator):
+    """The response's energy integrated on the grid from a direct solve of the 7-DOF equations, J."""
+    nodes = evaluator._grid
+    coords = direct_response(model, nodes.frequency, nodes.sources.directions)  # (n_f, 7, n_src)
+    flat = coords.transpose(1, 0, 2).reshape(7, -1)
+    omega2 = np.abs(nodes.jw) ** 2
+    kinetic = omega2 * np.einsum("dn,de,en->n", flat.conj(), model.mass, flat).real
+    potential = np.einsum("dn,de,en->n", flat.conj(), model.stiffness, flat).real
+    return 0.5 * (kinetic + potential) @ nodes.gw, flat, nodes
+
+
+@pytest.mark.parametrize("x", [COALESCENCE, [1.85e-10, 3.5e8, 7e8, 7e8], [6.5e-11, 2e9, 1e5, 1e5]])
+def test_total_is_the_energy_of_the_whole_response(ctx, grid, x):
+    """D_total is the integral of the state's energy form (a direct solve, no modes), not the sum of the
+    diagonal terms; the two agree to rounding on the same grid (modal against direct: 1e-8)."""
+    model = ctx.model(np.asarray(x))
+    idx = grid(model).indexes
+    expected, _, _ = _state_energy(model, grid)
+    assert idx["D_total"] == pytest.approx(expected, rel=1e-8)
+    assert idx["D_sum_ratio"] == pytest.approx(sum(idx[k] for k in D_LABELS) / expected, rel=1e-8)
+    adaptive = ctx.evaluator(model).indexes  # the reference quadrature: the grid is within its 5e-2
+    assert adaptive["D_total"] == pytest.approx(expected, rel=5e-2)
+
+
+def test_cluster_energy_is_the_spectral_projector_energy(ctx, grid):
+    """At the coalescence point the wheel pitch and bounce modes form one cluster (weight 1); their two
+    energies sum to the energy of the response projected onto their invariant subspace, built independently
+    from a reordered real Schur form block-diagonalised by a Sylvester equation (1e-6: the modal sums cancel
+    about four digits there)."""
+    model = ctx.model(COALESCENCE)
+    a, _ = model.state_space()
+    modal = modal_decomposition(a, model.mass, interconnected=True)
+    j, k = MODE_LABELS.index("wheel_pitch"), MODE_LABELS.index("wheel_bounce")
+    order = modal.groups.ravel()
+    rows = energy_rows(model.stiffness[None], model.mass[None])
+    weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows)[0]
+    assert weights[j, k] == pytest.approx(1.0, abs=1e-12)
+    cluster = modal.eigenvalues[np.concatenate([modal.groups[j], modal.groups[k]])]
+
+    def in_cluster(re, im):
+        return bool(np.min(np.abs(cluster - (re + 1j * im))) < 1e-6 * np.abs(cluster).max())
+
+    t, z, size = scipy.linalg.schur(a, output="real", sort=in_cluster)
+    assert size == 4
+    y = scipy.linalg.solve_sylvester(t[:4, :4], -t[4:, 4:], -t[:4, 4:])
+    projector = z[:, :4] @ np.hstack([np.eye(4), -y]) @ z.T
+    assert np.linalg.norm(projector @ projector - projector) < 1e-8 * np.linalg.norm(projector)
+    _, flat, nodes = _state_energy(model, grid)
+    state = np.concatenate([flat, nodes.jw[None, :] * flat])
+    e = rows[0] @ (projector @ state)
+    expected = (e.real**2 + e.imag**2).sum(axis=0) @ nodes.gw
+    idx = grid(model).indexes
+    assert idx["D_wheel_pitch"] + idx["D_wheel_bounce"] == pytest.approx(expected, rel=1e-6)
+    assert max(idx[k] for k in D_LABELS) <= idx["D_total"]
+
+
+def test_paper_values_unchanged_away_from_coalescence(ctx, grid):
+    """Where no pair of modes has a positive cluster weight the reported energies are the paper's diagonal
+    terms, ``int x_j^H W x_j`` with ``x_j = V_j V^-1_j x`` (eq. 29), computed here from the modal projectors
+    alone (1e-9)."""
+    rng = np.random.default_rng(7)
+    checked = 0
+    for x in np.exp(np.log(LOW) + rng.random((12, 4)) * np.log(HIGH / LOW)):
+        model = ctx.model(x)
+        a, _ = model.state_space()
+        modal = modal_decomposition(a, model.mass, interconnected=True)
+        order = modal.groups.ravel()
+        rows = energy_rows(model.stiffness[None], model.mass[None])
+        if np.any(coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows) > 0):
+            continue
+        _, flat, nodes = _state_energy(model, grid)
+        state = np.concatenate([flat, nodes.jw[None, :] * flat])
+        idx = grid(model).indexes
+        for label, g in zip(MODE_LABELS, modal.groups, strict=True):
+            x_j = rows[0] @ ((modal.right[:, g] @ modal.left[g, :]) @ state)
+            expected = (x_j.real**2 + x_j.imag**2).sum(axis=0) @ nodes.gw
+            assert idx[f"D_{label}"] == pytest.approx(expected, rel=1e-9), label
+        checked += 1
+    assert checked >= 6
+
+
+def _wheel_separation(ctx, x):
+    """Smallest separation (CLUSTER_SEPARATION's measure) of two symmetric wheel modes of design ``x``."""
+    model = ctx.model(np.exp(x))
+    modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=True)
+    lam = modal.eigenvalues[modal.groups[[3, 4], 0]]
+    return abs(lam[0] - lam[1]) / (abs(lam[0].real) + abs(lam[1].real))
+
+
+@pytest.mark.slow
+def test_every_mode_energy_is_bounded_by_the_total_over_the_box(ctx):
+    """5000 random designs of paper-design's box, then a search towards coalescence (Nelder-Mead on the
+    separation of the two symmetric wheel modes from the coalescence point and from random starts, every
+    visited design kept): no D_j above 1.05 times the total; the search does reach the coalescence."""
+    rng = np.random.default_rng(2019)
+    xs = [np.exp(np.log(LOW) + rng.random((5000, 4)) * np.log(HIGH / LOW))]
+    visited: list[np.ndarray] = []
+    lo, hi = np.log(LOW), np.log(HIGH)
+
+    def objective(x):
+        x = np.clip(x, lo, hi)
+        visited.append(np.exp(x))
+        return _wheel_separation(ctx, x)
+
+    best = np.inf
+    for start in [np.log(COALESCENCE), *(lo + rng.random((3, 4)) * (hi - lo))]:
+        result = minimize(objective, start, method="Nelder-Mead", options={"maxfev": 250, "xatol": 1e-9})
+        best = min(best, result.fun)
+    assert best < 1e-3  # within 0.1 % of the modes' width: a coalescence
+    xs.append(np.array(visited))
+    table = _table(ctx, np.vstack(xs))
+    total = table["D_total"]
+    energies = np.column_stack([table[k] for k in D_LABELS])
+    assert np.all(np.isfinite(total)) and np.all(total > 0)
+    assert np.nanmax(energies / total[:, None]) <= 1.05
+    assert np.all(np.isfinite(energies))
+
+
+def test_energies_continuous_through_a_coalescence(ctx):
+    """2000 points along Z_H through the coalescence point: no D_j steps by more than 1 % of the total between
+    neighbours, though the paper's diagonal terms there reach hundreds of times the total."""
+    xs = np.repeat(COALESCENCE[None], 2000, axis=0)
+    xs[:, 2] = COALESCENCE[2] * np.geomspace(0.7, 1.4, 2000)
+    table = _table(ctx, xs)
+    total = table["D_total"]
+    for name in [*D_LABELS, "D_total"]:
+        steps = np.abs(np.diff(table[name])) / total[:-1]
+        assert steps.max() <= 0.01, (name, steps.max(), xs[np.argmax(steps), 2])
+    assert np.all(np.column_stack([table[k] for k in D_LABELS]) <= 1.05 * total[:, None])
+    assert min(_wheel_separation(ctx, np.log(x)) for x in xs[::50]) < 0.02  # it does pass the coalescence
+
+
+def _axle_share(ctx, x):
+    """Largest share one axle holds of a wheel mode's wheel kinetic energy, over the four wheel modes."""
+    model = ctx.model(x)
+    modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=True)
+    u = modal.right[:7, modal.groups[3:, 0]].T @ _mass_sqrt(model.mass).T
+    power = np.abs(u[:, 3:]) ** 2
+    front = power[:, :2].sum(axis=1) / power.sum(axis=1)
+    return np.maximum(front, 1.0 - front).max()
+
+
+@pytest.mark.parametrize(
+    ("base", "axis", "low", "high"),
+    [
+        ([1.64e-10, 3.56e7, 1.46e5, 4.26e8], 3, 3.0e8, 6.0e8),  # through the issue's point, along Z_R
+        ([2.4e-10, 3.51e7, 2.79e8, 3.19e7], 0, 6.5e-11, 6.19e-10),  # along C_a
+        ([3.40e-10, 1.83e7, 2.4e8, 1.67e7], 2, 1e5, 2e9),  # along Z_H
+    ],
+)
+def test_wheel_labels_continuous_where_no_frequency_crosses(ctx, base, axis, low, high):
+    """Sweeps across the axle-confinement share 0.9 (where the former threshold rule swapped names): every
+    wheel label keeps its branch, each f_ and D_ of a wheel mode moves by less than 0.1 Hz and 5 % of the
+    total between neighbours (the swapped branches are 1 Hz apart)."""
+    xs = np.repeat(np.asarray(base, dtype=float)[None], 400, axis=0)
+    xs[:, axis] = np.geomspace(low, high, 400)
+    shares = [_axle_share(ctx, x) for x in xs[::20]]
+    assert min(shares) < 0.9 < max(shares)  # the sweep does cross the former threshold
+    table = _table(ctx, xs)
+    for name in WHEEL_F:
+        assert np.abs(np.diff(table[name])).max() < 0.1, name
+    for name in D_LABELS[3:]:
+        assert (np.abs(np.diff(table[name])) / table["D_total"][:-1]).max() < 0.05, name

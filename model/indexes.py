@@ -11,7 +11,11 @@ or the design-adapted quadrature of :mod:`model.quadrature`) of one-sided PSDs o
 ``sigma_TDF_<axle>``    RMS dynamic tyre force ``k_t (z_u - z_g)``, N
 ``gamma_TDF_<axle>``    ``sigma_TDF / F_0``, with ``F_0`` the static tyre load (sprung share + unsprung weight)
 ``D_<mode>``            motion-mode energy (MESD integral) of each of the seven modes, J;
-                        ``D_bounce, D_pitch, D_roll`` are those of the body modes
+                        ``D_bounce, D_pitch, D_roll`` are those of the body modes; where two modes coalesce
+                        they share their cluster's energy (:mod:`model.energy`)
+``D_total``             energy of the whole response, ``int x^H W x`` of the full state, J (not the sum of the
+                        ``D_<mode>``: those are diagonal terms and miss the cross terms)
+``D_sum_ratio``         the sum of the seven ``D_<mode>`` over ``D_total``, 1: how far the split is from additive
 ``f_<mode>, zeta_<mode>``  undamped natural frequency (Hz) and damping ratio
 
 MESD (eqs. 24-43, made consistent): the state response is split into the modes' contributions
@@ -281,7 +285,9 @@ class Evaluator:
     vehicle : Vehicle, default Appendix 2; fixes the geometry, static loads and wheelbase delay. Models
         passed to :meth:`__call__` must share its geometry.
     method : {"grid", "adaptive"}
-        ``"grid"`` (default, the reference path): Simpson's rule on the grid's points. ``"adaptive"``:
+        ``"grid"`` (default): Simpson's rule on the grid's points, a cross-check and the path of the plotted
+        spectra, not the reference: on lightly damped designs the default 1200 points are off by several
+        per cent. ``"adaptive"`` (what studies use, and the accurate path):
         Gauss-Legendre panels graded around each design's own poles and the weightings' poles
         (:func:`model.quadrature.gauss_panels`), the wheelbase delay's cross terms with Filon weights
         (:func:`model.quadrature.oscillatory_weights`); converged to about 5e-8 whatever the damping and the

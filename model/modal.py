@@ -21,19 +21,18 @@ right) and warp ``+--+`` (in the order fl, fr, rl, rr). A real pair's shares are
 **Labels.** Body labels first: ``body_bounce``, ``body_pitch`` and ``body_roll`` go one to one to the modes with
 the largest shares of ``z_s``, ``theta`` and ``phi`` (``scipy.optimize.linear_sum_assignment`` on the shares,
 which is each body coordinate's largest-share mode whenever those differ). An overdamped body motion thus gets
-its overdamped mode. The four remaining modes get the wheel labels by the same assignment on their wheel
-scores. Each wheel label names two patterns that agree in the two limits of axle coupling: ``wheel_bounce`` =
-bounce ``++++`` or the front wheels in phase, ``wheel_pitch`` = pitch ``++--`` or the rear wheels in phase,
-``wheel_roll`` = roll ``+-+-`` or the rear wheels in anti-phase, ``articulation`` = warp ``+--+`` or the front
-wheels in anti-phase, and a mode's score for a label is the sum of the kinetic-energy shares of both. In the
-APR-IHPS the diagonal circuits couple the axles and the wheel modes are the four-wheel patterns (each per-axle
-pattern holds half of every one of them, so the per-axle part adds the same to both candidates); the rear-right
-wheel is then the largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed
-APR-IHPS row (Appendix 3, ``Z_urr``) says. A mode confined to one axle (as in the ACS) is an almost even mix of
-two four-wheel patterns, and the per-axle part decides: the paper's per-axle names (Appendix 3). The score is a
-continuous function of the mode shape with no threshold, so a label moves from one mode to another only where
-their scores tie: where the modes exchange character, as where front and rear wheel frequencies cross (veering)
-or two modes coalesce.
+its overdamped mode. The four remaining modes are the wheel modes. Their wheel scores (the kinetic-energy shares
+of the four-wheel patterns plus those of the per-axle patterns, front and rear in and anti-phase) split them by
+symmetry: the two with the most left-right symmetric motion (bounce ``++++``, pitch ``++--``, either axle in
+phase) take ``wheel_bounce`` and ``wheel_pitch``, the other two (roll ``+-+-``, warp ``+--+``, either axle in
+anti-phase) ``wheel_roll`` and ``articulation``. Within each pair the name goes by frequency, a convention per
+suspension that no threshold decides: in a conventional suspension ``wheel_bounce`` and ``articulation`` are the
+higher of their pairs (the front axle's in- and anti-phase modes, Appendix 3), in an interconnected one
+(``interconnected=True``) the lower (the four-wheel bounce and warp, which its circuits do not stiffen; the
+rear-right wheel is then the largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one
+printed APR-IHPS row, Appendix 3 ``Z_urr``, says). A wheel label therefore moves from one mode to the other
+only where the two frequencies of its pair cross (or the modes coalesce), never where a mode's character passes
+a threshold.
 
 Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
 (mixed units, m and rad, as in the paper's Appendix 3).

@@ -128,7 +128,7 @@ def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
     )
     a, b = state_space_stack(stack)
     lam, right = np.linalg.eig(a)
-    modals = decompose_stack(lam, right, stack.mass)
+    modals = decompose_stack(lam, right, stack.mass, interconnected=np.array([m.prihps is not None for m in models]))
     return evaluator.evaluate_stack(stack.mass, stack.damping, stack.stiffness, b, modals)
 
 

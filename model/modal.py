@@ -432,7 +432,7 @@ def decompose(
 
 
 def decompose_stack(
-    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool = False
+    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool | np.ndarray = False
 ) -> list[ModalDecomposition | None]:
     """:func:`decompose` of a stack of designs at once; :func:`decompose` is this with a stack of one.
 
@@ -446,7 +446,8 @@ def decompose_stack(
     eigenvalues : numpy.ndarray, shape (n, 14), complex, rad/s
     right : numpy.ndarray, shape (n, 14, 14), complex; eigenvectors as columns
     mass : numpy.ndarray, shape (n, 7, 7), kg and kg m^2
-    interconnected : bool; see :func:`modal_decomposition` (the same for the whole stack)
+    interconnected : bool or numpy.ndarray of bool, shape (n,); see :func:`modal_decomposition`, for the whole
+        stack or per design
 
     Returns
     -------
@@ -471,6 +472,7 @@ def decompose_stack(
         return []
     if not np.all(np.isfinite(right)):
         raise ValueError("the eigenvectors are not all finite")
+    flags = np.broadcast_to(np.asarray(interconnected, dtype=bool), (n,))
     lam.setflags(write=False)
     right.setflags(write=False)
     stable = np.all(lam.real < 0, axis=1)
@@ -498,7 +500,7 @@ def decompose_stack(
         mode_shares = 0.5 * (root_shares[r, pairs[..., 0]] + root_shares[r, pairs[..., 1]])
         mode_wheel = 0.5 * (root_wheel[r, pairs[..., 0]] + root_wheel[r, pairs[..., 1]])
         wn = np.sqrt(np.abs(lam[r, pairs[..., 0]]) * np.abs(lam[r, pairs[..., 1]]))
-        order, decided = _assign_stack(mode_shares, mode_wheel, wn, interconnected)
+        order, decided = _assign_stack(mode_shares, mode_wheel, wn, flags[rows])
         groups[rows] = np.take_along_axis(pairs, order[:, :, None], axis=1)
         shares[rows] = np.take_along_axis(mode_shares, order[:, :, None], axis=1)
         fast[rows] = distinct & decided
@@ -507,7 +509,7 @@ def decompose_stack(
         mode_shares = np.array([0.5 * (root_shares[i, a] + root_shares[i, b]) for a, b in pairs])
         mode_wheel = np.array([0.5 * (root_wheel[i, a] + root_wheel[i, b]) for a, b in pairs])
         wn = np.array([np.sqrt(abs(lam[i, a]) * abs(lam[i, b])) for a, b in pairs])
-        order = _assign(mode_shares, mode_wheel, wn, interconnected)
+        order = _assign(mode_shares, mode_wheel, wn, bool(flags[i]))
         groups[i] = [pairs[k] for k in order]
         shares[i] = mode_shares[order]
 
@@ -556,7 +558,7 @@ _TIE = 1e-9
 
 
 def _assign_stack(
-    shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool = False
+    shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool | np.ndarray = False
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_assign` of a stack: the mode index of each label (n, 7) in :data:`MODE_LABELS` order, and
     whether each design's assignments are decided (the best beats the next by more than ``_TIE``, and the wheel
@@ -579,7 +581,7 @@ def _assign_stack(
     return order, decided
 
 
-def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool) -> np.ndarray:
+def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool | np.ndarray) -> np.ndarray:
     """The wheel labels' modes (..., 4) in :data:`MODE_LABELS` order from the four wheel modes ``rest`` (..., 4),
     their wheel scores (..., 4, 4) and natural frequencies (..., 4): the two most symmetric (left and right in
     phase: the bounce and pitch scores against the roll and warp ones) take ``wheel_bounce`` and
@@ -590,8 +592,7 @@ def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconne
     symmetric = wheel[..., 0] + wheel[..., 1] - wheel[..., 2] - wheel[..., 3]
     by_symmetry = np.argsort(-symmetric, axis=-1, kind="stable")  # two symmetric modes first
     f = np.take_along_axis(wn, by_symmetry, axis=-1)
-    if interconnected:
-        f = -f
+    f = np.where(np.asarray(interconnected)[..., None], -f, f)
     sym, anti = by_symmetry[..., :2], by_symmetry[..., 2:]
     sym_hi = np.where(f[..., 0] >= f[..., 1], sym[..., 0], sym[..., 1])
     sym_lo = np.where(f[..., 0] >= f[..., 1], sym[..., 1], sym[..., 0])

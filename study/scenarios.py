@@ -183,6 +183,8 @@ def scaled_outputs(values: dict[str, Any], ratio: float) -> dict[str, Any] | Non
     for name, value in values.items():
         if name in _ROAD_FREE or name.startswith(("f_", "zeta_")) or "." in name:  # "." : a manoeuvre's, road-free
             out[name] = value
+        elif name == "D_sum_ratio":  # energies over an energy: the same on any roughness
+            out[name] = value
         elif name.startswith("D_"):
             out[name] = value * ratio
         elif name.startswith(_RMS_PREFIXES):

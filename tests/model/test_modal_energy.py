@@ -208,3 +208,24 @@ def test_wheel_labels_continuous_where_no_frequency_crosses(ctx, base, axis, low
         assert np.abs(np.diff(table[name])).max() < 0.1, name
     for name in D_LABELS[3:]:
         assert (np.abs(np.diff(table[name])) / table["D_total"][:-1]).max() < 0.05, name
+
+
+def test_a_campaign_can_use_the_sum_ratio_and_it_does_not_scale_with_roughness(ctx):
+    """D_sum_ratio is an output like any other (here an objective), and, energies over an energy, the same on
+    a road four times as rough, as the scenarios' roughness scaling assumes (1e-12: the same nodes)."""
+    from pathlib import Path
+
+    from study.campaign import parse_campaign
+    from study.scenarios import scaled_outputs
+
+    text = Path("campaigns/quick.toml").read_text().replace('index = "D_roll"', 'index = "D_sum_ratio"')
+    campaign = parse_campaign(text, "quick-with-ratio.toml")
+    assert "D_sum_ratio" in campaign.objectives
+    model = ctx.model(COALESCENCE)
+    smooth = ctx.evaluator(model).indexes
+    e = ctx.evaluator
+    road = e.road.replace(roughness=4 * e.road.roughness)
+    rough = Evaluator(road, e.grid, e.comfort, e.vehicle, method="adaptive")(model).indexes
+    assert rough["D_sum_ratio"] == pytest.approx(smooth["D_sum_ratio"], rel=1e-12)
+    assert rough["D_total"] == pytest.approx(4 * smooth["D_total"], rel=1e-12)
+    assert scaled_outputs(smooth, 4.0)["D_sum_ratio"] == pytest.approx(smooth["D_sum_ratio"], rel=1e-15)

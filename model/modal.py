@@ -25,14 +25,17 @@ its overdamped mode. The four remaining modes are the wheel modes. Their wheel s
 of the four-wheel patterns plus those of the per-axle patterns, front and rear in and anti-phase) split them by
 symmetry: the two with the most left-right symmetric motion (bounce ``++++``, pitch ``++--``, either axle in
 phase) take ``wheel_bounce`` and ``wheel_pitch``, the other two (roll ``+-+-``, warp ``+--+``, either axle in
-anti-phase) ``wheel_roll`` and ``articulation``. Within each pair the name goes by frequency, a convention per
-suspension that no threshold decides: in a conventional suspension ``wheel_bounce`` and ``articulation`` are the
-higher of their pairs (the front axle's in- and anti-phase modes, Appendix 3), in an interconnected one
-(``interconnected=True``) the lower (the four-wheel bounce and warp, which its circuits do not stiffen; the
-rear-right wheel is then the largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one
-printed APR-IHPS row, Appendix 3 ``Z_urr``, says). A wheel label therefore moves from one mode to the other
-only where the two frequencies of its pair cross (or the modes coalesce), never where a mode's character passes
-a threshold.
+anti-phase) ``wheel_roll`` and ``articulation``. In an interconnected suspension (``interconnected=True``)
+the circuits couple the axles and a wheel mode's character changes continuously from per-axle to four-wheel
+motion, so within each pair the name goes by frequency: ``wheel_bounce`` and ``articulation`` are the lower of
+their pairs (the four-wheel bounce and warp, which the circuits do not stiffen; the rear-right wheel is then the
+largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed APR-IHPS row, Appendix 3
+``Z_urr``, says), and a name moves from one mode to the other only where the pair's frequencies cross (or the
+modes coalesce). In a conventional suspension the axles couple only through the body and the wheel modes are
+axle-confined: the wheel labels go one to one by the wheel scores (the paper's per-axle names, Appendix 3:
+``wheel_bounce`` front in phase, ``wheel_pitch`` rear in phase, ``articulation`` front anti-phase,
+``wheel_roll`` rear anti-phase), which change hands only where front and rear modes mix, at a crossing of
+their frequencies (veering). No threshold decides a name in either case.
 
 Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
 (mixed units, m and rad, as in the paper's Appendix 3).
@@ -554,6 +557,7 @@ def _mass_sqrt_stack(mass: np.ndarray) -> np.ndarray:
 # exhaustive one-to-one assignments: the body labels' modes (ordered triples of 7) and the wheel labels'
 # permutations of the 4 modes left
 _BODY_CHOICES = np.array(list(permutations(range(N_DOF), len(_BODY))))
+_WHEEL_CHOICES = np.array(list(permutations(range(len(_WHEEL)))))
 _TIE = 1e-9
 
 
@@ -573,11 +577,16 @@ def _assign_stack(
     rest = np.nonzero(free)[1].reshape(n, len(_WHEEL))  # ascending, as _assign's
     w = np.take_along_axis(wheel, rest[:, :, None], axis=1)  # (n, 4 modes, 4 wheel labels)
     f = np.take_along_axis(wn, rest, axis=1)
-    order = np.concatenate([chosen, _wheel_order(rest, w, f, interconnected)], axis=1)
+    flags = np.broadcast_to(np.asarray(interconnected, dtype=bool), (n,))
+    wheel_score = sum(w[:, _WHEEL_CHOICES[:, c], c] for c in range(len(_WHEEL)))  # (n, 24)
+    by_score = np.take_along_axis(rest, _WHEEL_CHOICES[np.argmax(wheel_score, axis=1)], axis=1)
+    by_frequency = _wheel_order(rest, w, f, True)
+    order = np.concatenate([chosen, np.where(flags[:, None], by_frequency, by_score)], axis=1)
     symmetric = np.sort(w[..., 0] + w[..., 1] - w[..., 2] - w[..., 3], axis=1)
     in_pairs = np.sort(f, axis=1)
     gap = np.min(np.diff(in_pairs, axis=1), axis=1) / np.maximum(in_pairs[:, -1], np.finfo(float).tiny)
-    decided = (_margin(score) > _TIE) & (symmetric[:, 2] - symmetric[:, 1] > _TIE) & (gap > _TIE)
+    frequency_decided = (symmetric[:, 2] - symmetric[:, 1] > _TIE) & (gap > _TIE)
+    decided = (_margin(score) > _TIE) & np.where(flags, frequency_decided, _margin(wheel_score) > _TIE)
     return order, decided
 
 
@@ -586,9 +595,8 @@ def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconne
     their wheel scores (..., 4, 4) and natural frequencies (..., 4): the two most symmetric (left and right in
     phase: the bounce and pitch scores against the roll and warp ones) take ``wheel_bounce`` and
     ``wheel_pitch``, the two others ``articulation`` and ``wheel_roll``; in each pair ``wheel_bounce`` and
-    ``articulation`` go to the higher frequency in a conventional suspension (the front axle's modes, Appendix
-    3) and to the lower in an interconnected one (the four-wheel bounce and warp, which its circuits do not
-    stiffen)."""
+    ``articulation`` go to the lower frequency where ``interconnected`` (the four-wheel bounce and warp, which
+    the circuits do not stiffen), to the higher otherwise."""
     symmetric = wheel[..., 0] + wheel[..., 1] - wheel[..., 2] - wheel[..., 3]
     by_symmetry = np.argsort(-symmetric, axis=-1, kind="stable")  # two symmetric modes first
     f = np.take_along_axis(wn, by_symmetry, axis=-1)
@@ -610,14 +618,19 @@ def _margin(score: np.ndarray) -> np.ndarray:
 
 def _assign(shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool = False) -> list[int]:
     """Index of the mode that gets each label, in :data:`MODE_LABELS` order: body labels first by their
-    coordinates' shares, then the wheel labels among the other modes by their symmetry and frequency
-    (:func:`_wheel_order`; ``wheel`` the wheel scores, ``_WHEEL`` order, ``wn`` the natural frequencies)."""
+    coordinates' shares, then the wheel labels among the other modes: by their wheel scores (``wheel``,
+    ``_WHEEL`` order) in a conventional suspension, by symmetry and frequency (:func:`_wheel_order`, ``wn`` the
+    natural frequencies) in an interconnected one."""
     chosen: dict[str, int] = {}
     body = list(_BODY)
     rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
     chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
     rest = np.array([k for k in range(len(shares)) if k not in chosen.values()])
-    wheel_modes = _wheel_order(rest, wheel[rest], wn[rest], interconnected)
+    if interconnected:
+        wheel_modes = _wheel_order(rest, wheel[rest], wn[rest], True)
+    else:
+        rows, cols = linear_sum_assignment(-wheel[rest])
+        wheel_modes = rest[rows[np.argsort(cols)]]
     chosen |= {label: int(k) for label, k in zip(_WHEEL, wheel_modes, strict=True)}
     return [chosen[label] for label in MODE_LABELS]
 

@@ -208,7 +208,10 @@ def _stack_inputs(models):
     return (
         *stack,
         np.stack([b for _, b in ab]),
-        [modal_decomposition(a, m.mass) for (a, _), m in zip(ab, models, strict=True)],
+        [
+            modal_decomposition(a, m.mass, interconnected=m.prihps is not None)
+            for (a, _), m in zip(ab, models, strict=True)
+        ],
     )
 
 
@@ -238,7 +241,7 @@ def test_a_stack_solves_ill_conditioned_designs_directly(monkeypatch):
     for i, model in enumerate(models):
         reliable = evaluator(model).indexes
         for key, value in reliable.items():
-            if key.startswith("D_"):
+            if key.startswith("D_") and key != "D_total":  # the total is the state's, defined either way
                 assert np.isnan(stack[key][i]), key
             else:
                 assert stack[key][i] == pytest.approx(value, rel=1e-8), key

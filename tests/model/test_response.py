@@ -128,7 +128,7 @@ def test_direct_fallback_gives_the_same_indexes(monkeypatch):
     direct = Evaluator()(model)
     assert modal_result.solver == "modal" and direct.solver == "direct"
     for key, value in modal_result.indexes.items():
-        if key.startswith("D_"):
+        if key.startswith("D_") and key != "D_total":  # the total is the state's, defined either way
             assert np.isnan(direct.indexes[key]), key
         else:
             assert direct.indexes[key] == pytest.approx(value, rel=1e-8), key

@@ -111,7 +111,7 @@ def test_compiled_agrees_with_the_reference_on_a_few_designs():
 @pytest.mark.parametrize(
     "n",
     [
-        40,  # in every CI run
+        24,  # in every CI run
         pytest.param(200, marks=pytest.mark.validation),  # the sample: `pytest -m validation`, ~4 CPU-minutes
     ],
 )

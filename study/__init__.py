@@ -1,4 +1,9 @@
-"""Design studies on top of :mod:`model`: campaigns, cached parallel evaluation, NSGA-II, results, reports."""
+"""Design studies on top of :mod:`model`: campaigns, cached parallel evaluation, optimisers, results, reports.
+
+The Python API (:mod:`study.api`): ``study.run(path)``, ``study.run_batch(paths)``, ``study.load_campaign(path)``,
+``study.load_run(directory)``. Its names are imported on first use, so that a worker process, which needs only
+the evaluation modules, does not import pandas or the optimisers.
+"""
 
 import os as _os
 
@@ -9,7 +14,27 @@ import os as _os
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     _os.environ.setdefault(_var, "1")
 
-from .campaign import Campaign, CampaignError, load_campaign, parse_campaign  # noqa: E402
-from .results import RunResults, load_run  # noqa: E402
+_API = {
+    "Campaign": "campaign",
+    "CampaignError": "campaign",
+    "load_campaign": "campaign",
+    "parse_campaign": "campaign",
+    "RunResults": "results",
+    "load_run": "results",
+    "run": "api",
+    "run_batch": "api",
+    "RunStopped": "api",
+}
+__all__ = sorted(_API)
 
-__all__ = ["Campaign", "CampaignError", "RunResults", "load_campaign", "load_run", "parse_campaign"]
+
+def __getattr__(name: str):
+    """The API's names, imported on first use (module docstring)."""
+    module = _API.get(name)
+    if module is None:
+        raise AttributeError(f"module 'study' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f"study.{module}"), name)
+    globals()[name] = value
+    return value

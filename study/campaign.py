@@ -100,10 +100,11 @@ class Campaign:
     ftol: float = 0.0025
     hvtol: float = 0.001
     period: int = 30
-    n_jobs: int = 1
+    n_jobs: int | str = "auto"
     backend: str = "loky"
     scheduler: str = "local"
     chunks_per_worker: int = 1
+    chunk_timeout: float | None = None
     output: Path = field(default_factory=lambda: Path("reports/runs"))
     cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
 
@@ -617,10 +618,15 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     if algorithm in ("nsga3", "moead") and len(objectives) < 2:
         raise alg.fail("name", f"= {algorithm!r} needs at least two objectives (reference directions)")
     ex = top.table_at("execution")
-    n_jobs = ex.get("n_jobs", int, 1, within=(1, 1024))
+    n_jobs = ex.get("n_jobs", (int, str), "auto")
+    if not (n_jobs == "auto" or (isinstance(n_jobs, int) and 1 <= n_jobs <= 1024)):
+        raise ex.fail("n_jobs", f"= {n_jobs!r} is not allowed; expected 'auto' or an integer in [1, 1024]")
     backend = ex.get("backend", str, "loky", allowed=BACKENDS)
     scheduler = ex.get("scheduler", str, "local")
     chunks = ex.get("chunks_per_worker", int, 1, within=(1, 64))
+    chunk_timeout = ex.get("chunk_timeout", float, None)
+    if chunk_timeout is not None and not chunk_timeout > 0:
+        raise ex.fail("chunk_timeout", f"= {chunk_timeout!r} is not allowed; expected a positive number of seconds")
     ex.done()
     out = top.table_at("output")
     directory = out.get("directory", str, f"reports/runs/{name}")
@@ -653,6 +659,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         backend=backend,
         scheduler=scheduler,
         chunks_per_worker=chunks,
+        chunk_timeout=chunk_timeout,
         output=Path(directory),
         cache=Path(cache) if cache else None,
     )

@@ -10,7 +10,6 @@ every design failed with 3.
 from __future__ import annotations
 
 import argparse
-import os
 import shlex
 import sys
 from pathlib import Path
@@ -29,7 +28,18 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     def execution(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--n-jobs", type=int, help="worker processes (overrides the campaign's [execution] n_jobs)")
+        p.add_argument(
+            "--n-jobs",
+            type=_n_jobs,
+            help="worker processes, or 'auto': the cores, where the evaluations pay for them (overrides the "
+            "campaign's [execution] n_jobs)",
+        )
+        p.add_argument(
+            "--chunk-timeout",
+            type=float,
+            help="seconds a chunk of designs may take before the run stops (a stalled worker; default: derived "
+            "from the measured chunk cost)",
+        )
         p.add_argument("--backend", choices=("loky", "dask"), help="worker pool (overrides [execution] backend)")
         p.add_argument("--scheduler", help="dask scheduler address, or 'local' to start a LocalCluster")
         p.add_argument(
@@ -97,92 +107,55 @@ def _resume_hint(argv: list[str]) -> str:
     return shlex.join(["python", "-m", "study", *args, "--resume"])
 
 
-def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], out: Path | None, per_campaign: bool) -> int:
-    from .campaign import CampaignError
-    from .engine import AllDesignsFailed, Run, execute
+def _n_jobs(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not 'auto' or an integer") from None
+
+
+def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], per_campaign: bool) -> int:
+    """``run`` and ``batch``: :func:`study.api.run_batch`, its exceptions as one line and an exit status."""
+    from .api import RunStopped, run_batch
+    from .engine import AllDesignsFailed
     from .observers import ReplayMismatch
-    from .parallel import ClusterLost, Executor
-    from .plan import RunLock, check_directory, plan_batch
-    from .progress import Progress
+    from .parallel import ChunkTimeout, ClusterLost, WorkerLost
 
-    cache = False if args.no_cache else args.cache
-    plan = plan_batch(
-        paths,
-        out=out,
-        per_campaign_out=per_campaign,
-        n_jobs=args.n_jobs,
-        backend=args.backend,
-        scheduler=args.scheduler,
-        cache=cache,
-        restart=args.restart,
-    )
-    locks: list[RunLock] = []
     try:
-        try:  # nothing is written before every run is planned; then each directory is locked and checked again
-            for rp in plan.runs:
-                locks.append(RunLock(rp.directory))
-                rp.state = check_directory(rp.directory, rp.campaign, rp.key, "--out", restart=args.restart)
-        except CampaignError:
-            for lock in locks:
-                lock.release(remove_created=True)
-            locks = []
-            raise
-        progress = Progress(tty=False if args.no_progress else None)
-        from .observers import default_observers
-
-        caches: dict = {}
-        runs = [Run(rp, caches, default_observers(progress)) for rp in plan.runs]
-        try:
-            with Executor(plan.n_jobs, plan.backend, plan.scheduler, plan.chunks_per_worker) as executor:
-                execute(runs, executor, report=not args.no_report)
-        except KeyboardInterrupt:
-            print(f"\ninterrupted; continue with: {_resume_hint(argv)}", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except ClusterLost as error:
-            print(
-                f"error: the dask cluster at {plan.scheduler} was lost ({error}); continue with: {_resume_hint(argv)}",
-                file=sys.stderr,
-            )
-            return 1
-        except ReplayMismatch as error:
-            print(f"error: {error}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        except AllDesignsFailed as error:
-            print(f"error: {error}", file=sys.stderr)
-            return EXIT_ALL_FAILED
-        except Exception as error:
-            where = ", ".join(str(r.directory / "run.log") for r in runs)
-            print(
-                f"error: the run stopped: {type(error).__name__}: {error} (not a failed design: nothing of this "
-                f"generation was stored; traceback in {where})",
-                file=sys.stderr,
-            )
-            return 1
-        finally:
-            for store in caches.values():
-                store.close()
-    finally:
-        for lock in locks:
-            lock.release()
-    if per_campaign and len(plan.runs) > 1 and not args.no_report:
-        _compare_batch([rp.campaign for rp in plan.runs], [rp.directory for rp in plan.runs], out)
+        run_batch(
+            paths,
+            out=args.out,
+            n_jobs=args.n_jobs,
+            backend=args.backend,
+            report=not args.no_report,
+            restart=args.restart,
+            scheduler=args.scheduler,
+            cache=False if args.no_cache else args.cache,
+            chunk_timeout=args.chunk_timeout,
+            progress=False if args.no_progress else None,
+            _per_campaign=per_campaign,
+        )
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; continue with: {_resume_hint(argv)}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except ClusterLost as error:
+        print(f"error: the dask cluster was lost ({error}); continue with: {_resume_hint(argv)}", file=sys.stderr)
+        return 1
+    except (WorkerLost, ChunkTimeout) as error:
+        print(f"error: {error}; continue with: {_resume_hint(argv)}", file=sys.stderr)
+        return 1
+    except ReplayMismatch as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except AllDesignsFailed as error:
+        print(f"error: {error}", file=sys.stderr)
+        return EXIT_ALL_FAILED
+    except RunStopped as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 1
     return 0
-
-
-def _compare_batch(campaigns, dirs: list[Path], out: Path | None) -> None:
-    """After a batch: compare its optimisation runs into OUT/compare (or next to the runs)."""
-    from .compare import CompareError, build_comparison
-
-    runs = [d for c, d in zip(campaigns, dirs, strict=True) if c.kind == "nsga2"]
-    if len(runs) < 2:
-        return
-    target = (out if out is not None else Path(os.path.commonpath([d.resolve() for d in runs]))) / "compare"
-    try:
-        paths = build_comparison(runs, target)
-    except CompareError as error:  # e.g. a run without a feasible front: the runs themselves are done
-        print(f"comparison not written: {error}", file=sys.stderr)
-        return
-    print(f"comparison of {len(runs)} runs: wrote {paths[-1]}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,8 +188,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                     )
                 return 0
             if args.command == "run":
-                return _run(args, argv, [args.campaign], args.out, per_campaign=False)
-            return _run(args, argv, list(args.campaigns), args.out, per_campaign=True)
+                return _run(args, argv, [args.campaign], per_campaign=False)
+            return _run(args, argv, list(args.campaigns), per_campaign=True)
         except (CampaignError, RunError, StoreError) as error:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT

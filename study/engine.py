@@ -19,21 +19,17 @@ dictionary-lookup cost, so a run killed at any moment and resumed reaches the sa
 and computes only what was never finished; the checkpoint verifies every replayed generation.
 
 Failures (:data:`study.design.FAILURES`) are recorded designs; any other exception stops the run (see
-:func:`execute`). A run in which every design failed raises :class:`AllDesignsFailed` after writing its results.
+:func:`execute`). A run in which every design failed is :class:`AllDesignsFailed` (raised by :func:`study.api.run`
+after its results are written).
 """
 
 from __future__ import annotations
 
-import contextlib
 import functools
-import pickle
 import platform
-import signal
 import socket
 import sys
-import threading
 import time
-import traceback
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,7 +43,7 @@ from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
 from .observers import Observer, default_observers, now
-from .parallel import Executor, Task, _fork_safe, forking, lower_priority
+from .parallel import Executor, Task
 from .plan import RunPlan, clear_run
 from .results import RunResults
 from .scoring import Scoring, normalised_hypervolume
@@ -152,9 +148,6 @@ class Run:
         self._pending: Step | None = None
         self._front: dict | None = None  # feasible non-dominated evaluations so far, as arrays (evaluation order)
         self._population: dict[bytes, tuple[np.ndarray, str]] = {}  # the driver's population's outputs, by design
-        self._book: _Bookkeeper | None = None  # the process doing this run's bookkeeping, if not this one
-        self._index = 0  # this run's number in the bookkeeper
-        self._mirror: dict | None = None  # in the bookkeeper: generation and counts as the parent last said
         self.started = now()
         self.t0 = time.perf_counter()
         self.log_path = self.directory / "run.log"
@@ -190,20 +183,16 @@ class Run:
     @property
     def generation(self) -> int:
         """Finished steps."""
-        return self._mirror["generation"] if self._mirror is not None else self.driver.step
+        return self.driver.step
 
     @property
     def computed(self) -> int:
         """Designs evaluated by workers in this invocation."""
-        if self._mirror is not None:
-            return self._mirror["computed"]
         return self.evaluator.computed if self.evaluator else 0
 
     @property
     def cached(self) -> int:
         """Designs taken from the stores in this invocation."""
-        if self._mirror is not None:
-            return self._mirror["cached"]
         return self.evaluator.cached if self.evaluator else 0
 
     def ask(self) -> np.ndarray:
@@ -216,13 +205,9 @@ class Run:
 
     def tell(self, xs: np.ndarray, values: np.ndarray, errors: list[str], computed: np.ndarray) -> None:
         """Record the step's outputs (in memory) and advance the driver; the step's bookkeeping waits for
-        :meth:`flush` (with a bookkeeper, the part that needs only the evaluations starts at once)."""
+        :meth:`flush`, which the loop calls while the workers compute the next step."""
         self.flush()
         self.evaluator.record(xs, values, errors, computed)
-        if self._book is not None:  # the evaluations' bookkeeping starts while the driver tells
-            self._book.send(
-                ("evaluations", self._index, Step(self.generation + 1, xs, values, list(errors), xs, 0, 0, 0.0))
-            )
         self.driver.tell(xs, values, errors)
         population = self.driver.population()
         pop_values, pop_errors = self._population_outputs(xs, values, errors, population)
@@ -264,31 +249,17 @@ class Run:
 
     def flush(self) -> None:
         """The bookkeeping of the last told step, if not done yet: counts, the history entry, the front, the
-        stores' fsync, then the observers. With a bookkeeper, this process sends it the step's population (the
-        loop calls this once the workers compute: a large message that waits for the bookkeeper to read it waits
-        while they do) and fsyncs the stores, and the bookkeeper, told so, runs the observers."""
+        stores' fsync, then the observers."""
         step, self._pending = self._pending, None
         if step is None:
             return
         self.last_step = step
-        if self._book is not None:
-            self._book.send(("step", self._index, step))
-            self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
-            self._book.send(("durable", self._index, step.generation))
-            self._book.raise_error()
-            return
         self._prepare(step)
         self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
         self._notify("step")
 
     def _prepare(self, step: Step) -> None:
         """The in-memory bookkeeping of a step: counts, its evaluations' rows, the front, the history entry."""
-        self._prepare_evaluations(step)
-        self._prepare_population(step)
-
-    def _prepare_evaluations(self, step: Step) -> None:
-        """The part of :meth:`_prepare` that needs only the step's generation and evaluations (``xs``,
-        ``values``, ``errors``; a bookkeeper does it while the driver tells): counts, rows, the front."""
         self.n_evaluations += len(step.xs)
         failed = [e for e in step.errors if e]
         self.n_failed += len(failed)
@@ -298,24 +269,14 @@ class Run:
         self.n_feasible += int(columns["feasible"].sum())
         self._update_front(step, columns)
         self.step_evaluations = columns
-
-    def _prepare_population(self, step: Step) -> None:
-        """The rest of :meth:`_prepare`, after :meth:`_prepare_evaluations`: the history entry."""
-        self.last_step = step
         self.history.append(self._history_entry(step))
 
     def finish(self) -> RunResults:
         """Build the front, tell the observers (which write the results), close the run store."""
         self.flush()
-        if self._book is not None:
-            state = self._book.request(("finish", self._index))
-            for name, value in state.items():
-                setattr(self, name, value)
-            manifest = state["final_manifest"]
-        else:
-            self.pareto = self.pareto_frame()
-            self._notify("finish")
-            manifest = self.manifest("finished")
+        self.pareto = self.pareto_frame()
+        self._notify("finish")
+        manifest = self.manifest("finished")
         self.evaluator.close()
         refs = pd.DataFrame([{"configuration": n} | v for n, v in self.references.items()])
         return RunResults(self.directory, manifest, self.pareto, pd.DataFrame(self.history), refs)
@@ -324,17 +285,7 @@ class Run:
         """The run ends early: tell the observers, close the run store."""
         if self.evaluator is None:
             return
-        if self._book is not None:
-            try:
-                counts = {"generation": self.generation, "computed": self.computed, "cached": self.cached}
-                self._book.request(("stop", self._index, _forwarded(error), counts), timeout=60)
-            except Exception as inner:  # the bookkeeper failing while stopping must not hide the first error
-                self.log(f"the bookkeeper failed while stopping: {type(inner).__name__}: {inner}")
-                # it wrote neither the manifest's status nor the traceback: this process does (its counts
-                # are the true ones; the front and history it does not hold are the checkpoint's to restore)
-                self._stop_observers(error)
-        else:
-            self._stop_observers(error)
+        self._stop_observers(error)
         self.evaluator.close()
 
     def _stop_observers(self, error: BaseException) -> None:
@@ -528,26 +479,18 @@ class Run:
             handle.write(f"{now()} {line}\n")
 
 
-def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list[RunResults]:
-    """Step every run to completion side by side on ``executor``'s workers; return each run's results (and
-    write its report unless ``report`` is false).
+def execute(runs: list[Run], executor: Executor) -> list[RunResults]:
+    """Step every run to completion side by side on ``executor``'s workers; return each run's results (the
+    report is the caller's: :func:`study.api.run`).
 
     Any exception (Ctrl-C, a lost cluster, a programming error in an evaluation) stops every run: each
     observer's ``stop`` is called (the manifest says why, ``run.log`` keeps the traceback), nothing of the
     unfinished step is stored, and the exception propagates.
-
-    Raises
-    ------
-    AllDesignsFailed
-        After the results are written, if every design of a run failed.
     """
-    book = None
     try:
         for run in runs:
             run.start()
-            run.log(f"{executor.n_jobs} job(s), backend {executor.backend}")
-        if executor.forks and all(r.campaign.kind != "grid" for r in runs) and _fork_safe():
-            book = _Bookkeeper(runs, executor.inherited_pipes())
+            run.log(f"{'auto: up to ' if executor.auto else ''}{executor.n_jobs} job(s), backend {executor.backend}")
         while True:
             active = [r for r in runs if not r.done]
             if not active:
@@ -573,240 +516,4 @@ def execute(runs: list[Run], executor: Executor, *, report: bool = True) -> list
         for run in runs:
             run.stop(error)
         raise
-    finally:
-        if book is not None:
-            book.close()
-    if report:
-        from .report import build_report
-
-        executor.release()  # the workers' and the stores' memory is not needed while the report is drawn
-        for run in runs:
-            for cache in run._caches.values():
-                cache.close()
-        for run in runs:
-            build_report(run.directory)
-            run.log(f"report written to {run.directory / 'report'}")
-    failed = [r for r in runs if r.n_evaluations and r.n_failed == r.n_evaluations]
-    if failed:
-        r = failed[0]
-        message, n = r.error_counts.most_common(1)[0]
-        raise AllDesignsFailed(
-            f"{r.campaign.name}: every one of its {r.n_evaluations} designs failed; commonest error: "
-            f"{message} ({n} times)"
-        )
     return out
-
-
-@contextlib.contextmanager
-def _sigint_deferred(second_interrupts: bool = False):
-    """Hold a Ctrl-C (SIGINT) back until the block is done, then raise it as usual (main thread only); with
-    ``second_interrupts``, a second Ctrl-C raises at once (for a block that may wait on another process)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught = []
-
-    def hold(signum, frame):
-        caught.append(frame)
-        if second_interrupts and len(caught) > 1:
-            raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGINT, hold)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-        if len(caught) == 1 or (caught and not second_interrupts):
-            if callable(previous):
-                previous(signal.SIGINT, caught[0])
-            elif previous == signal.SIG_DFL:
-                signal.raise_signal(signal.SIGINT)
-
-
-def _picklable(error: BaseException) -> BaseException:
-    """``error`` if it pickles, else a RuntimeError with its type and message."""
-    try:
-        pickle.dumps(error)
-    except Exception:
-        fallback = RuntimeError(str(error))
-        fallback.original_type = type(error).__name__
-        fallback.formatted_traceback = getattr(error, "formatted_traceback", None)
-        return fallback
-    return error
-
-
-def _forwarded(error: BaseException) -> BaseException:
-    """``error`` as the bookkeeper gets it: its traceback formatted here (a traceback does not pickle)."""
-    if getattr(error, "formatted_traceback", None) is None:
-        error.formatted_traceback = "".join(traceback.format_exception(error)).rstrip()
-    return _picklable(error)
-
-
-def _bookkeeper_main(conn, runs: list[Run], inherited: list) -> None:
-    """The bookkeeper process (:class:`_Bookkeeper`): serve the parent's messages until its pipe closes.
-
-    ``("evaluations", i, step)``: the bookkeeping of run ``i``'s new evaluations (:meth:`Run._prepare_evaluations`;
-    sent before the driver's tell, so it runs while the parent tells and asks); ``("step", i, step)``: the rest
-    (:meth:`Run._prepare_population`); ``("durable", i, generation)``: the stores hold the step on disk, so its
-    observers may run: they run when the next message other than ``durable`` comes (the parent sends it when
-    the workers are done, so the observers, like the rest, run while the workers are idle, not on their cores);
-    ``("finish", i, id)`` and ``("stop", i, error, counts, id)``: the observers' last hooks, answered with
-    ``("reply", id, value)`` or ``("error", id, error)``. The first error of a step is sent at once as
-    ``("error", None, error)``, and nothing is done for any later step (a finish is answered with that
-    error)."""
-    for other in inherited:
-        other.close()
-    lower_priority()
-    failed: BaseException | None = None
-    durable: list[Run] = []  # runs whose last step's observers are still to run
-    while True:
-        try:
-            message = conn.recv()
-        except (EOFError, OSError):  # the parent is gone (or done): a durable step is still recorded
-            while durable and failed is None:
-                with contextlib.suppress(Exception):
-                    durable.pop(0)._notify("step")
-            return
-        kind, run = message[0], runs[message[1]]
-        request = message[-1] if kind in ("finish", "stop") else None
-        try:
-            if kind == "durable":
-                if failed is None:
-                    durable.append(run)
-                continue
-            while durable and failed is None:
-                durable.pop(0)._notify("step")
-            if kind == "evaluations":
-                if failed is None:
-                    run._prepare_evaluations(message[2])
-                continue
-            if kind == "step":
-                if failed is None:
-                    step = message[2]
-                    run._mirror = {"generation": step.generation, "computed": step.computed, "cached": step.cached}
-                    run._prepare_population(step)
-                continue
-            if kind == "finish":
-                if failed is not None:
-                    raise failed
-                run.pareto = run.pareto_frame()
-                run._notify("finish")
-                names = ["pareto", "history", "n_evaluations", "n_failed", "n_feasible", "error_counts", "last_errors"]
-                reply = {name: getattr(run, name) for name in names} | {"final_manifest": run.manifest("finished")}
-            else:  # stop
-                run._mirror = message[3]
-                run._stop_observers(message[2])
-                reply = None
-            conn.send(("reply", request, reply))
-        except BaseException as error:
-            durable.clear()
-            if failed is not None and request is None:
-                continue
-            failed = failed or error
-            try:
-                conn.send(("error", request, _forwarded(error)))
-            except (BrokenPipeError, OSError):
-                return
-
-
-class _Bookkeeper:
-    """A forked process that does the runs' bookkeeping (:meth:`Run.flush`'s counts, front, history entry and
-    observers) while this process runs the optimisers' ask and tell, between generations, when no worker has
-    anything to evaluate: the bookkeeping then fills a core that would be idle instead of sharing the workers'
-    cores while they compute. Only with a forked local pool (the bookkeeper is forked too: it takes over each
-    run's state as it stands after :meth:`Run.start`) and only for optimisation runs (a grid's ask and tell
-    cost nothing). This process still records every evaluation in the stores and fsyncs them before it tells
-    the bookkeeper that a step is durable, so the checkpoint never counts a step the stores could lose.
-
-    Ctrl-C reaches only this process (the bookkeeper is born ignoring SIGINT), which sends each run's ``stop``
-    to the bookkeeper; if this process dies, the bookkeeper's pipe closes and it ends, writing nothing more.
-    """
-
-    def __init__(self, runs: list[Run], inherited: list) -> None:
-        import multiprocessing
-
-        ctx = multiprocessing.get_context("fork")
-        self._conn, child = ctx.Pipe(duplex=True)
-        for stream in (sys.stdout, sys.stderr):  # so that the child inherits no unwritten output
-            stream.flush()
-        main = threading.current_thread() is threading.main_thread()
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-        try:
-            self._proc = ctx.Process(target=_bookkeeper_main, args=(child, runs, [*inherited, self._conn]), daemon=True)
-            with forking():
-                self._proc.start()
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
-        child.close()
-        self._requests = 0
-        self._cut = False  # a second Ctrl-C cut a message in two: the pipe is unusable
-        for i, run in enumerate(runs):
-            run._book, run._index = self, i
-
-    def _ended(self) -> RuntimeError:
-        self._proc.join(timeout=1.0)  # reaped, so that its exit code is known
-        return RuntimeError(f"the bookkeeper process ended (exit code {self._proc.exitcode})")
-
-    def send(self, message: tuple) -> None:
-        """Send a message (a step, or that it is durable) without waiting. A Ctrl-C is held back until the
-        message is sent (one cut in two would garble the ones after it); a second Ctrl-C while a stalled
-        bookkeeper blocks the send stops at once, and the pipe is given up."""
-        if self._cut:
-            raise RuntimeError("the bookkeeper's pipe was cut by a second Ctrl-C")
-        try:
-            with _sigint_deferred(second_interrupts=True):
-                self._conn.send(message)
-        except KeyboardInterrupt:
-            self._cut = True
-            raise
-        except (BrokenPipeError, OSError) as error:
-            raise self._ended() from error
-
-    def _receive(self, timeout: float | None) -> tuple:
-        deadline = None if timeout is None else time.monotonic() + timeout
-        while not self._conn.poll(0.5):
-            if not self._proc.is_alive():
-                raise self._ended()
-            if deadline is not None and time.monotonic() > deadline:
-                raise TimeoutError(f"the bookkeeper did not answer within {timeout:.0f} s")
-        if self._cut:
-            raise RuntimeError("the bookkeeper's pipe was cut by a second Ctrl-C")
-        try:
-            with _sigint_deferred(second_interrupts=True):  # the message has begun to arrive: read all of it
-                return self._conn.recv()
-        except KeyboardInterrupt:
-            self._cut = True
-            raise
-        except (EOFError, OSError) as error:
-            raise self._ended() from error
-
-    def raise_error(self) -> None:
-        """Raise the error the bookkeeper reported for a step, if any (without waiting)."""
-        while self._conn.poll():
-            kind, request, value = self._receive(None)
-            if kind == "error" and request is None:
-                raise value
-
-    def request(self, message: tuple, timeout: float | None = None):
-        """Send a message and wait for its answer (an error is raised here); an error reported for a step and
-        not yet raised is superseded (a finish is answered with it, a stop needs no more)."""
-        self._requests += 1
-        self.send((*message, self._requests))
-        while True:
-            kind, request, value = self._receive(timeout)
-            if request == self._requests:
-                break
-        if kind == "error":
-            raise value
-        return value
-
-    def close(self) -> None:
-        """Close the pipe (the bookkeeper ends) and wait for the process (not if the pipe was cut)."""
-        self._conn.close()
-        if self._cut:
-            self._proc.kill()
-        self._proc.join(timeout=30)
-        if self._proc.is_alive():
-            self._proc.kill()
-            self._proc.join()

@@ -179,7 +179,7 @@ class ManifestObserver(Observer):
         if isinstance(error, KeyboardInterrupt):
             self._write(run, "interrupted", "interrupted (Ctrl-C)")
         else:
-            self._write(run, "stopped", f"{getattr(error, 'original_type', type(error).__name__)}: {error}")
+            self._write(run, "stopped", f"{type(error).__name__}: {error}")
 
 
 class LogObserver(Observer):
@@ -222,11 +222,8 @@ class LogObserver(Observer):
         if isinstance(error, KeyboardInterrupt):
             run.log(f"interrupted at generation {run.generation}")
             return
-        name = getattr(error, "original_type", type(error).__name__)
-        run.log(f"stopped at generation {run.generation}: {name}: {error}")
-        # an error from another process (the bookkeeper's parent) comes with its traceback formatted there
-        trace = getattr(error, "formatted_traceback", None)
-        run.log(trace or "".join(traceback.format_exception(error)).rstrip())
+        run.log(f"stopped at generation {run.generation}: {type(error).__name__}: {error}")
+        run.log("".join(traceback.format_exception(error)).rstrip())
 
 
 class ProgressObserver(Observer):

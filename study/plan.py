@@ -72,11 +72,18 @@ class BatchPlan:
     """Checked runs and the execution settings they share."""
 
     runs: list[RunPlan]
-    n_jobs: int
+    n_jobs: int | str
     backend: str
     scheduler: str
     chunks_per_worker: int
+    chunk_timeout: float | None = None
     argv: list[str] = field(default_factory=list)
+
+    @property
+    def expensive(self) -> bool:
+        """Whether any run evaluates transient manoeuvres or load cases (``n_jobs = "auto"`` then uses the
+        workers from the first generation)."""
+        return any(rp.campaign.base.manoeuvres or rp.campaign.base.scenarios for rp in self.runs)
 
 
 def _no_file_on_the_way(path: Path, where: str) -> None:
@@ -247,38 +254,44 @@ def plan_batch(
     *,
     out: Path | None,
     per_campaign_out: bool,
-    n_jobs: int | None = None,
+    n_jobs: int | str | None = None,
     backend: str | None = None,
     scheduler: str | None = None,
     cache: Path | bool | None = None,
     restart: bool = False,
     scheduler_timeout: float = 5.0,
+    chunk_timeout: float | None = None,
 ) -> BatchPlan:
     """Check every input of a ``run`` (one path, ``per_campaign_out`` false) or ``batch`` command.
 
     Parameters
     ----------
-    paths : campaign files
+    paths : campaign files (or campaigns already read)
     out : run directory (``run``) or parent directory (``batch``: each run in ``out/<name>``); None: each
         campaign's ``[output] directory``
-    n_jobs, backend, scheduler : command-line overrides of ``[execution]`` (None: the campaigns')
+    n_jobs, backend, scheduler : command-line overrides of ``[execution]`` (None: the campaigns'; n_jobs: a
+        positive integer or "auto")
     cache : command-line override of ``[output] cache``: a directory, False for none, None for the campaigns'
     restart : start runs over in place when their directory holds a run
     scheduler_timeout : seconds for each step of the scheduler check
+    chunk_timeout : override of ``[execution] chunk_timeout``, s
 
     Raises
     ------
     CampaignError
         The first problem found, naming the file (or option) and the key.
     """
-    campaigns = [load_campaign(p) for p in paths]
+    campaigns = [p if isinstance(p, Campaign) else load_campaign(p) for p in paths]
+    paths = [c.path for c in campaigns]
     names = [c.name for c in campaigns]
     if len(set(names)) != len(names):
         raise CampaignError(f"{', '.join(map(str, paths))}: [campaign.name] must differ within a batch; got {names}")
-    if n_jobs is not None and n_jobs < 1:
-        raise CampaignError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
+    if n_jobs is not None and n_jobs != "auto" and not (isinstance(n_jobs, int) and n_jobs >= 1):
+        raise CampaignError(f"--n-jobs = {n_jobs!r} is not allowed; expected 'auto' or a positive integer")
     first = campaigns[0]
-    n_jobs = n_jobs or max(c.n_jobs for c in campaigns)
+    if n_jobs is None:  # the campaigns': "auto" if any says so, else the largest
+        asked = [c.n_jobs for c in campaigns]
+        n_jobs = "auto" if "auto" in asked else max(asked)
     backend = backend or first.backend
     scheduler = scheduler or first.scheduler
     runs = []
@@ -303,7 +316,12 @@ def plan_batch(
     if backend == "dask":
         where = "--scheduler" if scheduler != first.scheduler else f"{first.path}: [execution.scheduler]"
         check_scheduler(scheduler, where, timeout=scheduler_timeout)
-    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker)
+    if chunk_timeout is not None and not chunk_timeout > 0:
+        raise CampaignError(f"--chunk-timeout = {chunk_timeout!r} is not allowed; expected a positive number")
+    timeouts = [c.chunk_timeout for c in campaigns if c.chunk_timeout is not None]
+    if chunk_timeout is not None:
+        timeouts = [chunk_timeout]
+    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker, max(timeouts) if timeouts else None)
 
 
 class RunLock:

@@ -33,7 +33,7 @@ def _run(path, out, n_jobs=1, extra=(), restart=False):
     plan = plan_batch([path], out=out, per_campaign_out=False, n_jobs=n_jobs, cache=False, restart=restart)
     runs = [Run(rp, {}, [*default_observers(), *extra]) for rp in plan.runs]
     with Executor(plan.n_jobs) as executor:
-        return execute(runs, executor, report=False)[0]
+        return execute(runs, executor)[0]
 
 
 class StopAfter(Observer):
@@ -141,7 +141,7 @@ def blas():
 
 before = blas()
 with Executor(2) as ex:
-    print(before, blas(), ex._pool.submit(blas).result())
+    print(before, blas(), ex._parallel._backend._workers.submit(blas).result())  # the loky pool's own executor
 """
 
 

@@ -36,6 +36,19 @@ def _foreground_sigint():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+def _descendants(pid):
+    """The pids of every process below ``pid`` (Linux /proc)."""
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            with contextlib.suppress(OSError):
+                kids = [int(k) for k in (task / "children").read_text().split()]
+                out += kids
+                todo += kids
+    return out
+
+
 def manifest(directory):
     return json.loads((Path(directory) / "manifest.json").read_text())
 
@@ -97,7 +110,7 @@ def test_same_front_bit_for_bit_for_n_jobs_1_and_2_and_rerun_evaluates_nothing(t
         assert (tmp_path / "one" / "evaluations.csv").read_bytes() == (
             tmp_path / other / "evaluations.csv"
         ).read_bytes()
-    # the bookkeeper's history and checkpoint (its observers run a message late) are this process's, but for time
+    # the history and checkpoint are the same but for time
     one, three = (pd.read_csv(tmp_path / d / "history.csv").drop(columns="elapsed_s") for d in ("one", "three"))
     pd.testing.assert_frame_equal(one, three)
     checkpoints = [json.loads((tmp_path / d / "checkpoint.json").read_text()) for d in ("one", "three")]
@@ -142,7 +155,7 @@ def test_rerun_continues_the_run_and_another_campaign_is_refused(tiny_campaign, 
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: forked pool workers and the bookkeeper process write for the parent
+@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: loky workers, which must end by themselves when the parent dies
 def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path, n_jobs):
     path = tiny_campaign(population=24, generations=40)
     nocache = tmp_path / "nocache.toml"
@@ -167,11 +180,11 @@ def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path, n_job
             if finished_before_kill >= 24 * 5:
                 break
         time.sleep(0.02)
-    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-    assert len(children) == (3 if n_jobs == 2 else 0)  # two workers and the bookkeeper
+    children = _descendants(proc.pid)
+    assert len(children) >= (2 if n_jobs == 2 else 0)  # two loky workers (and loky's resource tracker)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    deadline = time.time() + 20  # the parent's pipes close: its children end by themselves
+    deadline = time.time() + 5  # the parent's pipes close: its children end by themselves
     while any(Path(f"/proc/{pid}").exists() for pid in children) and time.time() < deadline:
         time.sleep(0.05)
     assert not any(Path(f"/proc/{pid}").exists() for pid in children), "orphaned children"
@@ -183,86 +196,6 @@ def test_resume_after_kill_9_gives_the_same_front(tiny_campaign, tmp_path, n_job
     assert m["evaluations_cached"] >= finished_before_kill  # no finished generation is lost
     assert m["evaluations_computed"] <= 24 * 40 - finished_before_kill
     assert (tmp_path / "whole" / "pareto.csv").read_bytes() == (killed / "pareto.csv").read_bytes()
-
-
-@pytest.mark.slow
-def test_a_killed_bookkeeper_stops_the_run_with_its_reason_and_the_resume_gives_the_same_front(tiny_campaign, tmp_path):
-    # found in review: the bookkeeper writes the manifest and the log, so when it died the manifest stayed
-    # "running" and the log had no traceback; the parent now writes both
-    path = tiny_campaign(population=24, generations=40)
-    nocache = tmp_path / "nocache.toml"
-    nocache.write_text(path.read_text().replace(f'cache = "{(tmp_path / "cache").as_posix()}"', "cache = false"))
-    run_cli("run", nocache, "--out", tmp_path / "whole")
-    killed = tmp_path / "killed"
-    args = ["--no-progress", "--no-report", "--n-jobs", "2"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(nocache), "--out", str(killed), *args],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    deadline = time.time() + 120
-    while time.time() < deadline and proc.poll() is None:
-        try:
-            if json.loads((killed / "checkpoint.json").read_text())["evaluations"] >= 24 * 5:
-                break
-        except (FileNotFoundError, json.JSONDecodeError, KeyError):
-            pass
-        time.sleep(0.02)
-    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-    assert len(children) == 3, "the run finished too fast to be killed"
-    os.kill(int(children[-1]), signal.SIGKILL)  # the bookkeeper: forked after the two workers
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
-    m = manifest(killed)
-    assert m["status"] == "stopped" and "bookkeeper process ended (exit code -9)" in m["reason"], m["reason"]
-    assert "Traceback" in (killed / "run.log").read_text()
-    assert not any(Path(f"/proc/{pid}").exists() for pid in children[:2]), "orphaned workers"
-    run_cli("run", nocache, "--out", killed, "--resume")
-    assert manifest(killed)["status"] == "finished"
-    assert (tmp_path / "whole" / "pareto.csv").read_bytes() == (killed / "pareto.csv").read_bytes()
-
-
-@pytest.mark.slow
-def test_a_second_ctrl_c_stops_a_run_whose_bookkeeper_is_stalled(tiny_campaign, tmp_path):
-    # found in review: with the bookkeeper stopped (slow or hung storage) the parent blocks sending it a step,
-    # with Ctrl-C held back so as not to cut the message in two; a second Ctrl-C now stops the run at once
-    path = tiny_campaign(population=24, generations=400)
-    out = tmp_path / "stalled"
-    args = ["--no-progress", "--no-report", "--no-cache", "--n-jobs", "2"]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "study", "run", str(path), "--out", str(out), *args],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        preexec_fn=_foreground_sigint,
-    )
-    try:
-        deadline = time.time() + 60
-        while time.time() < deadline and not (out / "checkpoint.json").exists():
-            time.sleep(0.02)
-        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-        assert len(children) == 3
-        os.kill(int(children[-1]), signal.SIGSTOP)  # the bookkeeper stalls; the pipe to it fills up
-        time.sleep(2.0)
-        assert proc.poll() is None
-        for _ in range(2):
-            os.kill(proc.pid, signal.SIGINT)
-            time.sleep(0.5)
-        _, err = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        for pid in children:
-            with contextlib.suppress(ProcessLookupError):
-                os.kill(int(pid), signal.SIGCONT)
-    assert proc.returncode == 130, err
-    assert manifest(out)["status"] == "interrupted"
-    deadline = time.time() + 10
-    while any(Path(f"/proc/{pid}").exists() for pid in children) and time.time() < deadline:
-        time.sleep(0.05)
-    assert not any(Path(f"/proc/{pid}").exists() for pid in children), "orphaned children"
 
 
 def test_cache_hit_costs_a_small_fraction_of_an_evaluation(tmp_path):
@@ -411,7 +344,7 @@ def _nocache(tiny_campaign, tmp_path, **kwargs):
     return nocache
 
 
-def test_a_failed_replay_check_is_refused_when_the_bookkeeper_process_checks_it(tiny_campaign, tmp_path):
+def test_a_failed_replay_check_is_refused_with_workers(tiny_campaign, tmp_path):
     path = _nocache(tiny_campaign, tmp_path, generations=5)
     out = tmp_path / "r"
     run_cli("run", path, "--out", out, "--n-jobs", "2")
@@ -426,8 +359,7 @@ def test_a_failed_replay_check_is_refused_when_the_bookkeeper_process_checks_it(
     assert "Traceback" in (out / "run.log").read_text()
 
 
-def test_spawned_pool_workers_where_forking_is_unsafe_give_the_same_front(tiny_campaign, tmp_path, monkeypatch):
-    import study.parallel
+def test_loky_workers_evaluate_every_generation_and_give_the_same_front(tiny_campaign, tmp_path):
     from study.engine import Run, execute
     from study.parallel import Executor
     from study.plan import plan_batch
@@ -438,15 +370,13 @@ def test_spawned_pool_workers_where_forking_is_unsafe_give_the_same_front(tiny_c
         plan = plan_batch([path], out=out, per_campaign_out=False, n_jobs=n_jobs, backend="loky", scheduler="local")
         with Executor(n_jobs) as executor:
             if n_jobs > 1:
-                assert executor._pool.method == "spawn" and not executor.forks
-                deadline = time.time() + 60
-                while not executor._pool.ready():  # so that the workers, not the parent, evaluate every generation
+                deadline = time.time() + 120
+                while not executor._ready():  # so that the workers, not the parent, evaluate every generation
                     assert time.time() < deadline
                     time.sleep(0.05)
-            return execute([Run(plan.runs[0], {})], executor, report=False)[0]
+            return execute([Run(plan.runs[0], {})], executor)[0]
 
     one = run(1, tmp_path / "one")
-    monkeypatch.setattr(study.parallel, "_fork_safe", lambda: False)  # as with another Python thread running
     two = run(2, tmp_path / "two")
     pd.testing.assert_frame_equal(one.pareto, two.pareto)
     assert (tmp_path / "one" / "evaluations.csv").read_bytes() == (tmp_path / "two" / "evaluations.csv").read_bytes()

@@ -126,5 +126,5 @@ def test_the_manifest_is_updated_as_the_run_goes(tiny_campaign, tmp_path):
     plan = plan_batch([tiny_campaign(generations=3)], out=tmp_path / "r", per_campaign_out=False, cache=False)
     run = Run(plan.runs[0], {}, [*default_observers(), Probe()])
     with Executor(1) as executor:
-        execute([run], executor, report=False)
+        execute([run], executor)
     assert seen == [12, 24, 36]

@@ -82,7 +82,7 @@ def _grid_run(path, out, row_group):
     observers = [o if not isinstance(o, ResultsObserver) else ResultsObserver(row_group) for o in default_observers()]
     run = Run(plan.runs[0], {}, observers)
     with Executor(1) as executor:
-        execute([run], executor, report=False)
+        execute([run], executor)
     return run
 
 

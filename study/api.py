@@ -47,7 +47,7 @@ def run(
     scheduler: str | None = None,
     cache: str | os.PathLike[str] | bool | None = None,
     chunk_timeout: float | None = None,
-    progress: bool | None = False,
+    progress: str | None = "auto",
 ) -> RunResults:
     """Run one campaign to its end and return its results.
 
@@ -65,7 +65,8 @@ def run(
     scheduler : dask scheduler address or "local" (None: the campaign's)
     cache : shared evaluation cache directory, False for none, None for the campaign's
     chunk_timeout : seconds a chunk may take (None: the campaign's, else derived from the measured chunk cost)
-    progress : print a progress line (None: on a terminal a bar, else lines; False: nothing)
+    progress : "auto" (to stderr: a bar on a terminal, else a line per generation), "lines", "bar", or None
+        (nothing)
 
     Returns
     -------
@@ -104,7 +105,7 @@ def run_batch(
     scheduler: str | None = None,
     cache: str | os.PathLike[str] | bool | None = None,
     chunk_timeout: float | None = None,
-    progress: bool | None = False,
+    progress: str | None = "auto",
     _per_campaign: bool = True,
 ) -> list[RunResults]:
     """Run several campaigns side by side, sharing the workers and the cache (each in ``out/<name>``, or its own
@@ -116,6 +117,8 @@ def run_batch(
     from .plan import RunLock, check_directory, plan_batch
     from .progress import Progress
 
+    if progress not in ("auto", "lines", "bar", None):
+        raise ValueError(f"progress = {progress!r} is not allowed; expected 'auto', 'lines', 'bar' or None")
     loaded = [c if isinstance(c, Campaign) else load_campaign(c) for c in campaigns]
     # loky's workers spawn and import while the rest is planned (they write nothing; stopped again on bad input)
     executor = _early_executor(loaded, n_jobs, backend, chunk_timeout)
@@ -157,7 +160,8 @@ def run_batch(
                 lock.release(remove_created=True)
             locks = []
             raise
-        shown = None if progress is False else Progress(tty=progress)
+        tty = {"auto": None, "lines": False, "bar": True}.get(progress)
+        shown = None if progress is None else Progress(tty=tty)
         runs = [Run(rp, caches, default_observers(shown)) for rp in plan.runs]
         with executor:
             try:

@@ -134,7 +134,7 @@ def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], per_campa
             scheduler=args.scheduler,
             cache=False if args.no_cache else args.cache,
             chunk_timeout=args.chunk_timeout,
-            progress=False if args.no_progress else None,
+            progress="lines" if args.no_progress else "auto",
             _per_campaign=per_campaign,
         )
     except KeyboardInterrupt:

@@ -39,10 +39,11 @@ import pandas as pd
 
 from model import MODEL_VERSION
 
+from .archive import ParetoArchive
 from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
-from .observers import Observer, default_observers, now
+from .observers import Observer, RunEnd, RunInfo, StepRecord, append_log, default_observers, now
 from .parallel import Executor, Task
 from .plan import RunPlan, clear_run
 from .results import RunResults
@@ -146,13 +147,12 @@ class Run:
         self.last_errors: list[str] = []
         self.last_step: Step | None = None  # the step whose bookkeeping is under way or done last
         self._pending: Step | None = None
-        self._front: dict | None = None  # feasible non-dominated evaluations so far, as arrays (evaluation order)
+        self.archive = ParetoArchive(len(c.variables), len(self.columns), c.signs)
         self._population: dict[bytes, tuple[np.ndarray, str]] = {}  # the driver's population's outputs, by design
         self.started = now()
         self.t0 = time.perf_counter()
-        self.log_path = self.directory / "run.log"
-        self.step_evaluations: dict[str, np.ndarray] | None = None  # the step being flushed: step_columns
         self.pareto: pd.DataFrame | None = None
+        self.record: StepRecord | None = None  # the last step's, as the observers got it
 
     # ----- lifecycle ---------------------------------------------------------------------------------
     def start(self) -> None:
@@ -169,11 +169,21 @@ class Run:
             cache = self._caches[path]
         self.evaluator = CachedEvaluator(store, cache)
         write_text(self.directory / "campaign.toml", self.campaign.source)
-        self._notify("start")
-
-    def _notify(self, hook: str, *args) -> None:
+        info = RunInfo(
+            directory=self.directory,
+            campaign=self.campaign,
+            state=self.plan.state,
+            namespace=self.ctx.fingerprint(),
+            damaged=self.evaluator.damaged,
+            total_steps=self.total_steps,
+            planned_evaluations=self.planned_evaluations,
+            references=_frozen(self.references),
+            empty_evaluations=_frozen(self.step_columns(self.empty_step())),
+            manifest=_frozen(self.manifest("running")),
+            started=self.t0,
+        )
         for observer in self.observers:
-            getattr(observer, hook)(self, *args)
+            observer.start(info)
 
     @property
     def done(self) -> bool:
@@ -254,12 +264,13 @@ class Run:
         if step is None:
             return
         self.last_step = step
-        self._prepare(step)
+        self.record = self._prepare(step)
         self.evaluator.flush()  # on disk before the checkpoint counts the step as finished
-        self._notify("step")
+        for observer in self.observers:
+            observer.step(self.record)
 
-    def _prepare(self, step: Step) -> None:
-        """The in-memory bookkeeping of a step: counts, its evaluations' rows, the front, the history entry."""
+    def _prepare(self, step: Step) -> StepRecord:
+        """The in-memory bookkeeping of a step (counts, the front, the history entry) and its record."""
         self.n_evaluations += len(step.xs)
         failed = [e for e in step.errors if e]
         self.n_failed += len(failed)
@@ -267,16 +278,45 @@ class Run:
         self.last_errors = step.errors
         columns = self.step_columns(step)
         self.n_feasible += int(columns["feasible"].sum())
-        self._update_front(step, columns)
-        self.step_evaluations = columns
-        self.history.append(self._history_entry(step))
+        if self.campaign.objectives:
+            objectives = np.column_stack([columns[o] for o in self.campaign.objectives])
+            self.archive.update(step.generation, step.xs, step.values, objectives, columns["feasible"])
+        entry = self._history_entry(step)
+        self.history.append(entry)
+        return StepRecord(
+            generation=step.generation,
+            population=_read_only(step.population),
+            evaluations=_frozen(columns),
+            errors=tuple(step.errors),
+            history=_frozen(entry),
+            n_evaluations=self.n_evaluations,
+            n_failed=self.n_failed,
+            n_feasible=self.n_feasible,
+            computed=step.computed,
+            cached=step.cached,
+            manifest=_frozen(self.manifest("running")),
+        )
+
+    def _end(self, pareto: pd.DataFrame | None, manifest: dict) -> RunEnd:
+        return RunEnd(
+            generation=self.generation,
+            n_evaluations=self.n_evaluations,
+            n_failed=self.n_failed,
+            n_feasible=self.n_feasible,
+            computed=self.computed,
+            cached=self.cached,
+            pareto=pareto,
+            manifest=_frozen(manifest),
+        )
 
     def finish(self) -> RunResults:
         """Build the front, tell the observers (which write the results), close the run store."""
         self.flush()
         self.pareto = self.pareto_frame()
-        self._notify("finish")
         manifest = self.manifest("finished")
+        end = self._end(self.pareto, manifest)
+        for observer in self.observers:
+            observer.finish(end)
         self.evaluator.close()
         refs = pd.DataFrame([{"configuration": n} | v for n, v in self.references.items()])
         return RunResults(self.directory, manifest, self.pareto, pd.DataFrame(self.history), refs)
@@ -289,22 +329,14 @@ class Run:
         self.evaluator.close()
 
     def _stop_observers(self, error: BaseException) -> None:
+        end = self._end(None, self.manifest("running"))
         for observer in self.observers:
             try:
-                observer.stop(self, error)
+                observer.stop(end, error)
             except Exception as inner:  # an observer failing while stopping must not hide the first error
                 self.log(f"observer {type(observer).__name__} failed while stopping: {inner}")
 
     # ----- bookkeeping ---------------------------------------------------------------------------------
-    @staticmethod
-    def commonest_error(errors: list[str]) -> str:
-        """The most frequent non-empty error message and its count, or "-"."""
-        counts = Counter(e for e in errors if e)
-        if not counts:
-            return "-"
-        message, n = counts.most_common(1)[0]
-        return f"{message} ({n} times)"
-
     def _history_entry(self, step: Step) -> dict[str, float]:
         errors = step.errors
         if step.population_values is None:
@@ -361,10 +393,6 @@ class Run:
         none = np.empty((0, len(self.campaign.variables)))
         return Step(0, none, np.empty((0, len(self.columns))), [], none, 0, 0, 0.0)
 
-    def empty_evaluations(self) -> pd.DataFrame:
-        """The evaluations' columns, no rows."""
-        return self.step_frame(self.empty_step())
-
     @property
     def planned_evaluations(self) -> int:
         """Evaluations the campaign plans: a grid's points, or population x generations."""
@@ -373,69 +401,15 @@ class Run:
             return len(points)
         return self.campaign.population * self.campaign.generations
 
-    def _update_front(self, step: Step, columns: dict[str, np.ndarray]) -> None:
-        """Merge a step's feasible evaluations into the front kept so far: the front of all feasible
-        evaluations (the first of equal designs) is the front of the last front and the new ones, since
-        domination is transitive. The front is kept as arrays (generation, design, outputs, signed objectives);
-        its rows become a frame only at the end (:meth:`pareto_frame`)."""
-        from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
-
-        c = self.campaign
-        if not c.objectives:
-            return
-        if self._front is None:
-            self._front = {
-                "generation": np.empty(0, dtype=np.int64),
-                "x": np.empty((0, len(c.variables))),
-                "values": np.empty((0, len(self.columns))),
-                "f": np.empty((0, len(c.objectives))),
-                "keys": [],
-            }
-        feasible = columns["feasible"]
-        if not feasible.any():
-            return
-        rows = np.flatnonzero(feasible)
-        xs = np.ascontiguousarray(np.reshape(step.xs, (len(step.xs), -1))[rows], dtype="<f8")
-        keys, fresh, known = [], [], set(self._front["keys"])
-        for i, row in enumerate(xs):  # the first of equal designs, as in the whole run's record
-            key = row.tobytes()
-            if key not in known:
-                known.add(key)
-                keys.append(key)
-                fresh.append(i)
-        if not fresh:
-            return
-        fresh = np.array(fresh)
-        new_f = np.column_stack([columns[o] for o in c.objectives]).astype(float)[rows[fresh]] * np.array(c.signs)
-        front = self._front
-        f = np.vstack([front["f"], new_f])
-        keep = np.sort(NonDominatedSorting().do(f, only_non_dominated_front=True))
-        m = len(front["f"])
-        old, added = keep[keep < m], keep[keep >= m] - m
-        if not len(added) and len(old) == m:
-            return
-        new_rows = rows[fresh[added]]
-        self._front = {
-            "generation": np.concatenate([front["generation"][old], np.full(len(added), step.generation)]),
-            "x": np.vstack([front["x"][old], xs[fresh[added]]]),
-            "values": np.vstack([front["values"][old], np.reshape(step.values, (len(step.xs), -1))[new_rows]]),
-            "f": f[keep],
-            "keys": [front["keys"][i] for i in old] + [keys[j] for j in added],
-        }
-
     def pareto_frame(self) -> pd.DataFrame:
         """Feasible non-dominated designs of all evaluations (in evaluation order), readable column names with
         units."""
         c = self.campaign
         units = {v.name: v.unit for v in c.variables} | self.ctx.outputs
         keep = list(dict.fromkeys([*c.variable_names, *c.objectives, *self.columns]))
-        if self._front is None:
-            front = self.empty_evaluations()
-        else:
-            n = len(self._front["x"])
-            x, values = self._front["x"], self._front["values"]
-            front = self.step_frame(Step(0, x, values, [""] * n, x, 0, 0, 0.0))
-            front["generation"] = self._front["generation"]
+        generation, x, values = self.archive.arrays()
+        front = self.step_frame(Step(0, x, values, [""] * len(x), x, 0, 0, 0.0))
+        front["generation"] = generation
         out = front[["generation", *keep]].copy()
         out.columns = ["generation"] + [f"{k} [{units[k]}]" for k in keep]
         return out.reset_index(drop=True)
@@ -475,13 +449,43 @@ class Run:
 
     def log(self, line: str) -> None:
         """Append a time-stamped line to ``run.log``."""
-        with open(self.log_path, "a", encoding="utf-8") as handle:
-            handle.write(f"{now()} {line}\n")
+        append_log(self.directory, line)
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array``."""
+    view = np.asarray(array).view()
+    view.flags.writeable = False
+    return view
+
+
+def _frozen(mapping: dict):
+    """A read-only mapping of ``mapping`` (its arrays read-only views, its dicts read-only mappings)."""
+    from types import MappingProxyType
+
+    def freeze(value):
+        if isinstance(value, np.ndarray):
+            return _read_only(value)
+        if isinstance(value, dict):
+            return MappingProxyType({k: freeze(v) for k, v in value.items()})
+        return value
+
+    return freeze(mapping)
+
+
+def _submit(run: Run, executor: Executor) -> tuple:
+    """Ask ``run`` for its next step and dispatch the designs the stores do not hold: (designs, the lookup,
+    the :class:`~study.parallel.Pending` evaluation)."""
+    xs = run.ask()
+    lookup = run.lookup(xs)
+    return xs, lookup, executor.submit([Task(run.campaign.base, run.campaign.variable_names, xs[lookup[2]])])
 
 
 def execute(runs: list[Run], executor: Executor) -> list[RunResults]:
     """Step every run to completion side by side on ``executor``'s workers; return each run's results (the
-    report is the caller's: :func:`study.api.run`).
+    report is the caller's: :func:`study.api.run`). The runs are pipelined: while the workers evaluate one
+    run's step, this process tells the others theirs, asks for their next and does their bookkeeping; each run
+    is a function of its own evaluations only, so the order changes nothing in its results.
 
     Any exception (Ctrl-C, a lost cluster, a programming error in an evaluation) stops every run: each
     observer's ``stop`` is called (the manifest says why, ``run.log`` keeps the traceback), nothing of the
@@ -491,26 +495,19 @@ def execute(runs: list[Run], executor: Executor) -> list[RunResults]:
         for run in runs:
             run.start()
             run.log(f"{'auto: up to ' if executor.auto else ''}{executor.n_jobs} job(s), backend {executor.backend}")
-        while True:
-            active = [r for r in runs if not r.done]
-            if not active:
-                break
-            asks = [(r, r.ask()) for r in active]
-            lookups = [r.lookup(xs) for r, xs in asks]
-            tasks = [
-                Task(r.campaign.base, r.campaign.variable_names, xs[miss])
-                for (r, xs), (_, _, miss) in zip(asks, lookups, strict=True)
-            ]
-            pending = executor.submit(tasks)
-            for run in runs:  # the last step's bookkeeping, while the workers compute this one
-                run.flush()
-            results = pending.result()
-            for (run, xs), (values, errors, miss), (new_values, new_errors) in zip(asks, lookups, results, strict=True):
+        under_way = {run: _submit(run, executor) for run in runs if not run.done}
+        while under_way:
+            for run in list(under_way):  # each run's next step is dispatched as soon as its last one is told
+                xs, (values, errors, miss), pending = under_way.pop(run)
+                ((new_values, new_errors),) = pending.result()
                 idx = np.flatnonzero(miss)
                 values[idx] = new_values
                 for k, i in enumerate(idx):
                     errors[i] = new_errors[k]
                 run.tell(xs, values, errors, miss)
+                if not run.done:
+                    under_way[run] = _submit(run, executor)
+                run.flush()  # this step's bookkeeping, while the workers compute the next ones
         out = [run.finish() for run in runs]
     except BaseException as error:
         for run in runs:

@@ -1,10 +1,11 @@
-"""Observers of a run, after pymoo's ``Callback`` and OpenMDAO's recorders: each gets the same fixed lifecycle.
+"""Observers of a run, after pymoo's ``Callback`` and OpenMDAO's recorders: each gets the same fixed lifecycle and
+frozen records, never the run itself.
 
-``start(run)`` once before the first step; ``step(run)`` after every step (the driver has been told, the
-step is ``run.last_step``, its history entry ``run.history[-1]``, its evaluations ``run.step_evaluations``,
-columns by name (:meth:`~study.engine.Run.step_columns`); the workers may already be computing the next step);
-then either ``finish(run)`` once after the last step, or ``stop(run, error)`` once if the run ends early
-(Ctrl-C, a lost scheduler, a programming error). Observers are called in order, so the checkpoint, which
+``start(info)`` once before the first step (:class:`RunInfo`: what the run is); ``step(record)`` after every step
+(:class:`StepRecord`: the step's generation, population, evaluations by column, history entry, counts and
+manifest; the workers may already be computing the next step); then either ``finish(end)`` once after the last
+step, or ``stop(end, error)`` once if the run ends early (Ctrl-C, a lost scheduler, a programming error), with
+:class:`RunEnd` (the counts, the front, the manifest). Observers are called in order, so the checkpoint, which
 verifies a replay, comes first and nothing is written for a step it refuses.
 """
 
@@ -15,7 +16,10 @@ import hashlib
 import json
 import os
 import traceback
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -32,10 +36,116 @@ __all__ = [
     "ProgressObserver",
     "ReplayMismatch",
     "ResultsObserver",
+    "RunEnd",
+    "RunInfo",
+    "StepRecord",
+    "append_log",
     "default_observers",
     "now",
     "population_hash",
 ]
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """What a run is, as its observers see it at the start.
+
+    Attributes
+    ----------
+    directory : pathlib.Path; the run directory
+    campaign : study.campaign.Campaign
+    state : str; "new", "continue" or "restart"
+    namespace : str; the design namespace's fingerprint
+    damaged : int; damaged store records skipped
+    total_steps : int; the driver's planned steps
+    planned_evaluations : int; a grid's points, or population x generations
+    references : mapping; the reference configurations' outputs, by name
+    empty_evaluations : mapping of str to numpy.ndarray; the evaluations' columns, no rows
+    manifest : mapping; the manifest at the start (status "running")
+    started : float; :func:`time.perf_counter` at the run's start, s
+    """
+
+    directory: Path
+    campaign: Any
+    state: str
+    namespace: str
+    damaged: int
+    total_steps: int
+    planned_evaluations: int
+    references: Mapping[str, Mapping[str, float]]
+    empty_evaluations: Mapping[str, np.ndarray]
+    manifest: Mapping[str, Any]
+    started: float
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One finished step (its arrays read-only).
+
+    Attributes
+    ----------
+    generation : int; the step's number, from 1
+    population : numpy.ndarray, shape (m, n_var); the driver's population after the step
+    evaluations : mapping of str to numpy.ndarray, each (n,); the step's evaluations by column (the rows of
+        ``evaluations.parquet``)
+    errors : tuple of str; the step's error messages ("" if none)
+    history : mapping; the step's history entry (the row of ``history.csv``)
+    n_evaluations, n_failed, n_feasible : int; the run's so far
+    computed, cached : int; designs computed by workers and taken from the stores so far, this invocation
+    manifest : mapping; the manifest after the step (status "running")
+    """
+
+    generation: int
+    population: np.ndarray
+    evaluations: Mapping[str, np.ndarray]
+    errors: tuple[str, ...]
+    history: Mapping[str, float]
+    n_evaluations: int
+    n_failed: int
+    n_feasible: int
+    computed: int
+    cached: int
+    manifest: Mapping[str, Any]
+
+    @property
+    def commonest_error(self) -> str:
+        """The step's most frequent error message and its count, or "-"."""
+        from collections import Counter
+
+        counts = Counter(e for e in self.errors if e)
+        if not counts:
+            return "-"
+        message, n = counts.most_common(1)[0]
+        return f"{message} ({n} times)"
+
+
+@dataclass(frozen=True)
+class RunEnd:
+    """A run at its end (finished or stopped).
+
+    Attributes
+    ----------
+    generation : int; finished steps
+    n_evaluations, n_failed, n_feasible, computed, cached : int; as in :class:`StepRecord`
+    pareto : pandas.DataFrame or None; the front (None when the run stopped early)
+    manifest : mapping; the manifest with status "finished" (or "running" when the run stopped early: a
+        stopping observer sets the status)
+    """
+
+    generation: int
+    n_evaluations: int
+    n_failed: int
+    n_feasible: int
+    computed: int
+    cached: int
+    pareto: pd.DataFrame | None
+    manifest: Mapping[str, Any]
+
+
+def append_log(directory: Path, line: str) -> None:
+    """Append a time-stamped line to ``directory/run.log``."""
+    with open(Path(directory) / "run.log", "a", encoding="utf-8") as handle:
+        handle.write(f"{now()} {line}\n")
 
 
 class ReplayMismatch(ValueError):
@@ -53,18 +163,22 @@ def population_hash(x: np.ndarray) -> str:
 
 
 class Observer:
-    """Base class: every hook does nothing."""
+    """Base class: every hook does nothing but :meth:`start`, which keeps the run's :class:`RunInfo` as
+    ``self.info``."""
 
-    def start(self, run) -> None:
+    info: RunInfo
+
+    def start(self, info: RunInfo) -> None:
         """Before the first step."""
+        self.info = info
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step."""
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
 
-    def stop(self, run, error: BaseException) -> None:
+    def stop(self, end: RunEnd, error: BaseException) -> None:
         """When the run ends early with ``error``."""
 
 
@@ -76,46 +190,47 @@ class CheckpointObserver(Observer):
     def __init__(self) -> None:
         self.expected: list[str] = []
 
-    def _path(self, run) -> Path:
-        return run.directory / "checkpoint.json"
+    def _path(self) -> Path:
+        return self.info.directory / "checkpoint.json"
 
-    def start(self, run) -> None:
+    def start(self, info: RunInfo) -> None:
         """Before the first step."""
-        path = self._path(run)
+        self.info = info
+        path = self._path()
         self.expected = []
-        if run.plan.state == "continue" and path.exists():
+        if info.state == "continue" and path.exists():
             try:
                 self.expected = list(json.loads(path.read_text(encoding="utf-8"))["populations"])
             except (json.JSONDecodeError, KeyError, TypeError):
                 raise ReplayMismatch(f"{path}: unreadable checkpoint; pass --restart to start the run over") from None
 
-    def _write(self, run, hashes: list[str], finished: bool) -> None:
+    def _write(self, n_evaluations: int, finished: bool) -> None:
         record = {
-            "generation": len(hashes),
-            "populations": hashes,
-            "evaluations": run.n_evaluations,
+            "generation": len(self.expected),
+            "populations": self.expected,
+            "evaluations": n_evaluations,
             "finished": finished,
             "time": now(),
         }
-        write_text(self._path(run), json.dumps(record))
+        write_text(self._path(), json.dumps(record))
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step."""
-        h = population_hash(run.last_step.population)
-        g = run.last_step.generation
+        h = population_hash(record.population)
+        g = record.generation
         if g <= len(self.expected):
             if self.expected[g - 1] != h:
                 raise ReplayMismatch(
-                    f"{run.directory}: replaying generation {g} gave another population than the checkpoint "
+                    f"{self.info.directory}: replaying generation {g} gave another population than the checkpoint "
                     "(a change the run key does not cover?); pass --restart to start the run over"
                 )
             return
         self.expected.append(h)
-        self._write(run, self.expected, finished=False)
+        self._write(record.n_evaluations, finished=False)
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
-        self._write(run, self.expected, finished=True)
+        self._write(end.n_evaluations, finished=True)
 
 
 def _csv_field(value) -> str:
@@ -137,93 +252,101 @@ class HistoryObserver(Observer):
     def __init__(self) -> None:
         self._text = ""
 
-    def start(self, run) -> None:
+    def start(self, info: RunInfo) -> None:
         """Before the first step."""
+        self.info = info
         self._text = ""
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step."""
-        entry = run.history[-1]
+        entry = record.history
         if not self._text:
             self._text = ",".join(entry) + "\n"
         self._text += ",".join(_csv_field(v) for v in entry.values()) + "\n"
-        write_text(run.directory / "history.csv", self._text, durable=False)
+        write_text(self.info.directory / "history.csv", self._text, durable=False)
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
-        write_text(run.directory / "history.csv", self._text)
+        write_text(self.info.directory / "history.csv", self._text)
 
 
 class ManifestObserver(Observer):
     """``manifest.json``: written at the start ("running"), updated after every step (counts, generation)
     and at the end ("finished", or "interrupted" / "stopped" with the reason)."""
 
-    def _write(self, run, status: str, reason: str | None = None) -> None:
-        text = json.dumps(run.manifest(status, reason), indent=2)
-        write_text(run.directory / "manifest.json", text, durable=status != "running")
+    def _write(self, manifest: Mapping[str, Any], **changes) -> None:
+        manifest = dict(manifest, **changes)
+        text = json.dumps(manifest, indent=2, default=dict)  # its nested mappings are read-only proxies
+        write_text(self.info.directory / "manifest.json", text, durable=manifest["status"] != "running")
 
-    def start(self, run) -> None:
+    def start(self, info: RunInfo) -> None:
         """Before the first step."""
-        self._write(run, "running")
+        self.info = info
+        self._write(info.manifest)
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step."""
-        self._write(run, "running")
+        self._write(record.manifest)
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
-        self._write(run, "finished")
+        self._write(end.manifest)
 
-    def stop(self, run, error: BaseException) -> None:
+    def stop(self, end: RunEnd, error: BaseException) -> None:
         """When the run ends early."""
         if isinstance(error, KeyboardInterrupt):
-            self._write(run, "interrupted", "interrupted (Ctrl-C)")
+            status, reason = "interrupted", "interrupted (Ctrl-C)"
         else:
-            self._write(run, "stopped", f"{type(error).__name__}: {error}")
+            status, reason = "stopped", f"{type(error).__name__}: {error}"
+        self._write(end.manifest, status=status, reason=reason, ended=now())
 
 
 class LogObserver(Observer):
     """``run.log``: time-stamped lines; a step where most designs failed is flagged; the traceback of an error
     that stopped the run."""
 
-    def start(self, run) -> None:
-        """Before the first step."""
-        c = run.campaign
-        run.log(
-            f"start {c.name} ({run.plan.state}): {c.kind}"
-            + (f" {c.algorithm}" if c.kind != "grid" else "")
-            + f", seed {c.seed}, namespace {run.ctx.fingerprint()}"
-        )
-        if run.evaluator.damaged:
-            run.log(f"WARNING: {run.evaluator.damaged} damaged store record(s) skipped; their designs are recomputed")
+    def _log(self, line: str) -> None:
+        append_log(self.info.directory, line)
 
-    def step(self, run) -> None:
+    def start(self, info: RunInfo) -> None:
+        """Before the first step."""
+        self.info = info
+        c = info.campaign
+        self._log(
+            f"start {c.name} ({info.state}): {c.kind}"
+            + (f" {c.algorithm}" if c.kind != "grid" else "")
+            + f", seed {c.seed}, namespace {info.namespace}"
+        )
+        if info.damaged:
+            self._log(f"WARNING: {info.damaged} damaged store record(s) skipped; their designs are recomputed")
+
+    def step(self, record: StepRecord) -> None:
         """After each step."""
-        h = run.history[-1]
-        run.log(
+        h = record.history
+        self._log(
             f"generation {h['generation']}: {h['evaluations']} evaluations ({h['computed']} computed, "
             f"{h['cached']} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
         )
         if h["failed_share"] > 0.5:
-            run.log(
+            self._log(
                 f"WARNING: generation {h['generation']}: {h['failed_share']:.0%} of the designs failed; "
-                f"commonest: {run.commonest_error(run.last_errors)}"
+                f"commonest: {record.commonest_error}"
             )
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
-        run.log(
-            f"finished: {run.n_evaluations} evaluations, {run.computed} computed, {run.cached} from cache; "
-            f"{run.n_feasible} feasible, {run.n_failed} failed"
+        self._log(
+            f"finished: {end.n_evaluations} evaluations, {end.computed} computed, {end.cached} from cache; "
+            f"{end.n_feasible} feasible, {end.n_failed} failed"
         )
 
-    def stop(self, run, error: BaseException) -> None:
+    def stop(self, end: RunEnd, error: BaseException) -> None:
         """When the run ends early."""
         if isinstance(error, KeyboardInterrupt):
-            run.log(f"interrupted at generation {run.generation}")
+            self._log(f"interrupted at generation {end.generation}")
             return
-        run.log(f"stopped at generation {run.generation}: {type(error).__name__}: {error}")
-        run.log("".join(traceback.format_exception(error)).rstrip())
+        self._log(f"stopped at generation {end.generation}: {type(error).__name__}: {error}")
+        self._log("".join(traceback.format_exception(error)).rstrip())
 
 
 class ProgressObserver(Observer):
@@ -232,13 +355,13 @@ class ProgressObserver(Observer):
     def __init__(self, progress) -> None:
         self.progress = progress
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step."""
-        self.progress.update(run)
+        self.progress.update(self.info, record)
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
-        self.progress.finish(run)
+        self.progress.finish(self.info, end)
 
 
 class ResultsObserver(Observer):
@@ -261,17 +384,17 @@ class ResultsObserver(Observer):
         self._buffer: list[dict[str, np.ndarray]] = []  # steps' columns (Run.step_columns)
         self._buffered = 0
 
-    @staticmethod
-    def _partial(run, name: str) -> Path:
-        return run.directory / f".{name}.partial"
+    def _partial(self, name: str) -> Path:
+        return self.info.directory / f".{name}.partial"
 
-    def start(self, run) -> None:
+    def start(self, info: RunInfo) -> None:
         """Before the first step: a fresh partial file (a continued run replays every step)."""
+        self.info = info
         self._close()
         self._buffer, self._buffered = [], 0
-        self._partial(run, "evaluations.parquet").unlink(missing_ok=True)
+        self._partial("evaluations.parquet").unlink(missing_ok=True)
 
-    def _write_buffer(self, run) -> None:
+    def _write_buffer(self) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -282,44 +405,45 @@ class ResultsObserver(Observer):
         self._buffer, self._buffered = [], 0
         if self._writer is None:
             self._schema = pa.Schema.from_pandas(frame, preserve_index=False)
-            self._writer = pq.ParquetWriter(self._partial(run, "evaluations.parquet"), self._schema)
+            self._writer = pq.ParquetWriter(self._partial("evaluations.parquet"), self._schema)
         self._writer.write_table(pa.Table.from_pandas(frame, schema=self._schema, preserve_index=False))
         pa.default_memory_pool().release_unused()  # pyarrow's allocator keeps freed buffers otherwise
 
-    def step(self, run) -> None:
+    def step(self, record: StepRecord) -> None:
         """After each step: the step's rows to the buffer, a row group to the partial file when it is full."""
-        columns = run.step_evaluations
+        columns = record.evaluations
         self._buffer.append(columns)
         self._buffered += len(columns["generation"])
         if self._buffered >= self.row_group:
-            self._write_buffer(run)
+            self._write_buffer()
 
     def _close(self) -> None:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
 
-    def finish(self, run) -> None:
+    def finish(self, end: RunEnd) -> None:
         """After the last step."""
+        info = self.info
         if self._writer is None and not self._buffer:  # no evaluation at all: an empty table with the columns
-            self._buffer.append(run.step_columns(run.empty_step()))
-        self._write_buffer(run)
+            self._buffer.append(info.empty_evaluations)
+        self._write_buffer()
         self._close()
-        partial = self._partial(run, "evaluations.parquet")
+        partial = self._partial("evaluations.parquet")
         with open(partial, "rb+") as handle:
             os.fsync(handle.fileno())
-        os.replace(partial, run.directory / "evaluations.parquet")
-        if run.planned_evaluations <= self.csv_limit:
-            export_csv(run.directory)
-        write_csv(run.directory / "pareto.csv", run.pareto)
-        refs = pd.DataFrame([{"configuration": name} | values for name, values in run.references.items()])
-        write_csv(run.directory / "references.csv", refs)
+        os.replace(partial, info.directory / "evaluations.parquet")
+        if info.planned_evaluations <= self.csv_limit:
+            export_csv(info.directory)
+        write_csv(info.directory / "pareto.csv", end.pareto)
+        refs = pd.DataFrame([{"configuration": name} | dict(values) for name, values in info.references.items()])
+        write_csv(info.directory / "references.csv", refs)
 
-    def stop(self, run, error: BaseException) -> None:
+    def stop(self, end: RunEnd, error: BaseException) -> None:
         """When the run ends early: the partial file goes (resuming replays it)."""
         self._close()
         self._buffer, self._buffered = [], 0
-        self._partial(run, "evaluations.parquet").unlink(missing_ok=True)
+        self._partial("evaluations.parquet").unlink(missing_ok=True)
 
 
 def default_observers(progress=None) -> list[Observer]:

@@ -7,11 +7,12 @@ than a task's dispatch, and a stacked evaluation of many designs costs less per 
 function of the chunk, so where and in how many chunks designs are evaluated changes nothing, bit for bit.
 
 Every backend is a :class:`joblib.Parallel` kept open for the whole run (its workers are reused from one
-generation to the next) and called with ``return_as="generator"``: the chunks are dispatched at once and the
-calling process does the previous step's bookkeeping while the workers compute.
+generation to the next; one more for each generation of a batch's runs under way at the same time, all on the
+same workers) and called with ``return_as="generator"``: the chunks are dispatched at once and the calling
+process does the bookkeeping, and the other runs' ask and tell, while the workers compute.
 
 - ``"loky"``: joblib's loky backend on this machine; each worker limits its BLAS pools to one thread and ends
-  with its parent, in the executor's initialiser (:func:`worker_setup`). A worker killed mid-generation breaks the pool: the
+  with its parent, in the executor's initialiser (:func:`worker_setup`). A killed worker breaks the pool: the
   generation's chunks go again to a fresh pool (:data:`WORKER_RETRIES` times).
 - ``"dask"``: joblib's dask backend on a ``dask.distributed`` client (a LocalCluster on loopback, or a running
   scheduler). A chunk travels with its task (a tuple, which joblib never scatters to one worker's memory), with
@@ -23,7 +24,8 @@ a stalled worker ends the run with :class:`ChunkTimeout` instead of hanging it.
 ``n_jobs = "auto"`` uses the cores only where a generation's evaluations pay for the dispatch: from the start when
 the campaign says its evaluations are expensive (transient manoeuvres, load cases), otherwise once a generation
 evaluated in this process has cost at least :data:`AUTO_GENERATION_S`. Until the pool's workers have started
-(their spawn and imports take a second or more), generations are evaluated in this process.
+(their spawn and imports take a second or more), generations of evaluations not known to be expensive are
+evaluated in this process; expensive ones wait for the workers.
 """
 
 from __future__ import annotations
@@ -108,7 +110,10 @@ def _watch_parent(interval: float = 0.25) -> None:
 
 
 def worker_setup() -> None:
-    """The loky workers' initialiser: one BLAS thread (:func:`limit_blas_threads`), and an end with the parent."""
+    """The loky workers' initialiser: one BLAS thread (:func:`limit_blas_threads`), an end with the parent, and
+    the evaluation modules imported (so that a worker is ready, :meth:`Executor.submit`, once it can evaluate)."""
+    from . import batch  # noqa: F401  (first: the BLAS libraries it loads, scipy's too, are then limited)
+
     limit_blas_threads()
     _watch_parent()
 
@@ -203,7 +208,8 @@ class Executor:
         self.backend, self.scheduler, self.chunks_per_worker = backend, scheduler, chunks_per_worker
         self.chunk_timeout, self.expensive, self.security = chunk_timeout, expensive, security
         self.workers = self.n_jobs
-        self._parallel = None
+        self._all: list = []  # every joblib.Parallel made (one per generation under way at a time)
+        self._free: list = []  # those with no generation under way
         self._warm: list = []
         self._client = None
         self._cluster = None
@@ -232,28 +238,33 @@ class Executor:
             self._start_loky()
         return self
 
-    def _start_loky(self) -> None:
-        from joblib import Parallel
-        from joblib._parallel_backends import LokyBackend
+    def _new_parallel(self):
+        """A :class:`joblib.Parallel` on this executor's backend, entered (its workers kept until :meth:`close`;
+        every one shares loky's reusable executor, or the dask client)."""
+        from joblib import Parallel, parallel_config
 
-        backend = LokyBackend(initializer=worker_setup, idle_worker_timeout=600)
-        self._parallel = Parallel(
-            n_jobs=self.n_jobs,
-            backend=backend,
-            return_as="generator",
-            batch_size=1,
-            pre_dispatch="all",
-            max_nbytes=None,
-        )
-        self._parallel.__enter__()
-        pool = self._parallel._backend._workers  # the reusable executor: one no-op each says the workers are up
+        if self._client is not None:
+            config = parallel_config(backend="dask", client=self._client, retries=DASK_RETRIES, pure=False)
+        else:
+            config = parallel_config(backend="loky", initializer=worker_setup, idle_worker_timeout=600)
+        with config:
+            parallel = Parallel(
+                n_jobs=self.workers, return_as="generator", batch_size=1, pre_dispatch="all", max_nbytes=None
+            )
+        parallel.__enter__()
+        self._all.append(parallel)
+        return parallel
+
+    def _start_loky(self) -> None:
+        parallel = self._new_parallel()
+        self._free.append(parallel)
+        pool = parallel._backend._workers  # loky's reusable executor: one no-op each says the workers are up
         self._warm = [pool.submit(limit_blas_threads) for _ in range(self.n_jobs)]
 
     def _start_dask(self) -> None:
         import logging
 
         from dask.distributed import Client, LocalCluster
-        from joblib import Parallel, parallel_config
 
         # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
         names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
@@ -274,25 +285,19 @@ class Executor:
             extra = {} if self.security is None else {"security": self.security}
             self._client = Client(self.scheduler, timeout="10s", set_as_default=False, **extra)
         self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or self.n_jobs)
-        self._config = parallel_config(backend="dask", client=self._client, retries=DASK_RETRIES, pure=False)
-        self._config.__enter__()
-        self._parallel = Parallel(
-            n_jobs=self.workers, return_as="generator", batch_size=1, pre_dispatch="all", max_nbytes=None
-        )
-        self._parallel.__enter__()
+        self._free.append(self._new_parallel())
 
     def close(self) -> None:
         """Stop the workers (after an error too; the loky workers are killed, not waited for)."""
-        if self._parallel is not None:
-            backend = getattr(self._parallel, "_backend", None)
-            pool = getattr(backend, "_workers", None)
-            self._parallel.__exit__(None, None, None)
-            if pool is not None:  # joblib keeps its reusable executor alive for later calls: this run is done
-                pool.shutdown(wait=False, kill_workers=True)
-            self._parallel = None
-        if self._config is not None:
-            self._config.__exit__(None, None, None)
-            self._config = None
+        pools = []
+        for parallel in self._all:
+            pool = getattr(getattr(parallel, "_backend", None), "_workers", None)
+            if pool is not None:
+                pools.append(pool)
+            parallel.__exit__(None, None, None)
+        for pool in pools:  # joblib keeps its reusable executor alive for later calls: this run is done
+            pool.shutdown(wait=False, kill_workers=True)
+        self._all, self._free = [], []
         if self._client is not None:
             self._client.close()
             self._client = None
@@ -308,7 +313,7 @@ class Executor:
     # ----- dispatch -------------------------------------------------------------------------------------
     def _ready(self) -> bool:
         """Whether the workers can take chunks (a dask client, or loky workers that have started)."""
-        if self._parallel is None:
+        if not self._all:
             return False
         if self._warm and all(f.done() for f in self._warm):
             self._warm = []
@@ -339,7 +344,8 @@ class Executor:
         """Start evaluating every task (split into chunks across the workers); :meth:`Pending.result` gives the
         results in task order. In this process (in ``result``) with ``n_jobs = 1``, with "auto" while the
         evaluations do not pay for the workers, and while loky's workers are still starting."""
-        if not any(len(t.xs) for t in tasks) or not self._ready():
+        if not any(len(t.xs) for t in tasks) or not self._all or not (self._ready() or self.expensive):
+            # in this process: nothing to do, no workers, or cheap evaluations while the workers still start
             return Pending(lambda: self._here(tasks))
         chunks, owners = self._chunks(tasks)
         started = time.perf_counter()
@@ -349,12 +355,15 @@ class Executor:
             nonlocal results
             for attempt in range(WORKER_RETRIES + 1):
                 try:
+                    if results is None:
+                        results = self._dispatch(chunks, retry=True)
                     got = self._gather(results)
                     break
                 except _Retry as error:
                     if attempt == WORKER_RETRIES:
-                        raise WorkerLost(f"a loky worker died {attempt + 1} times in one generation: {error}") from None
-                    results = self._dispatch(chunks)
+                        message = f"a loky worker died {attempt + 1} times in one generation ({error})"
+                        raise WorkerLost(message) from None
+                    results = None
             self._slowest = max(self._slowest, time.perf_counter() - started)
             out: list[tuple[list[np.ndarray], list[str]]] = [([], []) for _ in tasks]
             for owner, (values, errors) in zip(owners, got, strict=True):
@@ -371,39 +380,62 @@ class Executor:
         started = time.perf_counter()
         out = [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
         elapsed = time.perf_counter() - started
-        if self.auto and self._parallel is None and self.n_jobs > 1 and elapsed >= AUTO_GENERATION_S:
+        if self.auto and not self._all and self.n_jobs > 1 and elapsed >= AUTO_GENERATION_S:
             self._start_loky()  # the evaluations pay for the workers: they start now, used once up
         return out
 
-    def _dispatch(self, chunks: list[tuple]):
+    def _dispatch(self, chunks: list[tuple], retry: bool = False):
+        """The chunks sent (joblib's generator of their results), or None if the loky pool was found broken (a
+        worker killed while idle): :meth:`submit`'s ``collect`` sends them again (with ``retry``, the error
+        propagates, as :class:`_Retry`)."""
         from joblib import delayed
+        from joblib.externals.loky.process_executor import BrokenProcessPool
 
-        self._parallel.timeout = self.timeout()
-        return self._parallel(delayed(_evaluate)(c) for c in chunks)
-
-    def _gather(self, results) -> list[tuple[np.ndarray, list[str]]]:
-        from joblib.externals.loky.process_executor import TerminatedWorkerError
-
+        parallel = self._free.pop() if self._free else self._new_parallel()
+        parallel.timeout = self.timeout()
         try:
-            return list(results)
-        except TerminatedWorkerError as error:
+            return parallel, parallel(delayed(_evaluate)(c) for c in chunks)
+        except BrokenProcessPool as error:
+            self._free.append(parallel)
             if self.backend == "dask":
                 raise
-            raise _Retry(" ".join(str(error).split()[:12])) from error
+            if retry:
+                raise _Retry(_brief(error)) from error
+            return None
+
+    def _gather(self, sent: tuple) -> list[tuple[np.ndarray, list[str]]]:
+        """Every chunk's result, in order (``sent``: what :meth:`_dispatch` returned)."""
+        from joblib.externals.loky.process_executor import BrokenProcessPool
+
+        parallel, results = sent
+        try:
+            return list(results)
+        except BrokenProcessPool as error:  # TerminatedWorkerError: a worker died while it had a chunk
+            if self.backend == "dask":
+                raise
+            raise _Retry(_brief(error)) from error
         except TimeoutError as error:
             if self.backend == "dask" and self._client is not None and self._client.status != "running":
                 raise ClusterLost(f"the client lost its scheduler ({self._client.status})") from error
             raise ChunkTimeout(
-                f"a chunk did not come back within {self._parallel.timeout:.0f} s (a stalled worker?)"
+                f"a chunk did not come back within {parallel.timeout:.0f} s (a stalled worker?)"
             ) from None
         except Exception as error:
             if self.backend == "dask" and _lost_cluster(error):
                 raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
             raise
+        finally:
+            self._free.append(parallel)
 
     def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
         """Evaluate every task; results in task order (:meth:`submit`, then :meth:`Pending.result`)."""
         return self.submit(tasks).result()
+
+
+def _brief(error: BaseException) -> str:
+    """The first sentence of an error's message, on one line."""
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text.split('. ')[0]}"
 
 
 class _Retry(Exception):

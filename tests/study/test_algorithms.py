@@ -42,8 +42,8 @@ class StopAfter(Observer):
     def __init__(self, n):
         self.n = n
 
-    def step(self, run):
-        if run.generation == self.n:
+    def step(self, record):
+        if record.generation == self.n:
             raise KeyboardInterrupt
 
 
@@ -141,7 +141,7 @@ def blas():
 
 before = blas()
 with Executor(2) as ex:
-    print(before, blas(), ex._parallel._backend._workers.submit(blas).result())  # the loky pool's own executor
+    print(before, blas(), ex._all[0]._backend._workers.submit(blas).result())  # the loky pool's own executor
 """
 
 

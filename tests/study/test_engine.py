@@ -301,18 +301,21 @@ def test_batch_runs_campaigns_side_by_side(tiny_campaign, tmp_path):
 
 def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
     import io
+    import types
 
     from study.progress import Progress
 
-    class FakeRun:
-        generation, total_steps, cached, computed, t0 = 2, 4, 3, 5, time.perf_counter()
-        history = ({"evaluations": 8, "feasible_share": 0.5, "hypervolume": 1.25},)
+    class Info:
+        total_steps, started, directory = 4, time.perf_counter(), "runs/demo"
         campaign = type("C", (), {"name": "demo"})
-        directory = "runs/demo"
+
+    class Record:
+        generation, cached, computed = 2, 3, 5
+        history = types.MappingProxyType({"evaluations": 8, "feasible_share": 0.5, "hypervolume": 1.25})
 
     tty, plain = io.StringIO(), io.StringIO()
-    Progress(tty, tty=True).update(FakeRun)
-    Progress(plain, tty=False).update(FakeRun)
+    Progress(tty, tty=True).update(Info, Record)
+    Progress(plain, tty=False).update(Info, Record)
     assert tty.getvalue().startswith("\r[") and "\n" not in tty.getvalue()
     line = plain.getvalue()
     assert line.endswith("\n") and "generation 2/4" in line and "cache hits 3" in line and "feasible 50%" in line

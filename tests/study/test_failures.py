@@ -119,9 +119,10 @@ def test_the_manifest_is_updated_as_the_run_goes(tiny_campaign, tmp_path):
 
     seen = []
 
-    class Probe(Observer):
-        def step(self, run):
-            seen.append(json.loads((run.directory / "manifest.json").read_text())["evaluations_computed"])
+    class Probe(Observer):  # the run's observers receive frozen records; this one reads what they wrote
+        def step(self, record):
+            assert not record.population.flags.writeable
+            seen.append(json.loads((self.info.directory / "manifest.json").read_text())["evaluations_computed"])
 
     plan = plan_batch([tiny_campaign(generations=3)], out=tmp_path / "r", per_campaign_out=False, cache=False)
     run = Run(plan.runs[0], {}, [*default_observers(), Probe()])

@@ -30,8 +30,11 @@ evaluated in this process; expensive ones wait for the workers.
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import os
 import time
+from contextlib import nullcontext as _nothing
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,12 +96,14 @@ def limit_blas_threads() -> None:
         _LIMITED = True
 
 
-def _watch_parent(interval: float = 0.25) -> None:
-    """End this process within ``interval`` s of its parent's death (a daemon thread that polls the parent's
-    pid: a worker orphaned by a ``kill -9`` of the run would otherwise sit idle for loky's idle timeout)."""
+def _watch_parent(parent: int, interval: float = 0.25) -> None:
+    """End this process within ``interval`` s of the death of its parent, process ``parent`` (a daemon thread
+    that polls the parent's pid: a worker orphaned by a ``kill -9`` of the run would otherwise sit idle for loky's
+    idle timeout); at once if it is already gone."""
     import threading
 
-    parent = os.getppid()
+    if os.getppid() != parent:
+        os._exit(1)
 
     def watch() -> None:
         while True:
@@ -109,13 +114,17 @@ def _watch_parent(interval: float = 0.25) -> None:
     threading.Thread(target=watch, name="watch-parent", daemon=True).start()
 
 
-def worker_setup() -> None:
-    """The loky workers' initialiser: one BLAS thread (:func:`limit_blas_threads`), an end with the parent, and
-    the evaluation modules imported (so that a worker is ready, :meth:`Executor.submit`, once it can evaluate)."""
+def worker_setup(parent: int) -> None:
+    """The loky workers' initialiser (``parent``: the pid of the process that drives the run): Ctrl-C ignored
+    (the parent stops the workers), an end with the parent, the evaluation modules imported (so that a worker is
+    ready, :meth:`Executor.submit`, once it can evaluate), and one BLAS thread (:func:`limit_blas_threads`)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _watch_parent(parent)
     from . import batch  # noqa: F401  (first: the BLAS libraries it loads, scipy's too, are then limited)
 
     limit_blas_threads()
-    _watch_parent()
 
 
 def _context(base, variables: tuple[str, ...]):
@@ -246,7 +255,9 @@ class Executor:
         if self._client is not None:
             config = parallel_config(backend="dask", client=self._client, retries=DASK_RETRIES, pure=False)
         else:
-            config = parallel_config(backend="loky", initializer=worker_setup, idle_worker_timeout=600)
+            config = parallel_config(
+                backend="loky", initializer=worker_setup, initargs=(os.getpid(),), idle_worker_timeout=600
+            )
         with config:
             parallel = Parallel(
                 n_jobs=self.workers, return_as="generator", batch_size=1, pre_dispatch="all", max_nbytes=None
@@ -259,7 +270,8 @@ class Executor:
         parallel = self._new_parallel()
         self._free.append(parallel)
         pool = parallel._backend._workers  # loky's reusable executor: one no-op each says the workers are up
-        self._warm = [pool.submit(limit_blas_threads) for _ in range(self.n_jobs)]
+        with _sigint_ignored():  # the workers spawn now, and would take a Ctrl-C of the terminal while importing
+            self._warm = [pool.submit(limit_blas_threads) for _ in range(self.n_jobs)]
 
     def _start_dask(self) -> None:
         import logging
@@ -347,6 +359,7 @@ class Executor:
         if not any(len(t.xs) for t in tasks) or not self._all or not (self._ready() or self.expensive):
             # in this process: nothing to do, no workers, or cheap evaluations while the workers still start
             return Pending(lambda: self._here(tasks))
+        self._wait_for_workers()
         chunks, owners = self._chunks(tasks)
         started = time.perf_counter()
         results = self._dispatch(chunks)
@@ -376,6 +389,17 @@ class Executor:
 
         return Pending(collect)
 
+    def _wait_for_workers(self) -> None:
+        """Wait for loky's workers to start (expensive evaluations wait for them), so that the chunk timeout
+        counts evaluations, not a spawn; a start that takes :data:`FIRST_CHUNK_TIMEOUT_S` is :class:`ChunkTimeout`."""
+        from concurrent.futures import wait
+
+        if self._warm:
+            _, waiting = wait(self._warm, timeout=FIRST_CHUNK_TIMEOUT_S)
+            if waiting:
+                raise ChunkTimeout(f"the loky workers did not start within {FIRST_CHUNK_TIMEOUT_S:.0f} s")
+            self._warm = []
+
     def _here(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
         started = time.perf_counter()
         out = [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
@@ -394,27 +418,50 @@ class Executor:
         parallel = self._free.pop() if self._free else self._new_parallel()
         parallel.timeout = self.timeout()
         try:
-            return parallel, parallel(delayed(_evaluate)(c) for c in chunks)
+            with _sigint_ignored() if retry else _nothing():  # a fresh pool's workers spawn now
+                return parallel, parallel(delayed(_evaluate)(c) for c in chunks)
         except BrokenProcessPool as error:
-            self._free.append(parallel)
+            self._discard(parallel)
             if self.backend == "dask":
                 raise
             if retry:
                 raise _Retry(_brief(error)) from error
             return None
+        except Exception as error:
+            self._discard(parallel)
+            if self.backend == "dask" and _lost_cluster(error):
+                raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
+            raise
+
+    def _discard(self, parallel) -> None:
+        """Let go of a :class:`joblib.Parallel` whose call failed (its state is the failed call's)."""
+        if parallel in self._all:
+            self._all.remove(parallel)
+        parallel.__exit__(None, None, None)
+
+    def _results(self, sent: tuple) -> list[tuple[np.ndarray, list[str]]]:
+        """The results of ``sent`` (:meth:`_dispatch`); its Parallel is free again, or let go after an error."""
+        parallel, results = sent
+        try:
+            got = list(results)
+        except BaseException:
+            self._discard(parallel)
+            raise
+        self._free.append(parallel)
+        return got
 
     def _gather(self, sent: tuple) -> list[tuple[np.ndarray, list[str]]]:
         """Every chunk's result, in order (``sent``: what :meth:`_dispatch` returned)."""
         from joblib.externals.loky.process_executor import BrokenProcessPool
 
-        parallel, results = sent
+        parallel = sent[0]
         try:
-            return list(results)
+            return self._results(sent)
         except BrokenProcessPool as error:  # TerminatedWorkerError: a worker died while it had a chunk
             if self.backend == "dask":
                 raise
             raise _Retry(_brief(error)) from error
-        except TimeoutError as error:
+        except (TimeoutError, multiprocessing.TimeoutError) as error:  # joblib raises the latter
             if self.backend == "dask" and self._client is not None and self._client.status != "running":
                 raise ClusterLost(f"the client lost its scheduler ({self._client.status})") from error
             raise ChunkTimeout(
@@ -424,12 +471,28 @@ class Executor:
             if self.backend == "dask" and _lost_cluster(error):
                 raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
             raise
-        finally:
-            self._free.append(parallel)
 
     def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
         """Evaluate every task; results in task order (:meth:`submit`, then :meth:`Pending.result`)."""
         return self.submit(tasks).result()
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ctrl-C ignored around the block, in the main thread: processes spawned in it are born ignoring it (a
+    disposition that survives ``exec``, unlike a handler), so that a terminal's Ctrl-C does not interrupt their
+    imports; the parent stops them. The block is the few milliseconds of a spawn."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _brief(error: BaseException) -> str:

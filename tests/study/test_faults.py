@@ -36,12 +36,6 @@ def _start(path, out, *extra):
     )
 
 
-def _stopped(pid):
-    with contextlib.suppress(OSError):
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] == "T"
-    return False
-
-
 @pytest.mark.slow
 def test_a_killed_loky_worker_costs_only_time_and_gives_the_same_front(tiny_campaign, tmp_path):
     path = _slow_campaign(tiny_campaign, tmp_path)
@@ -67,17 +61,35 @@ def test_a_killed_loky_worker_costs_only_time_and_gives_the_same_front(tiny_camp
     assert (tmp_path / "reference" / "evaluations.csv").read_bytes() == (out / "evaluations.csv").read_bytes()
 
 
+BRAKING = """
+[[manoeuvres]]
+name = "brake"
+kind = "braking"
+peak_deceleration = 6.865
+ramp_time = 0.3
+hold_time = 1.0
+"""
+
+
 @pytest.mark.slow
 def test_a_stalled_loky_worker_ends_the_run_after_the_chunk_timeout_and_the_resume_finishes_it(tiny_campaign, tmp_path):
-    path = _slow_campaign(tiny_campaign, tmp_path, generations=200)
+    # a transient manoeuvre makes the evaluations expensive: every generation waits for the workers (cheap ones
+    # would be evaluated in the parent while workers still start, and a worker stopped before it started would
+    # stall nothing)
+    path = _slow_campaign(tiny_campaign, tmp_path, generations=6)
+    text = path.read_text().replace("[[objectives]]", BRAKING + "\n[[objectives]]", 1)
+    path.write_text(text.replace("population = 32", "population = 8"))
     out = tmp_path / "stalled"
-    proc = _start(path, out, "--n-jobs", "2", "--chunk-timeout", "4")
+    proc = _start(path, out, "--n-jobs", "2", "--chunk-timeout", "15")
     workers = []
     try:
         _wait_for(lambda: _generation(out) >= 2 or proc.poll() is not None, 120, "generation 2")
         workers = _loky_workers(proc.pid)
         assert proc.poll() is None and len(workers) == 2
-        os.kill(workers[0], signal.SIGSTOP)
+        # both: a worker stopped while idle takes no chunk (loky gives them all to the other, which is no hang);
+        # one stopped while it holds a chunk is this case
+        for pid in workers:
+            os.kill(pid, signal.SIGSTOP)
         started = time.time()
         _, err = proc.communicate(timeout=120)
         waited = time.time() - started
@@ -89,9 +101,9 @@ def test_a_stalled_loky_worker_ends_the_run_after_the_chunk_timeout_and_the_resu
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGCONT)
     assert proc.returncode == 1, err
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1 and "did not come back within 4 s" in lines[0] and "--resume" in lines[0], err
-    assert waited < 60
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("tiny: generation")]
+    assert len(lines) == 1 and "did not come back within 15 s" in lines[0] and "--resume" in lines[0], err
+    assert 15 <= waited < 60
     assert manifest(out)["status"] == "stopped"
     _wait_for(lambda: not any(Path(f"/proc/{pid}").exists() for pid in workers), 10, "the workers to end")
     # the command it names continues the run; its front is the uninterrupted run's

@@ -23,7 +23,8 @@ a stalled worker ends the run with :class:`ChunkTimeout` instead of hanging it.
 
 ``n_jobs = "auto"`` uses the cores only where a generation's evaluations pay for the dispatch: from the start when
 the campaign says its evaluations are expensive (transient manoeuvres, load cases), otherwise once a generation
-evaluated in this process has cost at least :data:`AUTO_GENERATION_S`. Until the pool's workers have started
+evaluated in this process (not the first, which also builds the design context) has cost at least
+:data:`AUTO_GENERATION_S`. Until the pool's workers have started
 (their spawn and imports take a second or more), generations of evaluations not known to be expensive are
 evaluated in this process; expensive ones wait for the workers.
 """
@@ -224,6 +225,7 @@ class Executor:
         self._cluster = None
         self._config = None
         self._slowest = 0.0
+        self._measured = 0  # generations evaluated in this process
         self._started = False
 
     # ----- lifecycle ------------------------------------------------------------------------------------
@@ -404,7 +406,8 @@ class Executor:
         started = time.perf_counter()
         out = [evaluate_chunk(t.base, t.variables, t.xs) for t in tasks]
         elapsed = time.perf_counter() - started
-        if self.auto and not self._all and self.n_jobs > 1 and elapsed >= AUTO_GENERATION_S:
+        self._measured += 1  # the first generation also builds each namespace's context: it does not count
+        if self.auto and not self._all and self.n_jobs > 1 and self._measured > 1 and elapsed >= AUTO_GENERATION_S:
             self._start_loky()  # the evaluations pay for the workers: they start now, used once up
         return out
 

@@ -242,11 +242,11 @@ class Executor:
         if self._started:
             return self
         self._started = True
-        limit_blas_threads()
         if self.backend == "dask":
             self._start_dask()
         elif self.n_jobs > 1 and (not self.auto or self.expensive):
             self._start_loky()
+        limit_blas_threads()  # after the imports above, which may load another BLAS library
         return self
 
     def _new_parallel(self):
@@ -321,8 +321,6 @@ class Executor:
         for logger, level in getattr(self, "_loggers", []):
             logger.setLevel(level)
         self._loggers = []
-
-    release = close
 
     # ----- dispatch -------------------------------------------------------------------------------------
     def _ready(self) -> bool:
@@ -474,10 +472,6 @@ class Executor:
             if self.backend == "dask" and _lost_cluster(error):
                 raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
             raise
-
-    def run(self, tasks: list[Task]) -> list[tuple[np.ndarray, list[str]]]:
-        """Evaluate every task; results in task order (:meth:`submit`, then :meth:`Pending.result`)."""
-        return self.submit(tasks).result()
 
 
 @contextlib.contextmanager

@@ -10,8 +10,9 @@ written or any worker started, except loky's, which start while the campaign is 
 ``KeyboardInterrupt`` for Ctrl-C, :class:`~study.parallel.ClusterLost`, :class:`~study.parallel.WorkerLost` and
 :class:`~study.parallel.ChunkTimeout` for lost or stalled workers, :class:`~study.observers.ReplayMismatch` for a
 continued run whose replay differs from its checkpoint, :class:`RunStopped` for any other error while the run
-went (a programming error in an evaluation: nothing of its generation was stored), and
-:class:`~study.engine.AllDesignsFailed` after the results of a run in which every design failed are written.
+went (a programming error in an evaluation: nothing of its generation was stored),
+:class:`~study.engine.AllDesignsFailed` after the results of a run in which every design failed are written, and
+:class:`~study.report.ReportError` when the results are complete but a report could not be drawn.
 A run that stops early is continued by calling :func:`run` again with the same arguments.
 """
 
@@ -179,9 +180,13 @@ def run_batch(
                 ) from error
         for store in caches.values():
             store.close()
+        report_error = None
         if report:
-            _reports(runs, out if _per_campaign and len(runs) > 1 else None)
+            n = None if plan.n_jobs == "auto" else plan.n_jobs
+            report_error = _reports(runs, out if _per_campaign and len(runs) > 1 else None, n)
         _raise_if_all_failed(runs)
+        if report_error is not None:  # the results are complete; only the report stage failed
+            raise report_error
         return results
     finally:
         executor.close()
@@ -231,15 +236,21 @@ def _raise_if_all_failed(runs) -> None:
         )
 
 
-def _reports(runs, batch_out) -> None:
-    """Each run's report, then (a batch of two or more optimisations) their comparison."""
+def _reports(runs, batch_out, n_jobs) -> None:
+    """Each run's report, then (a batch of two or more optimisations) their comparison; a report that could not
+    be drawn is :class:`study.report.ReportError` (raised after the comparison and the runs' own checks, by
+    :func:`run_batch`: the results are complete)."""
     import sys
 
-    from .report import build_report
+    from .report import build_reports
 
+    report_error = build_reports([r.directory for r in runs], n_jobs=n_jobs)
+    failed = set() if report_error is None else {d for d, _ in report_error.failures}
     for r in runs:
-        build_report(r.directory)
-        r.log(f"report written to {r.directory / 'report'}")
+        if r.directory not in failed:
+            r.log(f"report written to {r.directory / 'report'}")
+    if report_error is not None:
+        return report_error
     optimised = [r.directory for r in runs if r.campaign.kind == "nsga2"]
     if len(runs) < 2 or len(optimised) < 2:
         return
@@ -252,3 +263,4 @@ def _reports(runs, batch_out) -> None:
         print(f"comparison not written: {error}", file=sys.stderr)
         return
     print(f"comparison of {len(optimised)} runs: wrote {paths[-1]}", file=sys.stderr)
+    return None

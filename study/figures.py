@@ -9,18 +9,22 @@ Pareto axes on the feasible region with the paper's designs drawn; tables pagina
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
-from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
 from model.modal import MODE_LABELS
+
+if TYPE_CHECKING:  # matplotlib is imported when the first page is drawn, not with this module
+    from matplotlib.figure import Figure
 
 __all__ = [
     "COMFORT_BANDS",
     "PAGE",
     "acceleration_psd_figure",
     "comparison_figure",
+    "comparison_verdict_figure",
     "contour_figure",
     "convergence_figure",
     "detail_figure",
@@ -40,6 +44,8 @@ __all__ = [
     "table_page_count",
     "table_pages",
     "verdict_figure",
+    "verdict_figures",
+    "warning_lines",
 ]
 
 PAGE = (8.27, 11.69)  # A4 portrait, inches: every page of every report
@@ -56,8 +62,9 @@ NAMES = {
 SHORT = {"acs": "ACS", "apr_ihps_original": "original", "apr_ihps_optimized": "Table 1", "compromise": "compromise"}
 LABELS = {
     "R_I": "R_I [m/s²]",
-    "sigma_PAD": "σ_PAD [rad]",
-    "sigma_RAD": "σ_RAD [rad]",
+    "sigma_PAD": "σ_PAD [deg]",
+    "sigma_RAD": "σ_RAD [deg]",
+    "phi_static": "φ_static [deg]",
     "D_bounce": "D_bounce [J]",
     "D_pitch": "D_pitch [J]",
     "D_roll": "D_roll [J]",
@@ -76,8 +83,73 @@ COMFORT_BANDS = (
     (1.25, 2.5, "very uncomfortable"),
     (2.0, np.inf, "extremely uncomfortable"),
 )
+MODE_LABEL_GAP = 0.045  # decades: mode lines closer than this on a log frequency axis share one label
 MAX_LINES = 600  # parallel coordinates: at most about this many front designs drawn
 PAPER_CA_RANGE = (3e-10, 6.19e-10)  # m^3/Pa, the paper's design range for C_a (Section 4)
+
+
+OVERLAY = "overlay"  # gid of a text drawn over another on purpose (a table's bold header)
+
+
+def _text_artists(fig: Figure) -> list:
+    """Every visible, non-empty text of ``fig``: figure texts, and per axes its texts, title, axis labels, tick
+    labels and legend texts (a polar axes' labels included)."""
+    texts = list(fig.texts)
+    for ax in fig.axes:
+        texts += [*ax.texts, ax.title, ax._left_title, ax._right_title]
+        for axis in (ax.xaxis, ax.yaxis):
+            texts.append(axis.label)
+            lo, hi = sorted(axis.get_view_interval())
+            span = (hi - lo) * 1e-9
+            drawn = [t for t in axis.get_major_ticks() if lo - span <= t.get_loc() <= hi + span]  # the others are not
+            texts += [t.label1 for t in drawn] + [t.label2 for t in drawn]
+        legend = ax.get_legend()
+        if legend is not None:
+            texts += list(legend.get_texts())
+    for legend in fig.legends:
+        texts += list(legend.get_texts())
+    return [t for t in texts if t.get_visible() and t.get_text().strip() and t.get_gid() != OVERLAY]
+
+
+def layout_problems(fig: Figure, tolerance: float = 1.0) -> list[str]:
+    """Texts of ``fig`` that overlap another text or leave the figure, as plain descriptions (empty: clean).
+
+    Every text's extent is taken from a real draw (``get_window_extent``, pixels at the figure's dpi); two
+    texts overlap when their boxes share more than ``tolerance`` pixels in both directions; a text leaves the
+    figure when its box extends more than ``tolerance`` pixels beyond it. Tick labels hidden by the axis (outside
+    the view limits) are not drawn and not counted."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    renderer = canvas.get_renderer()
+    fig.draw(renderer)
+    page = fig.bbox
+    boxes = []
+    for t in _text_artists(fig):
+        try:
+            box = Text.get_window_extent(t, renderer)  # the text alone (an annotation's includes its arrow)
+        except (RuntimeError, ValueError):
+            continue
+        if box.width <= 0 or box.height <= 0:
+            continue
+        boxes.append((t, box))
+    out = []
+    for t, box in boxes:
+        if (
+            box.x0 < page.x0 - tolerance
+            or box.y0 < page.y0 - tolerance
+            or box.x1 > page.x1 + tolerance
+            or box.y1 > page.y1 + tolerance
+        ):
+            out.append(f"leaves the page: {t.get_text()[:60]!r}")
+    for i, (a, box_a) in enumerate(boxes):
+        for b, box_b in boxes[i + 1 :]:
+            dx = min(box_a.x1, box_b.x1) - max(box_a.x0, box_b.x0)
+            dy = min(box_a.y1, box_b.y1) - max(box_a.y0, box_b.y0)
+            if dx > tolerance and dy > tolerance:
+                out.append(f"overlap: {a.get_text()[:40]!r} and {b.get_text()[:40]!r}")
+    return out
 
 
 def _colour(name: str, i: int = 0) -> str:
@@ -98,8 +170,10 @@ def _engineering(value: float, unit: str) -> tuple[float, str]:
     return (float(np.degrees(value)), "deg") if unit == "rad" else (float(value), unit)
 
 
-def _page() -> Figure:
-    return Figure(figsize=PAGE)
+def _page(size: tuple[float, float] = PAGE) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size)
 
 
 def _fmt(value: float) -> str:
@@ -110,6 +184,8 @@ def _fmt(value: float) -> str:
 
 def _log_ticks(axis) -> None:
     """1-2-5 ticks with plain labels on a log axis (``ax.xaxis`` or ``ax.yaxis``), no minor ticks."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
     axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=30))
     axis.set_major_formatter(FuncFormatter(_plain))
     axis.set_minor_locator(NullLocator())
@@ -121,22 +197,35 @@ def _plain(value: float, _position=None) -> str:
 
 def _decades(axis) -> None:
     """Major ticks at the decades of a log axis, no minor ticks (log-scaled PSD axes span 5 decades)."""
+    from matplotlib.ticker import LogLocator, NullLocator
+
     axis.set_major_locator(LogLocator(base=10, numticks=8))
     axis.set_minor_locator(NullLocator())
 
 
 def _comfort_bands(ax, axis: str = "y") -> None:
-    """Shade the ISO 2631-1 Annex C bands that the current R_I axis range crosses and name them."""
+    """Shade the ISO 2631-1 Annex C bands that the current R_I axis range crosses and name those whose name fits
+    in its band's visible part without touching the previous name (the bands overlap; a name never leaves the
+    axes)."""
     lo, hi = ax.get_ylim() if axis == "y" else ax.get_xlim()
     shades = ("#e8f5e9", "#fffde7", "#fff3e0", "#ffebee", "#fce4ec", "#f3e5f5")
+    box = ax.get_position()
+    size = ax.figure.get_size_inches() * 72.0  # points
+    length = (box.height * size[1]) if axis == "y" else (box.width * size[0])  # the axis's length, points
+    fontsize, taken = 6.0, -np.inf  # taken: where the last name ends, points along the axis
     for k, (a, b, name) in enumerate(COMFORT_BANDS):
         if b < lo or a > hi:
             continue
         span = ax.axhspan if axis == "y" else ax.axvspan
-        span(max(a, lo), min(b, hi), color=shades[k], zorder=0, lw=0)
-        mid = (max(a, lo) + min(b, hi)) / 2
+        a_in, b_in = max(a, lo), min(b, hi)
+        span(a_in, b_in, color=shades[k], zorder=0, lw=0)
         text = f"ISO 2631-1: {name}"
+        start, end = ((a_in - lo) / (hi - lo) * length, (b_in - lo) / (hi - lo) * length)
+        need = 1.4 * fontsize if axis == "y" else 0.62 * fontsize * (len(text) + 1)
+        if end - start < need or start < taken:
+            continue
         if axis == "y":
+            mid = (a_in + b_in) / 2
             ax.text(
                 0.99,
                 mid,
@@ -144,22 +233,24 @@ def _comfort_bands(ax, axis: str = "y") -> None:
                 transform=ax.get_yaxis_transform(),
                 ha="right",
                 va="center",
-                fontsize=6,
+                fontsize=fontsize,
                 color="#555555",
                 zorder=1,
             )
+            taken = (start + end) / 2 + 0.7 * fontsize
         else:
             ax.text(
-                max(a, lo),
+                a_in,
                 0.01,
                 " " + text,
                 transform=ax.get_xaxis_transform(),
                 ha="left",
                 va="bottom",
-                fontsize=6,
+                fontsize=fontsize,
                 color="#555555",
                 zorder=1,
             )
+            taken = start + need
     (ax.set_ylim if axis == "y" else ax.set_xlim)(lo, hi)
 
 
@@ -203,6 +294,7 @@ def _table(ax, frame: pd.DataFrame, fontsize: float = 7, col_labels=None) -> Non
         family="monospace",
         weight="bold",
         linespacing=1.45,
+        gid=OVERLAY,  # drawn over the table's own first line on purpose: not an overlap
     )
 
 
@@ -246,19 +338,62 @@ def _text_block(
     return y - 0.008
 
 
-def verdict_figure(
+WARNING_TAGS = {
+    "model": "MODEL",
+    "finding": "FINDING",
+    "requirement": "REQUIREMENT MISSED",
+    "baseline": "BASELINE FAILS",
+    "handling": "HANDLING",
+    "reference": "REFERENCE INFEASIBLE",
+    "valve": "VALVE/BOUND",
+    "modes": "MODES",
+    "convergence": "CONVERGENCE",
+    "front": "FRONT",
+}
+LINE_HEIGHT = 0.0145  # figure fraction per line of a text block
+WARNING_WIDTH = 112  # characters a warning line is wrapped at (7.5 pt on the page's text width)
+
+
+def warning_lines(warnings: pd.DataFrame) -> list[str]:
+    """The verdict's warnings as printed: heaviest first (their order in ``warnings``), each tagged with its
+    kind (``kind`` column, :data:`study.verdict.WARNING_KINDS`)."""
+    if not len(warnings):
+        return []
+    kinds = warnings["kind"] if "kind" in warnings else ["front"] * len(warnings)
+    return [
+        f"- {WARNING_TAGS.get(k, str(k).upper())}: {_short_aggregate(w)}"
+        for k, w in zip(kinds, warnings["warning"], strict=True)
+    ]
+
+
+def _lines_fitting(lines: list[str], y: float, bottom: float, width: int = WARNING_WIDTH) -> int:
+    """How many of ``lines`` (whole, wrapped at ``width``) fit in a text block from ``y`` down to ``bottom``."""
+    import textwrap
+
+    room = int((y - 0.022 - bottom) / LINE_HEIGHT)
+    used = 0
+    for k, line in enumerate(lines):
+        used += len(textwrap.wrap(line, width) or [""])
+        if used > room:
+            return k
+    return len(lines)
+
+
+def _verdict_head(
+    fig: Figure,
     title: str,
+    headline: list[str],
     info: pd.DataFrame,
     recommended: pd.DataFrame | None,
     changes: pd.DataFrame | None,
-    warnings: pd.DataFrame,
-) -> Figure:
-    """First page of an optimisation report: what was run, the recommended design in engineering units, its
-    percent change against the ACS and the paper's two designs, and the plain warnings."""
-    fig = _page()
+) -> float:
+    """Everything on the verdict page above the warnings; returns the height where the warnings start."""
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
+    y = 0.945
+    if headline:
+        y = _text_block(fig, y, "Verdict", [_short_aggregate(line) for line in headline], 105, 8.5)
     y = _text_block(
-        fig, 0.945, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
+        fig, y, "What was run", [f"{r.item}: {_short_aggregate(str(r.value))}" for r in info.itertuples()], 125, 7
     )
     if recommended is not None and len(recommended):
         shown = pd.DataFrame(
@@ -275,43 +410,128 @@ def verdict_figure(
         y -= 0.04 + h
     if changes is not None and len(changes):
         refs = [c[len("change_vs_") : -len(" [%]")] for c in changes.columns if c.startswith("change_vs_")]
+        values = [_engineering(v, u) for v, u in zip(changes.compromise, changes.unit, strict=True)]
         shown = pd.DataFrame(
             {
-                "index": [LABELS.get(i, i).split(" [")[0] for i in changes["index"]],  # the unit is with the value
-                "compromise": [
-                    "{:.4g} {}".format(*_engineering(v, u))
-                    for v, u in zip(changes.compromise, changes.unit, strict=True)
-                ],
+                "index": [LABELS.get(i, i).split(" [")[0] for i in changes["index"]],
+                "unit": [u or "1" for _, u in values],
+                "compromise": [f"{v:.4g}" for v, _ in values],
             }
-            | {f"vs {SHORT.get(r, r)}": [f"{v:+.1f} %" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
+            | {f"vs {SHORT.get(r, r)} [%]": [f"{v:+.1f}" for v in changes[f"change_vs_{r} [%]"]] for r in refs}
             | {"better": changes.better}
         )
         fig.text(0.06, y, "Change of the recommended design (negative: lower)", fontsize=10, weight="bold", va="top")
         h = _rows_height(len(shown), 7.5)
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
         y -= 0.04 + h
-    lines = [f"- {_short_aggregate(w)}" for w in warnings["warning"]] if len(warnings) else ["none"]
-    _text_block(fig, y, f"Warnings ({len(warnings)})", lines, 118, 7.5, bottom=0.03, rest=": report/data/warnings.csv")
-    return fig
+    return y
 
 
-def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.DataFrame) -> Figure:
-    """Second page: how each constraint bears on the front, where each variable sits in its box, and the modal
-    table (natural frequency and damping ratio of every mode)."""
+def verdict_figures(
+    title: str,
+    info: pd.DataFrame,
+    recommended: pd.DataFrame | None,
+    changes: pd.DataFrame | None,
+    warnings: pd.DataFrame,
+    headline: list[str] = (),
+) -> list:
+    """The verdict page and as many continuation pages as its warnings need (never cut), as figure factories.
+
+    Page 1: the headline, what was run, the recommended design in engineering units, its change against the ACS
+    and the paper's designs, and the warnings heaviest first; the warnings that do not fit continue on the next
+    page(s), with the same numbering."""
+    lines = warning_lines(warnings) or ["none"]
+    probe = _page()
+    first = _lines_fitting(lines, _verdict_head(probe, title, list(headline), info, recommended, changes), 0.035)
+    chunks, k = [lines[:first]], first
+    while k < len(lines):
+        n = max(1, _lines_fitting(lines[k:], 0.945, 0.035))
+        chunks.append(lines[k : k + n])
+        k += n
+    total = len(lines) if len(warnings) else 0
+
+    def page(j: int):
+        fig = _page()
+        if j == 0:
+            y = _verdict_head(fig, title, list(headline), info, recommended, changes)
+        else:
+            fig.text(0.06, 0.975, f"{title} (continued)", fontsize=15, weight="bold", va="top")
+            y = 0.945
+        done = sum(len(c) for c in chunks[:j])
+        if not chunks[j]:  # none fits under the head: they all start on the next page
+            fig.text(
+                0.06, y, f"Warnings ({total}): on the next page, heaviest first", fontsize=10, weight="bold", va="top"
+            )
+            return fig
+        span = f"{done + 1}-{done + len(chunks[j])} of {total}" if len(chunks) > 1 else f"{total}"
+        more = "; continued on the next page" if j < len(chunks) - 1 else ""
+        _text_block(fig, y, f"Warnings, heaviest first ({span}{more})", chunks[j], WARNING_WIDTH, 7.5)
+        return fig
+
+    return [lambda j=j: page(j) for j in range(len(chunks))]
+
+
+def verdict_figure(
+    title: str,
+    info: pd.DataFrame,
+    recommended: pd.DataFrame | None,
+    changes: pd.DataFrame | None,
+    warnings: pd.DataFrame,
+    headline: list[str] = (),
+) -> Figure:
+    """The first verdict page (:func:`verdict_figures`; further warnings are on its continuation pages)."""
+    return verdict_figures(title, info, recommended, changes, warnings, headline)[0]
+
+
+UNITS = {"phi_static": "rad", "sigma_PAD": "rad", "sigma_RAD": "rad", "M_roll_limit": "N m", "R_I": "m/s^2"}
+
+
+def _unit_of(index: str) -> str:
+    """The SI unit of a report index (``D_*``: J; a ratio: 1)."""
+    if index in UNITS:
+        return UNITS[index]
+    return "J" if index.startswith("D_") else "1"
+
+
+def _degrees(frame, columns: list[str]):
+    """A copy of ``frame`` (DataFrame or Series) with ``columns`` (angles in rad) in degrees."""
+    out = frame.copy()
+    for c in columns:
+        if c in out.index if isinstance(out, pd.Series) else c in out.columns:
+            out[c] = np.degrees(out[c].astype(float)) if not isinstance(out, pd.Series) else np.degrees(float(out[c]))
+    return out
+
+
+def _in_unit(value: float, unit: str) -> tuple[float, str]:
+    """A value in the unit its table shows: angles in degrees, others as given (``1`` for a ratio)."""
+    v, u = _engineering(value, unit)
+    return v, u or "1"
+
+
+def detail_figure(
+    constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.DataFrame, units: dict[str, str] | None = None
+) -> Figure:
+    """Second page: how each constraint bears on the front, where each variable sits in its box (bounds with
+    their units), and the modal table (natural frequency and damping ratio of every mode). Angles in degrees."""
+    units = units or {}
     fig = _page()
     y = 0.965
     if len(constraints):
+        rows = [
+            (c, _in_unit(c.bound, units.get(c.index, "")), _in_unit(c.compromise, units.get(c.index, "")))
+            for c in constraints.itertuples()
+        ]
         shown = pd.DataFrame(
             {
-                "constraint": [
-                    f"{c.index} {'<=' if c.side == 'upper' else '>='} {c.bound:.4g}" for c in constraints.itertuples()
-                ],
-                "compromise": [_fmt(v) for v in constraints.compromise],
-                "margin": [f"{v:.2f} %" for v in constraints["margin [%]"]],
+                "constraint": [f"{c.index} {'<=' if c.side == 'upper' else '>='}" for c, _, _ in rows],
+                "bound": [_fmt(b[0]) for _, b, _ in rows],
+                "unit": [b[1] for _, b, _ in rows],
+                "compromise": [_fmt(v[0]) for _, _, v in rows],
+                "margin [%]": [f"{v:.2f}" for v in constraints["margin [%]"]],
                 "active on front": [
                     f"{a} of {n}" for a, n in zip(constraints.active_on_front, constraints.front_size, strict=True)
                 ],
-                "violated by": [f"{100 * v:.1f} % of evaluations" for v in constraints.violated_share],
+                "violated by [% of evaluations]": [f"{100 * v:.1f}" for v in constraints.violated_share],
                 "status": constraints.status,
             }
         )
@@ -320,15 +540,21 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown)
         y -= 0.05 + h
     if len(bounds):
+        eng = [_in_unit(1.0, units.get(v, "")) for v in bounds.variable]
+        scale = [e[0] for e in eng]  # 1 for SI units, 180/pi for angles
         shown = pd.DataFrame(
             {
                 "variable": bounds.variable,
-                "bounds": [
-                    f"[{lo:.3g}, {hi:.3g}] {s}" for lo, hi, s in zip(bounds.low, bounds.high, bounds.scale, strict=True)
+                "unit": [e[1] for e in eng],
+                "low": [_fmt(k * v) for k, v in zip(scale, bounds.low, strict=True)],
+                "high": [_fmt(k * v) for k, v in zip(scale, bounds.high, strict=True)],
+                "scale": bounds.scale,
+                "front range": [
+                    f"{_fmt(k * a)} to {_fmt(k * b)}"
+                    for k, a, b in zip(scale, bounds.front_min, bounds.front_max, strict=True)
                 ],
-                "front range": [f"{a:.4g} to {b:.4g}" for a, b in zip(bounds.front_min, bounds.front_max, strict=True)],
-                "share of range": [f"{100 * v:.1f} %" for v in bounds.front_spread],
-                "compromise": [_fmt(v) for v in bounds.compromise],
+                "share of range [%]": [f"{100 * v:.1f}" for v in bounds.front_spread],
+                "compromise": [_fmt(k * v) for k, v in zip(scale, bounds.compromise, strict=True)],
                 "at bound": [a or "-" for a in bounds.at_bound],
                 "front pinned": [p or "-" for p in bounds.pinned],
             }
@@ -336,7 +562,7 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         fig.text(
             0.06,
             y,
-            "Design variables (SI units; at a bound: within 1 % of the range)",
+            "Design variables (at a bound: within 1 % of the range)",
             fontsize=10,
             weight="bold",
             va="top",
@@ -349,8 +575,8 @@ def detail_figure(constraints: pd.DataFrame, bounds: pd.DataFrame, modes: pd.Dat
         shown = pd.DataFrame(
             {"mode": [m.replace("_", " ") for m in modes["mode"]]}
             | {
-                SHORT.get(c, c): [
-                    f"{f:.3f} Hz, ζ {z:.3f}" for f, z in zip(modes[f"f_{c} [Hz]"], modes[f"zeta_{c}"], strict=True)
+                f"{SHORT.get(c, c)}: f [Hz], ζ [1]": [
+                    f"{f:.3f}, ζ {z:.3f}" for f, z in zip(modes[f"f_{c} [Hz]"], modes[f"zeta_{c}"], strict=True)
                 ]
                 for c in configs
             }
@@ -392,8 +618,10 @@ def sweep_summary_figure(
     workable_share: float,
     warnings: pd.DataFrame,
     notes: list[str] = (),
+    units: dict[str, str] | None = None,
 ) -> Figure:
-    """First page of a sweep report: range, fixed values, the best point in each index and the workable share."""
+    """First page of a sweep report: range, fixed values, the best point in each index (with its unit, angles
+    in degrees) and the workable share."""
     fig = _page()
     fig.text(0.06, 0.975, title, fontsize=15, weight="bold", va="top")
     y = _text_block(
@@ -409,14 +637,17 @@ def sweep_summary_figure(
             *notes,
         ],
     )
+    units = units or {}
+    factor = [_in_unit(1.0, units.get(i, "")) for i in summary["index"]]  # degrees for an angle
     shown = pd.DataFrame(
         {
-            "index": [LABELS.get(i, i) for i in summary["index"]],
-            "best": [_fmt(v) for v in summary.best],
+            "index": [LABELS.get(i, i).split(" [")[0] for i in summary["index"]],
+            "unit": [u for _, u in factor],
+            "best": [_fmt(k * v) for (k, _), v in zip(factor, summary.best, strict=True)],
             "at": summary["at"],
-            "ACS": [_fmt(v) for v in summary.acs],
-            "change vs ACS": [f"{v:+.1f} %" for v in summary["change_vs_acs [%]"]],
-            "worst": [_fmt(v) for v in summary.worst],
+            "ACS": [_fmt(k * v) for (k, _), v in zip(factor, summary.acs, strict=True)],
+            "change vs ACS [%]": [f"{v:+.1f}" for v in summary["change_vs_acs [%]"]],
+            "worst": [_fmt(k * v) for (k, _), v in zip(factor, summary.worst, strict=True)],
         }
     )
     fig.text(
@@ -426,7 +657,7 @@ def sweep_summary_figure(
     _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
     y -= 0.05 + h
     if len(warnings):
-        _text_block(fig, y, "Warnings", [f"- {w}" for w in warnings["warning"]])
+        _text_block(fig, y, "Warnings, heaviest first", warning_lines(warnings), WARNING_WIDTH, 7.5)
     return fig
 
 
@@ -438,11 +669,17 @@ def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame, scope: str = "the ru
     names = list(ranges["index"])
     lo, hi = ranges["min"].to_numpy(float), ranges["max"].to_numpy(float)
     span = np.where(hi > lo, hi - lo, 1.0)
+    flip = (ranges["best"] == "higher").to_numpy(bool) if "best" in ranges else np.zeros(len(names), bool)
     angles = np.linspace(0, 2 * np.pi, len(names), endpoint=False)
     extra = 0
+
+    def chi_of(values: np.ndarray) -> np.ndarray:  # 0 at the best end of each axis (the centre), 1 at the worst
+        chi = (values - lo) / span
+        return np.where(flip, 1.0 - chi, chi)
+
     for _, row in radar.iterrows():
         design = row["design"]
-        chi = (row[names].to_numpy(float) - lo) / span
+        chi = chi_of(row[names].to_numpy(float))
         if design in COLOURS:
             colour, style, width = COLOURS[design], "-", 2.0
         else:
@@ -458,17 +695,24 @@ def radar_figure(radar: pd.DataFrame, ranges: pd.DataFrame, scope: str = "the ru
             marker=MARKERS.get(design, "."),
             ms=4,
         )
-    top = max(1.0, float(np.nanmax([(radar[n].max() - lo[k]) / span[k] for k, n in enumerate(names)])))
+    top = max(1.0, float(np.nanmax(chi_of(radar[names].to_numpy(float)))))
     ax.set_rlim(0, top * 1.02)
     ax.set_rticks([0, 0.25, 0.5, 0.75, 1.0])
     ax.tick_params(axis="y", labelsize=7)
     ax.set_xticks(angles)
-    ax.set_xticklabels([LABELS.get(n, n) for n in names], fontsize=8)
+    ax.set_xticklabels([LABELS.get(n, n).split(" [")[0] for n in names], fontsize=8)
     ax.tick_params(axis="x", pad=12)
-    ax.set_title("Normalised indexes χ (0: lowest, 1: highest)", fontsize=11, pad=28)
+    ax.set_title("Normalised indexes χ: the centre is best (0), the rim worst (1)", fontsize=11, pad=28)
     fig.legend(*ax.get_legend_handles_labels(), loc="upper center", ncol=2, fontsize=8, bbox_to_anchor=(0.5, 0.30))
-    rows = [f"{LABELS.get(n, n)}: {lo[k]:.4g} to {hi[k]:.4g}" for k, n in enumerate(names)]
-    fig.text(0.08, 0.20, "χ = 0 and 1 are:\n" + "\n".join(rows), fontsize=7, va="top", family="monospace")
+    rows = []
+    for k, n in enumerate(names):
+        a, unit = _in_unit(lo[k], _unit_of(n))
+        b, _ = _in_unit(hi[k], _unit_of(n))
+        best, worst = (b, a) if flip[k] else (a, b)
+        rows.append(f"{LABELS.get(n, n).split(' [')[0]} [{unit}]: {best:.4g} to {worst:.4g}")
+    fig.text(
+        0.08, 0.20, "χ = 0 (best) and 1 (worst) are:\n" + "\n".join(rows), fontsize=7, va="top", family="monospace"
+    )
     _caption(fig, f"Fig. 14 (paper): χ(•) = (• − min)/(max − min), min and max over {scope} and every design drawn.")
     return fig
 
@@ -492,6 +736,11 @@ def pareto_figure(
     n = len(objectives)
     fig = _page()
     front = pareto.rename(columns=lambda c: c.split(" [")[0])
+    angles = [o for o in objectives if units.get(o) == "rad"]  # drawn in degrees
+    if angles:
+        evaluations, front, references = (_degrees(f, angles) for f in (evaluations, front, references))
+        compromise = None if compromise is None else _degrees(compromise, angles)
+        units = units | dict.fromkeys(angles, "deg")
     feas = evaluations[evaluations.feasible]
     infeas = evaluations[~evaluations.feasible]
     pairs = [(i, j) for i in range(n) for j in range(n) if i < j]
@@ -519,6 +768,7 @@ def pareto_figure(
             )
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
+        off = 0  # off-axis references: their labels listed down the axes' left edge, one line each
         for _, ref in references.iterrows():
             name = ref["configuration"]
             x, y = float(ref[xi]), float(ref[yj])
@@ -540,12 +790,16 @@ def pareto_figure(
                 ax.annotate(
                     f"{label} ({x:.3g}, {y:.3g})",
                     xy=(cx, cy),
-                    xytext=(0.5 * (cx + np.mean(xlim)), 0.5 * (cy + np.mean(ylim))),
+                    xytext=(0.02, 0.96 - 0.11 * off),
+                    textcoords="axes fraction",
+                    ha="left",
+                    va="top",
                     fontsize=6.5,
                     color=_colour(name),
                     arrowprops={"arrowstyle": "->", "color": _colour(name), "lw": 0.8},
                     zorder=4,
                 )
+                off += 1
         if xi == "R_I":
             _comfort_bands(ax, "x")
         if yj == "R_I":
@@ -579,6 +833,11 @@ def parallel_figure(
     scaled to the front's range (its ends labelled with the values), the reference designs' values listed."""
     fig = _page()
     ax = fig.add_axes([0.1, 0.35, 0.8, 0.55])
+    angles = [o for o in objectives if units.get(o) == "rad"]  # drawn in degrees
+    if angles:
+        front, references = _degrees(front, angles), _degrees(references, angles)
+        compromise = None if compromise is None else _degrees(compromise, angles)
+        units = units | dict.fromkeys(angles, "deg")
     f = front[objectives].to_numpy(float)
     lo, hi = f.min(axis=0), f.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
@@ -660,25 +919,32 @@ def _mark_modes(ax, modes: pd.DataFrame | None, configuration: str, f_range: tup
     if modes is None or f"f_{configuration} [Hz]" not in modes:
         return
     colour = _colour(configuration)
-    last = -np.inf
-    for _, row in modes.sort_values(f"f_{configuration} [Hz]").iterrows():
-        f = float(row[f"f_{configuration} [Hz]"])
-        if not f_range[0] <= f <= f_range[1]:
-            continue
-        ax.axvline(f, color=colour, lw=0.7, ls=":", zorder=1)
-        if np.log10(f) - last > 0.035:
-            ax.text(
-                f,
-                1.0,
-                " " + row["mode"].replace("_", " "),
-                transform=ax.get_xaxis_transform(),
-                rotation=90,
-                fontsize=5.5,
-                va="top",
-                ha="right",
-                color=colour,
-            )
-            last = np.log10(f)
+    rows = modes.sort_values(f"f_{configuration} [Hz]")
+    shown = [
+        (float(r[f"f_{configuration} [Hz]"]), r["mode"].replace("_", " "))
+        for _, r in rows.iterrows()
+        if f_range[0] <= float(r[f"f_{configuration} [Hz]"]) <= f_range[1]
+    ]
+    groups: list[list[tuple[float, str]]] = []
+    for f, name in shown:  # modes closer than MODE_LABEL_GAP decades share one label: never stacked
+        if groups and np.log10(f) - np.log10(groups[-1][-1][0]) < MODE_LABEL_GAP:
+            groups[-1].append((f, name))
+        else:
+            groups.append([(f, name)])
+    for group in groups:
+        for f, _ in group:
+            ax.axvline(f, color=colour, lw=0.7, ls=":", zorder=1)
+        ax.text(
+            group[0][0],
+            1.0,
+            " " + ", ".join(name for _, name in group),
+            transform=ax.get_xaxis_transform(),
+            rotation=90,
+            fontsize=5.5,
+            va="top",
+            ha="right",
+            color=colour,
+        )
 
 
 def _stacked_spectra(
@@ -687,10 +953,13 @@ def _stacked_spectra(
     caption: str,
     modes: pd.DataFrame | None = None,
     weighting: bool = False,
+    f_range: tuple[float, float] | None = None,
 ) -> Figure:
-    """One log-log panel per ``(column, y label)``, a line per configuration, mode frequencies marked."""
+    """One log-log panel per ``(column, y label)``, a line per configuration, mode frequencies marked; the
+    frequency axis over ``f_range`` (Hz; default: the whole grid)."""
     fig = _page()
     f = spectra.frequency_hz
+    f_lo, f_hi = f_range if f_range is not None else (float(f.min()), float(f.max()))
     marked = "compromise" if "compromise" in set(spectra.configuration) else "acs"
     for k, (column, label) in enumerate(panels):
         ax = fig.add_subplot(len(panels), 1, k + 1)
@@ -698,11 +967,11 @@ def _stacked_spectra(
             ax.loglog(g.frequency_hz, g[column], label=NAMES.get(name, name), color=_colour(name, i), lw=1.3)
         peak = float(spectra[column].max())
         ax.set_ylim(peak * 1e-5, peak * 3)
-        ax.set_xlim(float(f.min()), float(f.max()))
+        ax.set_xlim(f_lo, f_hi)
         _log_ticks(ax.xaxis)
         _decades(ax.yaxis)
         ax.grid(True, which="major", lw=0.3, color="#cccccc")
-        _mark_modes(ax, modes, marked, (float(f.min()), float(f.max())))
+        _mark_modes(ax, modes, marked, (f_lo, f_hi))
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if weighting and k == 0 and "wk" in spectra:
@@ -717,7 +986,7 @@ def _stacked_spectra(
         if k == 0:
             ax.legend(fontsize=7, loc="lower center")
     ax.set_xlabel("frequency [Hz]", fontsize=8)
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(fig, caption + f" Dotted: the natural frequencies of the {SHORT.get(marked, marked)}.")
     return fig
 
@@ -739,17 +1008,87 @@ def acceleration_psd_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = 
     )
 
 
+BELOW_RESONANCE = 0.7
+"""A mode's energy "below its resonance band" is the part of its MESD below this fraction of its undamped
+natural frequency: quasi-static road following rather than the mode's resonance (docs/reports.md)."""
+ENERGY_TRIM = (1e-3, 0.999)  # the MESD page's frequency axis spans the cumulative energy between these shares
+
+
+def band_shares(spectra: pd.DataFrame, modes: pd.DataFrame | None, mode: str) -> dict[str, tuple[float, float]]:
+    """Per configuration, the share of ``mode``'s MESD integral below :data:`BELOW_RESONANCE` x its natural
+    frequency, and that frequency (Hz): ``{configuration: (share 0-1, f_below)}``."""
+    out = {}
+    if modes is None:
+        return out
+    table = modes.set_index("mode")
+    for name, g in spectra.groupby("configuration", sort=False):
+        column = f"f_{name} [Hz]"
+        if column not in table.columns or mode not in table.index:
+            continue
+        f, e = g.frequency_hz.to_numpy(float), g[f"mesd_{mode}"].to_numpy(float)
+        total = float(np.trapezoid(e, f))
+        edge = BELOW_RESONANCE * float(table.loc[mode, column])
+        below = f <= edge
+        part = float(np.trapezoid(e[below], f[below])) if below.sum() > 1 else 0.0
+        out[name] = (part / total if total > 0 else float("nan"), edge)
+    return out
+
+
+def _energy_range(spectra: pd.DataFrame, columns: list[str]) -> tuple[float, float]:
+    """The frequency range holding all but the :data:`ENERGY_TRIM` tails of every configuration's energy in
+    ``columns``, widened by 20 % each side and kept within the grid."""
+    lo, hi = np.inf, -np.inf
+    for _, g in spectra.groupby("configuration", sort=False):
+        f = g.frequency_hz.to_numpy(float)
+        for c in columns:
+            e = g[c].to_numpy(float)
+            cum = np.concatenate([[0.0], np.cumsum(0.5 * (e[1:] + e[:-1]) * np.diff(f))])
+            if not cum[-1] > 0:
+                continue
+            cum /= cum[-1]
+            lo = min(lo, float(f[np.searchsorted(cum, ENERGY_TRIM[0])]))
+            hi = max(hi, float(f[min(np.searchsorted(cum, ENERGY_TRIM[1]), len(f) - 1)]))
+    f = spectra.frequency_hz
+    if not np.isfinite(lo):
+        return float(f.min()), float(f.max())
+    return max(float(f.min()), lo / 1.2), min(float(f.max()), hi * 1.2)
+
+
 def mesd_spectra_figure(spectra: pd.DataFrame, modes: pd.DataFrame | None = None) -> Figure:
-    """Fig. 5: MESD spectra of the body modes (log-log)."""
-    panels = [
-        (f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in ("body_bounce", "body_pitch", "body_roll")
-    ]
-    return _stacked_spectra(
+    """Fig. 5: MESD spectra of the body modes (log-log), the frequency axis trimmed to where the energy is, and
+    in each panel the share of each configuration's D_j below its own resonance band (:func:`band_shares`)."""
+    body = ("body_bounce", "body_pitch", "body_roll")
+    panels = [(f"mesd_{mode}", f"{mode.replace('_', ' ')} MESD [J/Hz]") for mode in body]
+    fig = _stacked_spectra(
         spectra,
         panels,
-        "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes.",
+        "Fig. 5 (paper): motion-mode energy spectral densities of the body bounce, pitch and roll modes; in each "
+        f"panel, the share of D_j below {BELOW_RESONANCE:g} x the mode's own natural frequency (quasi-static road "
+        "following, not the mode's resonance). D_j depends on the band it is integrated over.",
         modes,
+        f_range=_energy_range(spectra, [c for c, _ in panels]),
     )
+    axes = [ax for ax in fig.axes if ax.get_ylabel().endswith("MESD [J/Hz]")]
+    for ax, mode in zip(axes, body, strict=False):
+        shares = band_shares(spectra, modes, mode)
+        lines = [
+            f"{SHORT.get(name, name)}: {100 * share:.0f} % below {edge:.2g} Hz"
+            for name, (share, edge) in shares.items()
+            if np.isfinite(share)
+        ]
+        if lines:
+            ax.text(
+                0.01,
+                0.03,
+                "\n".join(lines),
+                transform=ax.transAxes,
+                fontsize=6,
+                va="bottom",
+                ha="left",
+                color="#333333",
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+            )
+    return fig
 
 
 def mode_energy_figure(energy: pd.DataFrame) -> Figure:
@@ -967,7 +1306,7 @@ def sweep_figure(
     axes[-1].set_xlabel(f"{variable} [{unit}]", fontsize=8)
     for ax in axes:
         ax.tick_params(labelsize=7)
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(
         fig,
         f"{figure}: body-mode energies against the ACS, R_I (ISO 2631-1 bands shaded), the roll moment at the limit "
@@ -996,17 +1335,31 @@ def contour_figure(
     where not workable) and the paper's designs marked."""
     fig = _page()
     frame = evaluations[[x, y, *indexes]].assign(_workable=workable if workable is not None else True)
-    grid = frame.pivot_table(index=y, columns=x, values=[*indexes, "_workable"], aggfunc="first")
+    failed = frame[indexes].isna().all(axis=1).to_numpy()  # a failed design has NaN outputs (its error is kept)
+    frame["_workable"] = frame["_workable"].astype(bool) & ~failed
+    # one (y, x) lattice for every index: a failed design is a NaN cell, never a dropped row or column
+    xs_all, ys_all = np.unique(frame[x].to_numpy(float)), np.unique(frame[y].to_numpy(float))
+    cells = frame.groupby([y, x], sort=True).first()
+
+    def lattice(column: str) -> np.ndarray:
+        return cells[column].unstack(x).reindex(index=ys_all, columns=xs_all).to_numpy(float)
+
     # a quarter page resolves no more than a few hundred points a side: a 1000 x 1000 grid is drawn from every
     # k-th point (the contours' paths, not the data, are what a drawing process holds in memory)
-    k_step = max(1, -(-max(grid.shape[0], len(grid[indexes[0]].columns)) // CONTOUR_MAX_POINTS))
+    k_step = max(1, -(-max(len(ys_all), len(xs_all)) // CONTOUR_MAX_POINTS))
     sub = (slice(None, None, k_step), slice(None, None, k_step))
-    xs, ys = grid[indexes[0]].columns.to_numpy(float)[sub[1]], grid.index.to_numpy(float)[sub[0]]
-    ok = grid["_workable"].to_numpy(bool)[sub]
+    xs, ys = xs_all[sub[1]], ys_all[sub[0]]
+    ok = np.nan_to_num(lattice("_workable"), nan=0.0)[sub] > 0.5
     for k, index in enumerate(indexes):
         ax = fig.add_subplot(2, 2, k + 1)
-        z = grid[index].to_numpy(float)[sub]
+        z = lattice(index)[sub]
+        if not np.isfinite(z).any():
+            ax.text(0.5, 0.5, f"{index}: every design failed", ha="center", va="center", transform=ax.transAxes)
+            continue
         cs = ax.contourf(xs, ys, z, levels=14, cmap="viridis")
+        if failed.any():
+            bad = frame[failed]
+            ax.plot(bad[x], bad[y], "x", color="#d62728", ms=4, mew=1.0, label=f"failed ({int(failed.sum())})")
         fig.colorbar(cs, ax=ax).ax.tick_params(labelsize=6)
         note = ""
         if index in acs:
@@ -1042,20 +1395,90 @@ def contour_figure(
     _caption(
         fig,
         f"{figure}: contour maps over {x} × {y}; red dashed: the ACS level; hatched: outside the workable region "
-        "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs.",
+        "(feasible under the campaign's constraints, or R_I no worse than the ACS's); markers: the paper's designs"
+        + ("; red x: failed designs (no result, e.g. the gas runs out)." if failed.any() else "."),
     )
     return fig
 
 
 def _versus_table(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
-    """Rows of ``index, acs, <label>, <label> vs ACS [%]...`` as text: value and change per run."""
+    """Rows of ``index, unit, acs, <label>, <label> vs ACS [%]...`` as text: value (angles in degrees) and change
+    per run."""
+    k = [_in_unit(1.0, _unit_of(str(i).split(".", 1)[-1])) for i in frame["index"]]
     return pd.DataFrame(
-        {"index": [LABELS.get(i, i) for i in frame["index"]], "ACS": [_fmt(v) for v in frame["acs"]]}
+        {
+            "index": [LABELS.get(i, i).split(" [")[0] for i in frame["index"]],
+            "unit": [u for _, u in k],
+            "ACS": [_fmt(f * v) for (f, _), v in zip(k, frame["acs"], strict=True)],
+        }
         | {
-            label: [f"{_fmt(v)} ({c:+.1f} %)" for v, c in zip(frame[label], frame[f"{label} vs ACS [%]"], strict=True)]
+            f"{label} (vs ACS [%])": [
+                f"{_fmt(f * v)} ({c:+.1f})"
+                for (f, _), v, c in zip(k, frame[label], frame[f"{label} vs ACS [%]"], strict=True)
+            ]
             for label in labels
         }
     )
+
+
+def comparison_verdict_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:
+    """First page of a comparison: a headline per pair of runs, the dominance shares and hypervolumes of the
+    fronts, where each wins index by index at its best and at its compromise, and the caveats on fairness;
+    every number a change against each run's own ACS (:func:`study.compare.verdict_tables`)."""
+    fig = _page()
+    fig.text(0.06, 0.975, "Verdict: " + " vs ".join(labels), fontsize=14, weight="bold", va="top")
+    pairs, wins = tables["verdict_pairs"], tables["verdict_wins"]
+    y = _text_block(fig, 0.945, "Headline", list(pairs["headline"]) or ["(one run: nothing to compare)"], 105, 8.5)
+    if len(pairs):
+        shown = pd.DataFrame(
+            {
+                "runs (a vs b)": [f"{a} vs {b}" for a, b in zip(pairs.a, pairs.b, strict=True)],
+                "a dominated by b [%]": [f"{100 * v:.1f}" for v in pairs.a_dominated_by_b],
+                "b dominated by a [%]": [f"{100 * v:.1f}" for v in pairs.b_dominated_by_a],
+                "hypervolume a [1]": [_fmt(v) for v in pairs.hv_a],
+                "hypervolume b [1]": [_fmt(v) for v in pairs.hv_b],
+            }
+        )
+        fig.text(
+            0.06, y, "Fronts on the shared objectives, each against its own ACS", fontsize=10, weight="bold", va="top"
+        )
+        h = _rows_height(len(shown), 7.5)
+        _table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), shown, fontsize=7.5)
+        y -= 0.03 + h
+        fig.text(
+            0.06,
+            y,
+            "Hypervolume: objectives / own ACS (a maximised one: ACS / value), reference point 2 in each; larger\n"
+            "is better. Dominated: another front's design is no worse in every shared objective and better in one.",
+            fontsize=6.5,
+            va="top",
+            color="#444444",
+        )
+        y -= 0.04
+    for (a, b), group in wins.groupby(["a", "b"], sort=False) if len(wins) else []:
+        for at, what in (("best", "at its best (among its feasible designs)"), ("compromise", "at its compromise")):
+            part = group[group["at"] == at]
+            shown = pd.DataFrame(
+                {
+                    "index": [LABELS.get(i, i).split(" [")[0] for i in part["index"]],
+                    f"{a} [%]": [f"{v:+.1f}" for v in part["a [%]"]],
+                    f"{b} [%]": [f"{v:+.1f}" for v in part["b [%]"]],
+                    "better": ["higher" if h else "lower" for h in part.higher_is_better],
+                    "wins": part.winner,
+                }
+            )
+            title = f"Where each wins {what}: change against its own ACS"
+            fig.text(0.06, y, title, fontsize=10, weight="bold", va="top")
+            h = _rows_height(len(shown), 7.5)
+            _table(fig.add_axes([0.06, y - 0.02 - h, 0.6, h]), shown, fontsize=7.5)
+            y -= 0.035 + h
+    notes = [
+        *tables["verdict_caveats"]["note"],
+        "Best: the best value each run reached among its feasible designs (roll moment: largest). Values are never "
+        "compared as absolutes: each is the change against the run's own ACS on its own road and comfort point.",
+    ]
+    _text_block(fig, y, "Caveats that decide fairness", notes, 118, 7.5)
+    return fig
 
 
 def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:
@@ -1151,7 +1574,7 @@ def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]
         ax.grid(True, lw=0.3, color="#dddddd")
         if k == 0:
             ax.legend(fontsize=7, loc="best")
-    _layout(fig, bottom=0.07, top=0.97)
+    _layout(fig, bottom=0.1, top=0.97)
     _caption(
         fig,
         "Pareto fronts of every run, each index divided by the ACS's (1 = the conventional ambulance, below 1 = "
@@ -1161,7 +1584,7 @@ def fronts_figure(fronts: pd.DataFrame, objectives: list[str], labels: list[str]
 
 
 NOISE_FLOOR = 1e-9
-"""A history whose largest |value| is below this fraction of its panel's scale (1 rad, 1 N, 1 m/s^2) is numerical
+"""A history whose largest ``|value|`` is below this fraction of its panel's scale (1 rad, 1 N, 1 m/s^2) is numerical
 noise (e.g. pitch in a steer of a symmetric vehicle, ~1e-17 rad): :func:`manoeuvre_figure` says so instead of
 drawing it."""
 
@@ -1181,7 +1604,7 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
     """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
-    fig = Figure(figsize=(8, 8))
+    fig = _page((8, 8))
     panels = [
         ("pitch_rad", "pitch [deg]", np.degrees),
         ("roll_rad", "roll [deg]", np.degrees),

@@ -1,4 +1,5 @@
-"""Progress display: one updating line per run on a terminal, plain log lines otherwise."""
+"""Progress display: one updating line per run on a terminal (a batch's runs each keep their own line), plain
+log lines otherwise."""
 
 from __future__ import annotations
 
@@ -16,6 +17,18 @@ class Progress:
         self.stream = stream or sys.stderr
         self.tty = self.stream.isatty() if tty is None else tty
         self.t0 = time.perf_counter()
+        self.rows: dict[str, int] = {}  # a run's directory -> its line on the terminal, from the top (tty only)
+
+    def _rewrite(self, info, text: str) -> None:
+        """On the terminal, replace the line of the run ``info`` describes with ``text`` and leave the cursor at
+        the end of the last line (ANSI cursor movement: a batch's runs do not overwrite each other)."""
+        key = str(info.directory)
+        if key not in self.rows:
+            if self.rows:
+                self.stream.write("\n")
+            self.rows[key] = len(self.rows)
+        up = len(self.rows) - 1 - self.rows[key]
+        self.stream.write((f"\x1b[{up}A" if up else "") + f"\r{text}\x1b[K" + (f"\x1b[{up}B" if up else ""))
 
     def _line(self, info, record) -> str:
         h = record.history
@@ -37,17 +50,24 @@ class Progress:
         if self.tty:
             width = 40
             filled = int(width * record.generation / max(info.total_steps, 1))
-            self.stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {self._line(info, record)}\x1b[K")
+            self._rewrite(info, f"[{'#' * filled}{'.' * (width - filled)}] {self._line(info, record)}")
         else:
             self.stream.write(self._line(info, record) + "\n")
         self.stream.flush()
 
     def finish(self, info, end) -> None:
-        """Report a run's totals (:class:`study.observers.RunEnd`)."""
-        if self.tty:
-            self.stream.write("\n")
-        self.stream.write(
-            f"{info.campaign.name}: done in {time.perf_counter() - info.started:.1f} s; "
-            f"{end.computed} evaluations computed, {end.cached} from cache -> {info.directory}\n"
+        """Report a run's totals (:class:`study.observers.RunInfo`, :class:`study.observers.RunEnd`)."""
+        failed = end.n_failed
+        text = (
+            f"{info.campaign.name}: done in {time.perf_counter() - info.started:.1f} s; {end.n_evaluations} "
+            f"evaluations ({end.computed} computed, {end.cached} from cache{f', {failed} failed' if failed else ''}) "
+            f"-> {info.directory}"
         )
+        if self.tty:  # the run's own line becomes its totals; a new line once every run is done
+            self._rewrite(info, text)
+            self.finished = getattr(self, "finished", 0) + 1
+            if self.finished >= len(self.rows):
+                self.stream.write("\n")
+        else:
+            self.stream.write(text + "\n")
         self.stream.flush()

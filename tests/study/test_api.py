@@ -2,6 +2,7 @@
 exceptions for bad input and for runs that stop; the example of docs/architecture.md runs."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -65,15 +66,17 @@ def test_a_run_that_stops_raises_and_one_where_every_design_fails_raises_after_i
     assert study.load_run(tmp_path / "b").manifest["status"] == "finished"
 
 
-def test_the_documented_example_runs(tiny_campaign, tmp_path):
+def test_the_documented_example_runs():
+    env = {**os.environ, "MPLBACKEND": "Agg"}
     out = subprocess.run(
-        [sys.executable, str(ROOT / "examples" / "api_run.py"), str(tiny_campaign(generations=4)), str(tmp_path / "r")],
+        [sys.executable, str(ROOT / "examples" / "plot_python_api.py")],
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
+        env=env,
     )
     assert out.returncode == 0, out.stderr
-    assert "tiny: " in out.stdout and "designs on the front after 2 generations" in out.stdout
+    assert "quick: " in out.stdout and "designs on the front after 2 generations" in out.stdout
     assert "hypervolume by generation:" in out.stdout
-    assert "examples/api_run.py" in (ROOT / "docs" / "architecture.md").read_text()
+    assert "examples/plot_python_api.py" in (ROOT / "docs" / "architecture.md").read_text()

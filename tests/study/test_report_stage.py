@@ -96,37 +96,45 @@ def test_a_report_error_has_its_own_status_and_says_the_results_are_complete(
 def test_a_batch_keeps_one_progress_line_per_run_on_a_terminal():
     import io
     import time
+    import types
 
     from study.progress import Progress
 
-    def fake(name):
-        return type(
-            "R",
+    def fake(name):  # what the progress observer passes: the run's RunInfo and a StepRecord (or RunEnd)
+        info = type(
+            "Info",
             (),
             {
-                "generation": 1,
                 "total_steps": 2,
-                "cached": 0,
-                "computed": 4,
-                "n_evaluations": 4,
-                "n_failed": 1,
-                "t0": time.perf_counter(),
-                "history": ({"evaluations": 4, "feasible_share": 0.5, "hypervolume": 1.0},),
+                "started": time.perf_counter(),
                 "campaign": type("C", (), {"name": name}),
                 "directory": f"runs/{name}",
             },
         )
+        record = type(
+            "Record",
+            (),
+            {
+                "generation": 1,
+                "cached": 0,
+                "computed": 4,
+                "n_evaluations": 4,
+                "n_failed": 1,
+                "history": types.MappingProxyType({"evaluations": 4, "feasible_share": 0.5, "hypervolume": 1.0}),
+            },
+        )
+        return info, record
 
     a, b = fake("a"), fake("b")
     out = io.StringIO()
     progress = Progress(out, tty=True)
-    progress.update(a)
-    progress.update(b)
-    progress.update(a)  # a's line is one above b's: the cursor goes up one line and back
+    progress.update(*a)
+    progress.update(*b)
+    progress.update(*a)  # a's line is one above b's: the cursor goes up one line and back
     text = out.getvalue()
     assert text.count("\n") == 1 and "\x1b[1Aa" not in text and "\x1b[1A\r[" in text and "\x1b[1B" in text
-    progress.finish(a)
-    progress.finish(b)
+    progress.finish(*a)
+    progress.finish(*b)
     done = out.getvalue()[len(text) :]
     assert "a: done in" in done and "4 evaluations (4 computed, 0 from cache, 1 failed)" in done
     assert done.endswith("\n") and done.count("\n") == 1  # one new line once both runs are done

@@ -49,6 +49,7 @@ def run(
     cache: str | os.PathLike[str] | bool | None = None,
     chunk_timeout: float | None = None,
     progress: str | None = "auto",
+    security=None,
 ) -> RunResults:
     """Run one campaign to its end and return its results.
 
@@ -68,6 +69,8 @@ def run(
     chunk_timeout : seconds a chunk may take (None: the campaign's, else derived from the measured chunk cost)
     progress : "auto" (to stderr: a bar on a terminal, else a line per generation), "lines", "bar", or None
         (nothing)
+    security : distributed.security.Security for a tls:// dask scheduler (None: dask's configuration;
+        :func:`study.cluster.make_security`)
 
     Returns
     -------
@@ -91,6 +94,7 @@ def run(
         cache=cache,
         chunk_timeout=chunk_timeout,
         progress=progress,
+        security=security,
         _per_campaign=False,
     )[0]
 
@@ -107,6 +111,7 @@ def run_batch(
     cache: str | os.PathLike[str] | bool | None = None,
     chunk_timeout: float | None = None,
     progress: str | None = "auto",
+    security=None,
     _per_campaign: bool = True,
 ) -> list[RunResults]:
     """Run several campaigns side by side, sharing the workers and the cache (each in ``out/<name>``, or its own
@@ -134,6 +139,7 @@ def run_batch(
             cache=cache if cache is None or cache is False else Path(cache),
             restart=restart,
             chunk_timeout=chunk_timeout,
+            security=security,
         )
     except BaseException:
         if executor is not None:
@@ -147,6 +153,7 @@ def run_batch(
             plan.chunks_per_worker,
             chunk_timeout=plan.chunk_timeout,
             expensive=plan.expensive,
+            security=plan.security,
         )
     locks: list[RunLock] = []
     caches: dict = {}
@@ -167,11 +174,12 @@ def run_batch(
         with executor:
             try:
                 results = execute(runs, executor)
-            except (KeyboardInterrupt, CampaignError):
+            except KeyboardInterrupt:
                 raise
             except Exception as error:
                 if _known(error):
                     raise
+                _log_early_stop(runs, error)
                 where = ", ".join(str(r.directory / "run.log") for r in runs)
                 raise RunStopped(
                     f"the run stopped: {type(error).__name__}: {error} (not a failed design: nothing of this "
@@ -217,10 +225,25 @@ def _early_executor(campaigns: list[Campaign], n_jobs, backend, chunk_timeout):
 
 
 def _known(error: BaseException) -> bool:
+    """Whether ``error`` is one the API raises as it is (bad input found late, lost or stalled workers)."""
+    from .engine import RunError
     from .observers import ReplayMismatch
     from .parallel import ChunkTimeout, ClusterLost, WorkerLost
+    from .store import StoreError
 
-    return isinstance(error, ClusterLost | WorkerLost | ChunkTimeout | ReplayMismatch)
+    known = (ClusterLost, WorkerLost, ChunkTimeout, ReplayMismatch, CampaignError, RunError, StoreError)
+    return isinstance(error, known)
+
+
+def _log_early_stop(runs, error: BaseException) -> None:
+    """A run that stopped before its observers started: its traceback is logged here."""
+    import contextlib
+    import traceback
+
+    for r in runs:
+        if r.evaluator is None:
+            with contextlib.suppress(OSError, ValueError):
+                r.log("stopped before it started: " + "".join(traceback.format_exception(error)).rstrip())
 
 
 def _raise_if_all_failed(runs) -> None:
@@ -255,11 +278,13 @@ def _reports(runs, batch_out, n_jobs) -> None:
     if len(runs) < 2 or len(optimised) < 2:
         return
     from .compare import CompareError, build_comparison
+    from .safety import check_output_directory
 
     target = (Path(batch_out) if batch_out is not None else Path(os.path.commonpath(optimised))) / "compare"
     try:
+        check_output_directory(target, "the batch's comparison")
         paths = build_comparison(optimised, target)
-    except CompareError as error:  # e.g. a run without a feasible front: the runs themselves are done
+    except (CompareError, CampaignError) as error:  # e.g. a run without a feasible front: the runs are done
         print(f"comparison not written: {error}", file=sys.stderr)
         return
     print(f"comparison of {len(optimised)} runs: wrote {paths[-1]}", file=sys.stderr)

@@ -623,6 +623,11 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         raise ex.fail("n_jobs", f"= {n_jobs!r} is not allowed; expected 'auto' or an integer in [1, 1024]")
     backend = ex.get("backend", str, "loky", allowed=BACKENDS)
     scheduler = ex.get("scheduler", str, "local")
+    from .cluster import campaign_scheduler_allowed  # a campaign file chooses no remote machine by itself
+
+    refused = campaign_scheduler_allowed(scheduler)
+    if refused is not None:
+        raise ex.fail("scheduler", f"= {scheduler!r} is not allowed: {refused}")
     chunks = ex.get("chunks_per_worker", int, 1, within=(1, 64))
     chunk_timeout = ex.get("chunk_timeout", float, None)
     if chunk_timeout is not None and not chunk_timeout > 0:

@@ -175,6 +175,9 @@ class Run:
             state=self.plan.state,
             namespace=self.ctx.fingerprint(),
             damaged=self.evaluator.damaged,
+            repaired=tuple(
+                s.repaired for s in (self.evaluator.store, self.evaluator.cache) if s is not None and s.repaired
+            ),
             total_steps=self.total_steps,
             planned_evaluations=self.planned_evaluations,
             references=_frozen(self.references),

@@ -57,6 +57,7 @@ class RunInfo:
     state : str; "new", "continue" or "restart"
     namespace : str; the design namespace's fingerprint
     damaged : int; damaged store records skipped
+    repaired : tuple of str; what was repaired in the stores' metadata, one message each
     total_steps : int; the driver's planned steps
     planned_evaluations : int; a grid's points, or population x generations
     references : mapping; the reference configurations' outputs, by name
@@ -70,6 +71,7 @@ class RunInfo:
     state: str
     namespace: str
     damaged: int
+    repaired: tuple[str, ...]
     total_steps: int
     planned_evaluations: int
     references: Mapping[str, Mapping[str, float]]
@@ -143,9 +145,10 @@ class RunEnd:
 
 
 def append_log(directory: Path, line: str) -> None:
-    """Append a time-stamped line to ``directory/run.log``."""
-    with open(Path(directory) / "run.log", "a", encoding="utf-8") as handle:
-        handle.write(f"{now()} {line}\n")
+    """Append a time-stamped line to ``directory/run.log`` (never through a symbolic link)."""
+    from .safety import append_line
+
+    append_line(Path(directory) / "run.log", f"{now()} {line}")
 
 
 class ReplayMismatch(ValueError):
@@ -201,7 +204,7 @@ class CheckpointObserver(Observer):
         if info.state == "continue" and path.exists():
             try:
                 self.expected = list(json.loads(path.read_text(encoding="utf-8"))["populations"])
-            except (json.JSONDecodeError, KeyError, TypeError):
+            except (OSError, ValueError, KeyError, TypeError):  # ValueError: JSONDecodeError, UnicodeDecodeError
                 raise ReplayMismatch(f"{path}: unreadable checkpoint; pass --restart to start the run over") from None
 
     def _write(self, n_evaluations: int, finished: bool) -> None:
@@ -272,7 +275,14 @@ class HistoryObserver(Observer):
 
 class ManifestObserver(Observer):
     """``manifest.json``: written at the start ("running"), updated after every step (counts, generation)
-    and at the end ("finished", or "interrupted" / "stopped" with the reason)."""
+    and at the end ("finished", or "interrupted" / "stopped" with the reason).
+
+    A continued run whose manifest said "running" was killed (this process holds the directory's lock now):
+    that is reported. A finished run whose replay is interrupted by Ctrl-C keeps its finished manifest: the
+    results beside it are still that run's, whole (a replay changes none of them)."""
+
+    def __init__(self) -> None:
+        self._finished_text: str | None = None  # the manifest of the finished run being replayed
 
     def _write(self, manifest: Mapping[str, Any], **changes) -> None:
         manifest = dict(manifest, **changes)
@@ -282,6 +292,22 @@ class ManifestObserver(Observer):
     def start(self, info: RunInfo) -> None:
         """Before the first step."""
         self.info = info
+        self._finished_text = None
+        path = info.directory / "manifest.json"
+        if info.state == "continue" and path.exists():
+            try:
+                text = path.read_text(encoding="utf-8")
+                status = json.loads(text).get("status")
+            except (OSError, ValueError, AttributeError):
+                text, status = None, None
+            if status == "running":
+                _warn(
+                    info,
+                    f"{info.directory}: the last run here was killed (status 'running', no live process); "
+                    "continuing it",
+                )
+            elif status == "finished" and (info.directory / "evaluations.parquet").exists():
+                self._finished_text = text
         self._write(info.manifest)
 
     def step(self, record: StepRecord) -> None:
@@ -294,6 +320,14 @@ class ManifestObserver(Observer):
 
     def stop(self, end: RunEnd, error: BaseException) -> None:
         """When the run ends early."""
+        if self._finished_text is not None and isinstance(error, KeyboardInterrupt):
+            # a Ctrl-C in the replay of a finished run: its results stand (a failed replay check does not)
+            write_text(self.info.directory / "manifest.json", self._finished_text)
+            append_log(
+                self.info.directory,
+                f"the replay stopped ({type(error).__name__}); the finished run's manifest and results stand",
+            )
+            return
         if isinstance(error, KeyboardInterrupt):
             status, reason = "interrupted", "interrupted (Ctrl-C)"
         else:
@@ -317,8 +351,10 @@ class LogObserver(Observer):
             + (f" {c.algorithm}" if c.kind != "grid" else "")
             + f", seed {c.seed}, namespace {info.namespace}"
         )
+        for message in info.repaired:
+            _warn(info, message)
         if info.damaged:
-            self._log(f"WARNING: {info.damaged} damaged store record(s) skipped; their designs are recomputed")
+            _warn(info, f"{info.damaged} damaged store record(s) skipped; their designs are recomputed")
 
     def step(self, record: StepRecord) -> None:
         """After each step."""
@@ -347,6 +383,14 @@ class LogObserver(Observer):
             return
         self._log(f"stopped at generation {end.generation}: {type(error).__name__}: {error}")
         self._log("".join(traceback.format_exception(error)).rstrip())
+
+
+def _warn(info: RunInfo, message: str) -> None:
+    """Damage found: one line on the terminal (standard error) and a WARNING line in ``run.log``."""
+    import sys
+
+    print(f"warning: {info.campaign.name}: {message}", file=sys.stderr, flush=True)
+    append_log(info.directory, f"WARNING: {message}")
 
 
 class ProgressObserver(Observer):

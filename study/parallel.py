@@ -31,7 +31,6 @@ evaluated in this process; expensive ones wait for the workers.
 
 from __future__ import annotations
 
-import contextlib
 import multiprocessing
 import os
 import time
@@ -200,7 +199,8 @@ class Executor:
         :data:`FIRST_CHUNK_TIMEOUT_S` before any)
     expensive : bool; the evaluations are known to be expensive (transient manoeuvres, load cases): with
         ``n_jobs = "auto"``, the workers start at once
-    security : distributed.Security or None; TLS settings of the dask client
+    security : distributed.security.Security, optional; TLS settings for a remote scheduler (None: dask's
+        configuration; :func:`study.cluster.make_security`)
     """
 
     def __init__(
@@ -271,8 +271,10 @@ class Executor:
     def _start_loky(self) -> None:
         parallel = self._new_parallel()
         self._free.append(parallel)
+        from .safety import sigint_ignored
+
         pool = parallel._backend._workers  # loky's reusable executor: one no-op each says the workers are up
-        with _sigint_ignored():  # the workers spawn now, and would take a Ctrl-C of the terminal while importing
+        with sigint_ignored():  # the workers spawn now, and would take a Ctrl-C of the terminal while importing
             self._warm = [pool.submit(limit_blas_threads) for _ in range(self.n_jobs)]
 
     def _start_dask(self) -> None:
@@ -280,24 +282,31 @@ class Executor:
 
         from dask.distributed import Client, LocalCluster
 
+        from .safety import sigint_ignored
+
         # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
-        names = ["distributed", *(n for n in logging.root.manager.loggerDict if n.startswith("distributed."))]
+        names = [
+            "distributed",
+            "asyncio",
+            *(n for n in logging.root.manager.loggerDict if n.startswith("distributed.")),
+        ]
         self._loggers = [(logger, logger.level) for logger in map(logging.getLogger, names)]
         for logger, _ in self._loggers:
             logger.setLevel(logging.CRITICAL)
         if self.scheduler == "local":
-            self._cluster = LocalCluster(
-                n_workers=self.n_jobs,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                silence_logs=40,
-            )
+            # its worker processes inherit an ignored SIGINT: a Ctrl-C is this process's alone to report
+            with sigint_ignored():
+                self._cluster = LocalCluster(
+                    n_workers=self.n_jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,  # a worker that loses the scheduler at a Ctrl-C logs pages
+                )
             self._client = Client(self._cluster, set_as_default=False)
         else:
-            extra = {} if self.security is None else {"security": self.security}
-            self._client = Client(self.scheduler, timeout="10s", set_as_default=False, **extra)
+            self._client = Client(self.scheduler, timeout="10s", set_as_default=False, security=self.security)
         self.workers = max(1, len(self._client.scheduler_info().get("workers", {})) or self.n_jobs)
         self._free.append(self._new_parallel())
 
@@ -416,10 +425,12 @@ class Executor:
         from joblib import delayed
         from joblib.externals.loky.process_executor import BrokenProcessPool
 
+        from .safety import sigint_ignored
+
         parallel = self._free.pop() if self._free else self._new_parallel()
         parallel.timeout = self.timeout()
         try:
-            with _sigint_ignored() if retry else _nothing():  # a fresh pool's workers spawn now
+            with sigint_ignored() if retry else _nothing():  # a fresh pool's workers spawn now
                 return parallel, parallel(delayed(_evaluate)(c) for c in chunks)
         except BrokenProcessPool as error:
             self._discard(parallel)
@@ -472,24 +483,6 @@ class Executor:
             if self.backend == "dask" and _lost_cluster(error):
                 raise ClusterLost(" ".join(f"{type(error).__name__}: {error}".split())) from error
             raise
-
-
-@contextlib.contextmanager
-def _sigint_ignored():
-    """Ctrl-C ignored around the block, in the main thread: processes spawned in it are born ignoring it (a
-    disposition that survives ``exec``, unlike a handler), so that a terminal's Ctrl-C does not interrupt their
-    imports; the parent stops them. The block is the few milliseconds of a spawn."""
-    import signal
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _brief(error: BaseException) -> str:

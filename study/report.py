@@ -25,6 +25,7 @@ import numpy as np
 
 from . import figures  # matplotlib only when a page is drawn (study.figures imports it lazily)
 from .report_data import reference_designs
+from .safety import append_line, check_run_directory, creation_mode
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -34,6 +35,7 @@ __all__ = [
     "ReportError",
     "build_report",
     "build_reports",
+    "log_report_failure",
     "render_pages",
     "report_figures",
     "report_pages",
@@ -289,6 +291,7 @@ def _output_units(summary) -> dict[str, str]:
 
 def _atomic_save(path: Path, save) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.fchmod(fd, creation_mode())  # the user's umask, not mkstemp's 0600
     os.close(fd)
     try:
         save(tmp)
@@ -424,6 +427,7 @@ def build_report(
 
     t0 = time.perf_counter()
     run_directory = Path(run_directory)
+    check_run_directory(run_directory)  # report/ linked elsewhere would be written, and its PNGs deleted, there
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
     data = compute_report_data(run_directory)
     target = run_directory / "report"
@@ -464,19 +468,19 @@ class ReportError(RuntimeError):
         return (
             f"error: the report could not be written: {self}. The run's results are complete and saved "
             f"(manifest.json, evaluations, pareto.csv); only report/ is missing or stale. Rebuild it with: "
-            f"python -m study report {' '.join(dirs)}"
+            f"{sys.executable} -m study report {' '.join(dirs)}"
         )
 
 
-def _log_traceback(run_directory: Path, error: BaseException) -> None:
-    """Append ``error``'s traceback to ``run_directory/run.log``, time-stamped like the run's own lines."""
+def log_report_failure(run_directory: Path, error: BaseException) -> None:
+    """Append ``error``'s traceback to ``run_directory/run.log``, time-stamped like the run's own lines (never
+    through a symbolic link)."""
     import traceback
     from datetime import datetime
 
     stamp = datetime.now(UTC).isoformat(timespec="seconds")
     text = "".join(traceback.format_exception(type(error), error, error.__traceback__))
-    with open(run_directory / "run.log", "a", encoding="utf-8") as handle:
-        handle.write(f"{stamp} report failed: {type(error).__name__}: {error}\n{text}")
+    append_line(run_directory / "run.log", f"{stamp} report failed: {type(error).__name__}: {error}\n{text.rstrip()}")
 
 
 def build_reports(
@@ -496,27 +500,6 @@ def build_reports(
         try:
             build_report(directory, progress=progress, n_jobs=n)
         except Exception as error:  # any failure of this stage: the run itself is complete
-            _log_traceback(directory, error)
+            log_report_failure(directory, error)
             failures.append((directory, error))
     return ReportError(failures) if failures else None
-
-
-def report_command(run_directories: list[Path]) -> int:
-    """``python -m study report RUN...``: rebuild each run's report; the exit status (0; 2 for a directory that
-    holds no run; 4 when a report could not be drawn, its traceback appended to that run's ``run.log``)."""
-    failures = []
-    for directory in map(Path, run_directories):
-        try:
-            paths = build_report(directory)
-        except FileNotFoundError as error:
-            print(f"error: {error}", file=sys.stderr)
-            return 2
-        except Exception as error:  # the run is complete; only its report failed
-            _log_traceback(directory, error)
-            failures.append((directory, error))
-            continue
-        print(f"{directory}: wrote {paths[-1]} and {len(paths) - 1} figures")
-    if failures:
-        print(ReportError(failures).message(), file=sys.stderr)
-        return 4
-    return 0

@@ -121,12 +121,20 @@ def evaluation_source_hash(package_dir: str | None = None) -> str:
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of the libraries that compute a design's outputs: numpy, scipy, pymoo."""
+    """Versions of the libraries that compute a design's outputs: numpy, scipy, pymoo, and numba, which compiles
+    the gas-law manoeuvre solver (read from its metadata: importing numba takes seconds)."""
+    from importlib.metadata import version
+
     import numpy
     import pymoo
     import scipy
 
-    return {"numpy": numpy.__version__, "scipy": scipy.__version__, "pymoo": pymoo.__version__}
+    return {
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+        "pymoo": pymoo.__version__,
+        "numba": version("numba"),
+    }
 
 
 def _plain(obj: Any) -> Any:
@@ -169,8 +177,8 @@ def design_key(resolved: dict[str, Any], variables: tuple[str, ...], columns: tu
     Returns
     -------
     dict
-        ``model_source``, ``study_source``, ``numpy``, ``scipy``, ``pymoo``, ``base``, ``variables``,
-        ``columns``.
+        ``model_source``, ``study_source``, ``numpy``, ``scipy``, ``pymoo``, ``numba``, ``base``,
+        ``variables``, ``columns``.
     """
     return {
         "model_source": model_source_hash(),

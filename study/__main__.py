@@ -11,6 +11,9 @@ if __name__ == "__main__":  # worker processes may re-import this module; only t
     if status == 130:
         # the Ctrl-C was reported in one line; a module whose import it cut may have left the interpreter
         # flagged as interrupted, and then Python ends by SIGINT instead of with this status
+        import atexit
+
+        atexit._run_exitfuncs()  # what a normal exit runs: joblib removes its temporary folders
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(130)

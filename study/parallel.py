@@ -252,8 +252,13 @@ class Executor:
     def _new_parallel(self):
         """A :class:`joblib.Parallel` on this executor's backend, entered (its workers kept until :meth:`close`;
         every one shares loky's reusable executor, or the dask client)."""
+        import warnings
+
         from joblib import Parallel, parallel_config
 
+        # a generation abandoned by an error or Ctrl-C leaves its generator unconsumed; joblib's advice on that
+        # would come after the run's one-line message
+        warnings.filterwarnings("ignore", message=".*adjusting the input task iterator", category=UserWarning)
         if self._client is not None:
             config = parallel_config(backend="dask", client=self._client, retries=DASK_RETRIES, pure=False)
         else:

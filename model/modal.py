@@ -21,16 +21,21 @@ right) and warp ``+--+`` (in the order fl, fr, rl, rr). A real pair's shares are
 **Labels.** Body labels first: ``body_bounce``, ``body_pitch`` and ``body_roll`` go one to one to the modes with
 the largest shares of ``z_s``, ``theta`` and ``phi`` (``scipy.optimize.linear_sum_assignment`` on the shares,
 which is each body coordinate's largest-share mode whenever those differ). An overdamped body motion thus gets
-its overdamped mode. The four remaining modes get the wheel labels by the same assignment on the four-wheel
-shares. A wheel mode coupled across the axles (neither axle holds more than :data:`AXLE_CONFINED` of its wheel
-energy) is scored by the four-wheel patterns: ``wheel_bounce`` = bounce ``++++``, ``wheel_pitch`` = pitch
-``++--``, ``wheel_roll`` = roll ``+-+-``, ``articulation`` = warp ``+--+``. In the APR-IHPS the diagonal
-circuits couple the axles and the wheel modes are these patterns; the rear-right wheel is then the largest
-coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed APR-IHPS row (Appendix 3,
-``Z_urr``) says. A mode confined to one axle (as in the ACS, where an axle-confined mode is an almost even mix
-of two four-wheel patterns) is scored by the paper's per-axle patterns instead: ``wheel_bounce`` = front wheels
-in phase, ``articulation`` = front anti-phase, ``wheel_pitch`` = rear in phase, ``wheel_roll`` = rear
-anti-phase (Appendix 3). Where front and rear wheel frequencies cross (veering) per-axle names must jump.
+its overdamped mode. The four remaining modes are the wheel modes. Their wheel scores (the kinetic-energy shares
+of the four-wheel patterns plus those of the per-axle patterns, front and rear in and anti-phase) split them by
+symmetry: the two with the most left-right symmetric motion (bounce ``++++``, pitch ``++--``, either axle in
+phase) take ``wheel_bounce`` and ``wheel_pitch``, the other two (roll ``+-+-``, warp ``+--+``, either axle in
+anti-phase) ``wheel_roll`` and ``articulation``. In an interconnected suspension (``interconnected=True``)
+the circuits couple the axles and a wheel mode's character changes continuously from per-axle to four-wheel
+motion, so within each pair the name goes by frequency: ``wheel_bounce`` and ``articulation`` are the lower of
+their pairs (the four-wheel bounce and warp, which the circuits do not stiffen; the rear-right wheel is then the
+largest coordinate of ``wheel_bounce`` and ``articulation``, as the paper's one printed APR-IHPS row, Appendix 3
+``Z_urr``, says), and a name moves from one mode to the other only where the pair's frequencies cross (or the
+modes coalesce). In a conventional suspension the axles couple only through the body and the wheel modes are
+axle-confined: the wheel labels go one to one by the wheel scores (the paper's per-axle names, Appendix 3:
+``wheel_bounce`` front in phase, ``wheel_pitch`` rear in phase, ``articulation`` front anti-phase,
+``wheel_roll`` rear anti-phase), which change hands only where front and rear modes mix, at a crossing of
+their frequencies (veering). No threshold decides a name in either case.
 
 Mode shapes are the displacement part of the eigenvector scaled so that its largest component is exactly 1
 (mixed units, m and rad, as in the paper's Appendix 3).
@@ -88,9 +93,6 @@ _FOUR_WHEEL = 0.5 * np.array([[1, 1, 1, 1], [1, 1, -1, -1], [1, -1, 1, -1], [1, 
 REAL_ROOT_TOL = 1e-9
 """A root is real when its imaginary part is at most this share of its modulus (dimensionless): the one tolerance
 of every grouping of roots into modes, per design and as a stack (and of :mod:`model.indexes`)."""
-
-AXLE_CONFINED = 0.9
-"""Share of a wheel mode's wheel kinetic energy on one axle above which it takes the per-axle names."""
 
 ILL_CONDITIONED = 1e10
 """Eigenvector-matrix condition number above which modal superposition is not trusted."""
@@ -242,20 +244,18 @@ def _shares(u: np.ndarray) -> np.ndarray:
 
 def _wheel_scores(u: np.ndarray) -> np.ndarray:
     """Score of each mass-weighted shape ``u`` (..., 7) for each wheel label (``_WHEEL`` order), shape (..., 4):
-    the kinetic-energy share of its four-wheel pattern, or of its per-axle pattern when it is confined to one
-    axle."""
+    the kinetic-energy share of its four-wheel pattern plus that of its per-axle pattern (module docstring).
+    Both are continuous in the shape, so the labels change only where two modes' scores tie; no threshold
+    decides which reading applies."""
     tiny = np.finfo(float).tiny
     total = np.maximum(np.sum(u.real**2 + u.imag**2, axis=-1), tiny)
     w = u[..., 3:]
     four = w @ _FOUR_WHEEL.T  # bounce, pitch, roll, warp
     fl, fr, rl, rr = (w[..., k] for k in range(4))
     axle = np.stack([fl + fr, fl - fr, rl + rr, rl - rr], axis=-1) / np.sqrt(2)
-    wheel_power = w.real**2 + w.imag**2
-    front = wheel_power[..., :2].sum(axis=-1) / np.maximum(wheel_power.sum(axis=-1), tiny)
-    confined = np.maximum(front, 1.0 - front) > AXLE_CONFINED
     by_pattern = np.abs(four[..., _WHEEL_PATTERN]) ** 2
     by_axle = np.abs(axle[..., _WHEEL_AXLE]) ** 2
-    return np.where(confined[..., None], by_axle, by_pattern) / total[..., None]
+    return (by_pattern + by_axle) / total[..., None]
 
 
 def _mac(shapes: np.ndarray, mass: np.ndarray) -> np.ndarray:
@@ -367,13 +367,15 @@ def _pairs_stack(
     return np.concatenate([complex_pairs, real_pairs], axis=1), distinct
 
 
-def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+def modal_decomposition(a: np.ndarray, mass: np.ndarray, *, interconnected: bool = False) -> ModalDecomposition:
     """Eigen-decompose a 14x14 state matrix of the 7-DOF model and label its modes (module docstring).
 
     Parameters
     ----------
     a : numpy.ndarray, shape (14, 14); state matrix, states ``[x, x']``
     mass : numpy.ndarray, shape (7, 7); the model's mass matrix, kg and kg m^2 (weights the labels)
+    interconnected : bool; whether the suspension interconnects the wheels (a PR-IHPS): it decides which
+        wheel mode of each pair takes which name (module docstring)
 
     Returns
     -------
@@ -390,10 +392,12 @@ def modal_decomposition(a: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
     if a.shape != (2 * N_DOF, 2 * N_DOF):
         raise ValueError(f"state matrix has shape {a.shape}; expected ({2 * N_DOF}, {2 * N_DOF})")
     lam, right = np.linalg.eig(a)
-    return decompose(lam, right, mass)
+    return decompose(lam, right, mass, interconnected=interconnected)
 
 
-def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> ModalDecomposition:
+def decompose(
+    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool = False
+) -> ModalDecomposition:
     """Group and label an eigendecomposition computed elsewhere (e.g. a batched ``numpy.linalg.eig``).
 
     Parameters
@@ -401,6 +405,7 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
     eigenvalues : numpy.ndarray, shape (14,), complex, rad/s
     right : numpy.ndarray, shape (14, 14), complex; eigenvectors as columns
     mass : numpy.ndarray, shape (7, 7), kg and kg m^2
+    interconnected : bool; see :func:`modal_decomposition`
 
     Returns
     -------
@@ -423,13 +428,15 @@ def decompose(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> M
         )
     if mass.shape != (N_DOF, N_DOF):
         raise ValueError(f"mass matrix has shape {mass.shape}; expected ({N_DOF}, {N_DOF})")
-    (modal,) = decompose_stack(lam[None], right[None], mass[None])
+    (modal,) = decompose_stack(lam[None], right[None], mass[None], interconnected=interconnected)
     if modal is None:
         raise UnstableSystem(f"the system is not asymptotically stable: max Re(lambda) = {lam.real.max():.3g} rad/s")
     return modal
 
 
-def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray) -> list[ModalDecomposition | None]:
+def decompose_stack(
+    eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray, *, interconnected: bool | np.ndarray = False
+) -> list[ModalDecomposition | None]:
     """:func:`decompose` of a stack of designs at once; :func:`decompose` is this with a stack of one.
 
     The common case - seven complex-conjugate pairs and labels that no near-tie decides - is grouped and
@@ -442,6 +449,8 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
     eigenvalues : numpy.ndarray, shape (n, 14), complex, rad/s
     right : numpy.ndarray, shape (n, 14, 14), complex; eigenvectors as columns
     mass : numpy.ndarray, shape (n, 7, 7), kg and kg m^2
+    interconnected : bool or numpy.ndarray of bool, shape (n,); see :func:`modal_decomposition`, for the whole
+        stack or per design
 
     Returns
     -------
@@ -466,6 +475,7 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         return []
     if not np.all(np.isfinite(right)):
         raise ValueError("the eigenvectors are not all finite")
+    flags = np.broadcast_to(np.asarray(interconnected, dtype=bool), (n,))
     lam.setflags(write=False)
     right.setflags(write=False)
     stable = np.all(lam.real < 0, axis=1)
@@ -492,7 +502,8 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         r = rows[:, None]
         mode_shares = 0.5 * (root_shares[r, pairs[..., 0]] + root_shares[r, pairs[..., 1]])
         mode_wheel = 0.5 * (root_wheel[r, pairs[..., 0]] + root_wheel[r, pairs[..., 1]])
-        order, decided = _assign_stack(mode_shares, mode_wheel)
+        wn = np.sqrt(np.abs(lam[r, pairs[..., 0]]) * np.abs(lam[r, pairs[..., 1]]))
+        order, decided = _assign_stack(mode_shares, mode_wheel, wn, flags[rows])
         groups[rows] = np.take_along_axis(pairs, order[:, :, None], axis=1)
         shares[rows] = np.take_along_axis(mode_shares, order[:, :, None], axis=1)
         fast[rows] = distinct & decided
@@ -500,7 +511,8 @@ def decompose_stack(eigenvalues: np.ndarray, right: np.ndarray, mass: np.ndarray
         pairs = _group_roots(lam[i], shapes[i], mass[i])
         mode_shares = np.array([0.5 * (root_shares[i, a] + root_shares[i, b]) for a, b in pairs])
         mode_wheel = np.array([0.5 * (root_wheel[i, a] + root_wheel[i, b]) for a, b in pairs])
-        order = _assign(mode_shares, mode_wheel)
+        wn = np.array([np.sqrt(abs(lam[i, a]) * abs(lam[i, b])) for a, b in pairs])
+        order = _assign(mode_shares, mode_wheel, wn, bool(flags[i]))
         groups[i] = [pairs[k] for k in order]
         shares[i] = mode_shares[order]
 
@@ -549,9 +561,12 @@ _WHEEL_CHOICES = np.array(list(permutations(range(len(_WHEEL)))))
 _TIE = 1e-9
 
 
-def _assign_stack(shares: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _assign_stack(
+    shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool | np.ndarray = False
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`_assign` of a stack: the mode index of each label (n, 7) in :data:`MODE_LABELS` order, and
-    whether each design's assignments are decided (the best beats the next by more than ``_TIE``)."""
+    whether each design's assignments are decided (the best beats the next by more than ``_TIE``, and the wheel
+    modes' frequencies are not within ``_TIE`` of each other)."""
     n = shares.shape[0]
     body = shares[:, :, list(_BODY.values())]  # (n, 7 modes, 3 body labels)
     score = sum(body[:, _BODY_CHOICES[:, c], c] for c in range(len(_BODY)))  # (n, 210)
@@ -561,11 +576,38 @@ def _assign_stack(shares: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np
     free[np.arange(n)[:, None], chosen] = False
     rest = np.nonzero(free)[1].reshape(n, len(_WHEEL))  # ascending, as _assign's
     w = np.take_along_axis(wheel, rest[:, :, None], axis=1)  # (n, 4 modes, 4 wheel labels)
+    f = np.take_along_axis(wn, rest, axis=1)
+    flags = np.broadcast_to(np.asarray(interconnected, dtype=bool), (n,))
     wheel_score = sum(w[:, _WHEEL_CHOICES[:, c], c] for c in range(len(_WHEEL)))  # (n, 24)
-    best_wheel = np.argmax(wheel_score, axis=1)
-    order = np.concatenate([chosen, np.take_along_axis(rest, _WHEEL_CHOICES[best_wheel], axis=1)], axis=1)
-    decided = (_margin(score) > _TIE) & (_margin(wheel_score) > _TIE)
+    by_score = np.take_along_axis(rest, _WHEEL_CHOICES[np.argmax(wheel_score, axis=1)], axis=1)
+    by_frequency = _wheel_order(rest, w, f, True)
+    order = np.concatenate([chosen, np.where(flags[:, None], by_frequency, by_score)], axis=1)
+    symmetric = np.sort(w[..., 0] + w[..., 1] - w[..., 2] - w[..., 3], axis=1)
+    in_pairs = np.sort(f, axis=1)
+    gap = np.min(np.diff(in_pairs, axis=1), axis=1) / np.maximum(in_pairs[:, -1], np.finfo(float).tiny)
+    frequency_decided = (symmetric[:, 2] - symmetric[:, 1] > _TIE) & (gap > _TIE)
+    decided = (_margin(score) > _TIE) & np.where(flags, frequency_decided, _margin(wheel_score) > _TIE)
     return order, decided
+
+
+def _wheel_order(rest: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool | np.ndarray) -> np.ndarray:
+    """The wheel labels' modes (..., 4) in :data:`MODE_LABELS` order from the four wheel modes ``rest`` (..., 4),
+    their wheel scores (..., 4, 4) and natural frequencies (..., 4): the two most symmetric (left and right in
+    phase: the bounce and pitch scores against the roll and warp ones) take ``wheel_bounce`` and
+    ``wheel_pitch``, the two others ``articulation`` and ``wheel_roll``; in each pair ``wheel_bounce`` and
+    ``articulation`` go to the lower frequency where ``interconnected`` (the four-wheel bounce and warp, which
+    the circuits do not stiffen), to the higher otherwise."""
+    symmetric = wheel[..., 0] + wheel[..., 1] - wheel[..., 2] - wheel[..., 3]
+    by_symmetry = np.argsort(-symmetric, axis=-1, kind="stable")  # two symmetric modes first
+    f = np.take_along_axis(wn, by_symmetry, axis=-1)
+    f = np.where(np.asarray(interconnected)[..., None], -f, f)
+    sym, anti = by_symmetry[..., :2], by_symmetry[..., 2:]
+    sym_hi = np.where(f[..., 0] >= f[..., 1], sym[..., 0], sym[..., 1])
+    sym_lo = np.where(f[..., 0] >= f[..., 1], sym[..., 1], sym[..., 0])
+    anti_hi = np.where(f[..., 2] >= f[..., 3], anti[..., 0], anti[..., 1])
+    anti_lo = np.where(f[..., 2] >= f[..., 3], anti[..., 1], anti[..., 0])
+    local = np.stack([sym_lo, sym_hi, anti_lo, anti_hi], axis=-1)  # _WHEEL order: pitch, bounce, roll, articulation
+    return np.take_along_axis(rest, local, axis=-1)
 
 
 def _margin(score: np.ndarray) -> np.ndarray:
@@ -574,16 +616,22 @@ def _margin(score: np.ndarray) -> np.ndarray:
     return top[:, 1] - top[:, 0]
 
 
-def _assign(shares: np.ndarray, wheel: np.ndarray) -> list[int]:
+def _assign(shares: np.ndarray, wheel: np.ndarray, wn: np.ndarray, interconnected: bool = False) -> list[int]:
     """Index of the mode that gets each label, in :data:`MODE_LABELS` order: body labels first by their
-    coordinates' shares, then the wheel labels among the other modes by their wheel scores (``_WHEEL`` order)."""
+    coordinates' shares, then the wheel labels among the other modes: by their wheel scores (``wheel``,
+    ``_WHEEL`` order) in a conventional suspension, by symmetry and frequency (:func:`_wheel_order`, ``wn`` the
+    natural frequencies) in an interconnected one."""
     chosen: dict[str, int] = {}
     body = list(_BODY)
     rows, cols = linear_sum_assignment(-shares[:, [_BODY[b] for b in body]])
     chosen |= {body[c]: int(r) for r, c in zip(rows, cols, strict=True)}
-    rest = [k for k in range(len(shares)) if k not in chosen.values()]
-    rows, cols = linear_sum_assignment(-wheel[rest])
-    chosen |= {_WHEEL[c]: rest[r] for r, c in zip(rows, cols, strict=True)}
+    rest = np.array([k for k in range(len(shares)) if k not in chosen.values()])
+    if interconnected:
+        wheel_modes = _wheel_order(rest, wheel[rest], wn[rest], True)
+    else:
+        rows, cols = linear_sum_assignment(-wheel[rest])
+        wheel_modes = rest[rows[np.argsort(cols)]]
+    chosen |= {label: int(k) for label, k in zip(_WHEEL, wheel_modes, strict=True)}
     return [chosen[label] for label in MODE_LABELS]
 
 

@@ -74,12 +74,19 @@ class BatchPlan:
     """Checked runs and the execution settings they share."""
 
     runs: list[RunPlan]
-    n_jobs: int
+    n_jobs: int | str
     backend: str
     scheduler: str
     chunks_per_worker: int
+    chunk_timeout: float | None = None
     argv: list[str] = field(default_factory=list)
     security: object = None  # distributed.security.Security for a dask scheduler
+
+    @property
+    def expensive(self) -> bool:
+        """Whether any run evaluates transient manoeuvres or load cases (``n_jobs = "auto"`` then uses the
+        workers from the first generation)."""
+        return any(rp.campaign.base.manoeuvres or rp.campaign.base.scenarios for rp in self.runs)
 
 
 def _no_file_on_the_way(path: Path, where: str) -> None:
@@ -252,25 +259,28 @@ def plan_batch(
     *,
     out: Path | None,
     per_campaign_out: bool,
-    n_jobs: int | None = None,
+    n_jobs: int | str | None = None,
     backend: str | None = None,
     scheduler: str | None = None,
     cache: Path | bool | None = None,
     restart: bool = False,
     scheduler_timeout: float = 5.0,
+    chunk_timeout: float | None = None,
     security=None,
 ) -> BatchPlan:
     """Check every input of a ``run`` (one path, ``per_campaign_out`` false) or ``batch`` command.
 
     Parameters
     ----------
-    paths : campaign files
+    paths : campaign files (or campaigns already read)
     out : run directory (``run``) or parent directory (``batch``: each run in ``out/<name>``); None: each
         campaign's ``[output] directory``
-    n_jobs, backend, scheduler : command-line overrides of ``[execution]`` (None: the campaigns')
+    n_jobs, backend, scheduler : command-line overrides of ``[execution]`` (None: the campaigns'; n_jobs: a
+        positive integer or "auto")
     cache : command-line override of ``[output] cache``: a directory, False for none, None for the campaigns'
     restart : start runs over in place when their directory holds a run
     scheduler_timeout : seconds for each step of the scheduler check
+    chunk_timeout : override of ``[execution] chunk_timeout``, s
     security : :class:`distributed.security.Security` for a dask scheduler (None: dask's configuration)
 
     Raises
@@ -278,14 +288,17 @@ def plan_batch(
     CampaignError
         The first problem found, naming the file (or option) and the key.
     """
-    campaigns = [load_campaign(p) for p in paths]
+    campaigns = [p if isinstance(p, Campaign) else load_campaign(p) for p in paths]
+    paths = [c.path for c in campaigns]
     names = [c.name for c in campaigns]
     if len(set(names)) != len(names):
         raise CampaignError(f"{', '.join(map(str, paths))}: [campaign.name] must differ within a batch; got {names}")
-    if n_jobs is not None and n_jobs < 1:
-        raise CampaignError(f"--n-jobs = {n_jobs} is not allowed; expected a positive integer")
+    if n_jobs is not None and n_jobs != "auto" and not (isinstance(n_jobs, int) and n_jobs >= 1):
+        raise CampaignError(f"--n-jobs = {n_jobs!r} is not allowed; expected 'auto' or a positive integer")
     first = campaigns[0]
-    n_jobs = n_jobs or max(c.n_jobs for c in campaigns)
+    if n_jobs is None:  # the campaigns': "auto" if any says so, else the largest
+        asked = [c.n_jobs for c in campaigns]
+        n_jobs = "auto" if "auto" in asked else max(asked)
     backend = backend or first.backend
     runs = []
     seen: dict[Path, str] = {}
@@ -323,7 +336,13 @@ def plan_batch(
         check_scheduler(scheduler, where, timeout=scheduler_timeout, security=security)
     else:
         scheduler = scheduler or first.scheduler
-    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker, security=security)
+    if chunk_timeout is not None and not chunk_timeout > 0:
+        raise CampaignError(f"--chunk-timeout = {chunk_timeout!r} is not allowed; expected a positive number")
+    timeouts = [c.chunk_timeout for c in campaigns if c.chunk_timeout is not None]
+    if chunk_timeout is not None:
+        timeouts = [chunk_timeout]
+    timeout = max(timeouts) if timeouts else None
+    return BatchPlan(runs, n_jobs, backend, scheduler, first.chunks_per_worker, timeout, security=security)
 
 
 class RunLock:

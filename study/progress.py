@@ -17,12 +17,12 @@ class Progress:
         self.stream = stream or sys.stderr
         self.tty = self.stream.isatty() if tty is None else tty
         self.t0 = time.perf_counter()
-        self.rows: dict[int, int] = {}  # id(run) -> its line on the terminal, from the top (tty only)
+        self.rows: dict[str, int] = {}  # a run's directory -> its line on the terminal, from the top (tty only)
 
-    def _rewrite(self, run, text: str) -> None:
-        """On the terminal, replace ``run``'s own line with ``text`` and leave the cursor at the end of the last
-        line (ANSI cursor movement: a batch's runs do not overwrite each other)."""
-        key = id(run)
+    def _rewrite(self, info, text: str) -> None:
+        """On the terminal, replace the line of the run ``info`` describes with ``text`` and leave the cursor at
+        the end of the last line (ANSI cursor movement: a batch's runs do not overwrite each other)."""
+        key = str(info.directory)
         if key not in self.rows:
             if self.rows:
                 self.stream.write("\n")
@@ -30,41 +30,41 @@ class Progress:
         up = len(self.rows) - 1 - self.rows[key]
         self.stream.write((f"\x1b[{up}A" if up else "") + f"\r{text}\x1b[K" + (f"\x1b[{up}B" if up else ""))
 
-    def _line(self, run) -> str:
-        h = run.history[-1]
-        done, total = run.generation, run.total_steps
-        elapsed = time.perf_counter() - run.t0
+    def _line(self, info, record) -> str:
+        h = record.history
+        done, total = record.generation, info.total_steps
+        elapsed = time.perf_counter() - info.started
         eta = elapsed / done * (total - done) if done else float("nan")
         failed = h.get("failed_share", 0.0)
         flag = f"  FAILED {failed:.0%}" + (" (most designs fail)" if failed > 0.5 else "") if failed else ""
-        cached = h.get("cached", run.cached)
+        cached = h.get("cached", record.cached)
         return (
-            f"{run.campaign.name}: generation {done}/{total}  evaluations {h['evaluations']} "
+            f"{info.campaign.name}: generation {done}/{total}  evaluations {h['evaluations']} "
             f"(cache hits {cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}"
             f"{flag}  ETA {eta:.0f} s"
         )
 
-    def update(self, run) -> None:
-        """Show the state after the run's latest generation."""
+    def update(self, info, record) -> None:
+        """Show the state after a run's latest generation (:class:`study.observers.RunInfo`,
+        :class:`study.observers.StepRecord`)."""
         if self.tty:
             width = 40
-            filled = int(width * run.generation / max(run.total_steps, 1))
-            self._rewrite(run, f"[{'#' * filled}{'.' * (width - filled)}] {self._line(run)}")
+            filled = int(width * record.generation / max(info.total_steps, 1))
+            self._rewrite(info, f"[{'#' * filled}{'.' * (width - filled)}] {self._line(info, record)}")
         else:
-            self.stream.write(self._line(run) + "\n")
+            self.stream.write(self._line(info, record) + "\n")
         self.stream.flush()
 
-    def finish(self, run) -> None:
-        """Report the run's totals."""
-        failed = getattr(run, "n_failed", 0)
-        total = getattr(run, "n_evaluations", run.computed + run.cached)
+    def finish(self, info, end) -> None:
+        """Report a run's totals (:class:`study.observers.RunInfo`, :class:`study.observers.RunEnd`)."""
+        failed = end.n_failed
         text = (
-            f"{run.campaign.name}: done in {time.perf_counter() - run.t0:.1f} s; {total} evaluations "
-            f"({run.computed} computed, {run.cached} from cache{f', {failed} failed' if failed else ''}) "
-            f"-> {run.directory}"
+            f"{info.campaign.name}: done in {time.perf_counter() - info.started:.1f} s; {end.n_evaluations} "
+            f"evaluations ({end.computed} computed, {end.cached} from cache{f', {failed} failed' if failed else ''}) "
+            f"-> {info.directory}"
         )
         if self.tty:  # the run's own line becomes its totals; a new line once every run is done
-            self._rewrite(run, text)
+            self._rewrite(info, text)
             self.finished = getattr(self, "finished", 0) + 1
             if self.finished >= len(self.rows):
                 self.stream.write("\n")

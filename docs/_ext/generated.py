@@ -85,10 +85,14 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
     ("algorithm", "ftol"): ("1", "pymoo's objective-space tolerance (termination = \"ftol\"); in (0, 1)"),
     ("algorithm", "hvtol"): ("1", "relative hypervolume change (termination = \"hvtol\"); in (0, 1)"),
     ("algorithm", "period"): ("", "generations over which ftol or hvtol must hold"),
-    ("execution", "n_jobs"): ("", "worker processes"),
+    ("execution", "n_jobs"): ("", 'worker processes, or "auto": the cores only where a generation pays for them'),
     ("execution", "backend"): ("", 'local processes ("loky") or a dask cluster'),
-    ("execution", "scheduler"): ("", 'dask: "local" starts a LocalCluster, or tcp://HOST:PORT'),
+    ("execution", "scheduler"): ("", 'dask: "local" starts a LocalCluster, or a loopback address; others only from '
+                                 "the command line or your own dask configuration"),
     ("execution", "chunks_per_worker"): ("", "chunks of designs per worker and generation"),
+    ("execution", "chunk_timeout"): ("s", "a chunk that takes longer ends the run with one line naming --resume "
+                                     "(default: 20 times the slowest generation so far, at least 30 s; 300 s "
+                                     "before one is measured)"),
     ("output", "directory"): ("", "the run directory"),
     ("output", "cache"): ("", "shared evaluation cache directory, or false for none"),
 }

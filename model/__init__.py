@@ -26,7 +26,8 @@ from .system import LinearModel, conventional_model, interconnected_model
 from .vehicle import Vehicle
 
 MODEL_VERSION = "1.4.0"
-"""Bumped whenever a change alters any computed number; part of every cache key."""
+"""A label for people, recorded in each run's manifest. It decides nothing: run keys and cache namespaces derive
+from the model's source, the libraries' versions and the resolved parameters (:mod:`study.provenance`)."""
 
 __all__ = [
     "INDEX_UNITS",

@@ -243,24 +243,10 @@ def threading_main() -> bool:
 
 def _bad_file_errors() -> tuple[type[BaseException], ...]:
     """What reading a damaged or unreadable run file raises (report, export, compare): each is one line."""
-    import json
-
-    import pandas as pd
-    import pyarrow as pa
-
     from .campaign import CampaignError
-    from .results import RunFileError
+    from .results import RunFileError, unreadable_file_errors
 
-    return (
-        RunFileError,
-        OSError,
-        UnicodeDecodeError,
-        json.JSONDecodeError,
-        pd.errors.EmptyDataError,
-        pd.errors.ParserError,
-        pa.ArrowException,
-        CampaignError,
-    )
+    return (RunFileError, *unreadable_file_errors(), CampaignError)
 
 
 def _naming_errors() -> tuple[type[BaseException], ...]:

@@ -30,24 +30,27 @@ class RunFileError(ValueError):
     """A file of a run directory is unreadable or malformed (named in the message)."""
 
 
-def _read(path: Path, reader):
-    """``reader(path)``, or :class:`RunFileError` naming ``path`` if the file cannot be read or parsed."""
-    import json
-
+def unreadable_file_errors() -> tuple[type[BaseException], ...]:
+    """What reading an unreadable or damaged run file raises (OS, decoding, JSON, CSV and Arrow errors)."""
     import pyarrow as pa
 
-    try:
-        return reader(path)
-    except FileNotFoundError:
-        raise
-    except (
+    return (
         OSError,
         UnicodeDecodeError,
         json.JSONDecodeError,
         pd.errors.EmptyDataError,
         pd.errors.ParserError,
         pa.ArrowException,
-    ) as error:
+    )
+
+
+def _read(path: Path, reader):
+    """``reader(path)``, or :class:`RunFileError` naming ``path`` if the file cannot be read or parsed."""
+    try:
+        return reader(path)
+    except FileNotFoundError:
+        raise
+    except unreadable_file_errors() as error:
         text = " ".join(str(error).split())
         raise RunFileError(f"{path}: unreadable or damaged ({type(error).__name__}: {text})") from None
 

@@ -292,9 +292,13 @@ class _NonlinearForces:
         load = spring + self.c_t * self.compression_rate(time, y) if self.c_t else spring
         return np.where(spring > 0.0, np.maximum(load, 0.0), 0.0) if unilateral else load
 
+    def sampled_spring(self, states: np.ndarray) -> np.ndarray:
+        """:meth:`tyre` at every sample, N, shape (n, 4); <= 0 where a tyre is clear of the road."""
+        return self.f0 + self.k_t * (self.inputs.road - states[:, 3:N_DOF])
+
     def sampled_tyres(self, states: np.ndarray, unilateral: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`tyre` > 0 (compressed) and :meth:`tyre_load` at every sample, shapes (n, 4)."""
-        spring = self.f0 + self.k_t * (self.inputs.road - states[:, 3:N_DOF])
+        spring = self.sampled_spring(states)
         load = spring
         if self.c_t:
             i = np.minimum((self.t / self.h).astype(int), self.t.size - 2)
@@ -410,8 +414,7 @@ def simulate_nonlinear(
         acc = np.array([forces.m_inv @ forces.force(ti, yi, unilateral) for ti, yi in zip(t, states, strict=True)])
     contact, load = forces.sampled_tyres(states, unilateral)
     if unilateral:
-        spring = forces.f0 + forces.k_t * (inputs.road - states[:, 3:N_DOF])
-        flights += _flights_seen_only_in_samples(t, spring, flights)
+        flights += _flights_seen_only_in_samples(t, forces.sampled_spring(states), flights)
     response = _response(
         model, inputs, states, acc, comfort, "nonlinear", contact if unilateral else None, tuple(sorted(flights))
     )

@@ -160,23 +160,37 @@ def clean_temporaries(directory: str | os.PathLike[str], *, older_than: float = 
 
 @contextlib.contextmanager
 def sigint_ignored():
-    """Ignore SIGINT while the block runs (main thread only; elsewhere nothing is done). Processes started
-    inside inherit the ignored signal across ``exec``, and Python (and asyncio) then install no Ctrl-C handler
-    of their own: the worker processes a dask ``LocalCluster`` spawns never see the terminal's Ctrl-C (which
-    reaches every process of the foreground group), so they print no traceback and the run reports the Ctrl-C
-    in one line. (A blocked signal would not do: ``subprocess`` clears the signal mask of a child.) A Ctrl-C
-    while the block runs (the cluster's start, a few seconds) is lost: press it again."""
+    """Hold back SIGINT while the block runs (main thread only; elsewhere nothing is done).
+
+    Processes started inside inherit an ignored SIGINT across ``exec``, and Python (and asyncio) then install
+    no Ctrl-C handler of their own: the worker processes a loky pool or a dask ``LocalCluster`` spawns never
+    see the terminal's Ctrl-C (which reaches every process of the foreground group), so they print no
+    traceback and the run reports the Ctrl-C in one line.
+
+    A Ctrl-C that arrives while the block runs is not lost: SIGINT is also blocked in this thread, and a
+    blocked signal stays pending even while its action is "ignore" (Linux). When the block ends the action is
+    restored first and the signal unblocked second, so the pending Ctrl-C then raises ``KeyboardInterrupt``
+    here, as it would have a moment earlier. Threads started inside inherit the blocked signal, which only
+    ever reaches the main thread in Python anyway. (Where the system discards an ignored signal although it is
+    blocked, a Ctrl-C inside the block is lost, as without the mask.)"""
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    masked = hasattr(signal, "pthread_sigmask")
+    if masked:
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        if signal.SIGINT in signal.sigpending():  # already pressed: ignoring it now would discard it
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # delivered here: KeyboardInterrupt
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        if masked:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a Ctrl-C held back meanwhile is delivered now
 
 
 def lock_is_held(directory: str | os.PathLike[str]) -> bool:

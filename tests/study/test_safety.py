@@ -32,6 +32,34 @@ def _assert_one_line(proc, status, *needles):
         assert needle in proc.stderr, (needle, proc.stderr)
 
 
+# ----- Ctrl-C while worker processes start ----------------------------------------------------------------------
+_HELD_BACK = """
+import os, signal, subprocess, sys, time
+from study.safety import sigint_ignored
+signal.signal(signal.SIGINT, signal.default_int_handler)
+ended = False
+try:
+    with sigint_ignored():
+        child = subprocess.run(
+            [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT) == signal.SIG_IGN)"],
+            capture_output=True, text=True,
+        )
+        os.kill(os.getpid(), signal.SIGINT)  # the terminal's Ctrl-C, pressed while the workers start
+        time.sleep(0.2)
+        ended = True
+except KeyboardInterrupt:
+    print("child ignores:", child.stdout.strip(), "| block ended:", ended, "| raised after it")
+else:
+    print("the Ctrl-C was lost")
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a blocked signal stays pending while ignored on Linux")
+def test_a_ctrl_c_while_workers_start_is_held_back_not_lost_and_the_workers_ignore_it():
+    proc = subprocess.run([sys.executable, "-c", _HELD_BACK], capture_output=True, text=True, timeout=60)
+    assert proc.stdout.strip() == "child ignores: True | block ended: True | raised after it", proc
+
+
 # ----- symbolic links ------------------------------------------------------------------------------------------
 def test_a_report_directory_linked_elsewhere_is_refused_and_the_target_untouched(run_copy, tmp_path):
     run, _ = run_copy

@@ -54,7 +54,9 @@ else:
 """
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a blocked signal stays pending while ignored on Linux")
+@pytest.mark.skipif(
+    not sys.platform.startswith("linux"), reason="a blocked signal stays pending while ignored on Linux"
+)
 def test_a_ctrl_c_while_workers_start_is_held_back_not_lost_and_the_workers_ignore_it():
     proc = subprocess.run([sys.executable, "-c", _HELD_BACK], capture_output=True, text=True, timeout=60)
     assert proc.stdout.strip() == "child ignores: True | block ended: True | raised after it", proc

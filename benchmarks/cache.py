@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 from joblib import Memory
 
-from study.design import BaseConfig, DesignContext
-from study.store import ResultStore
+from study.campaign.design import BaseConfig, DesignContext
+from study.execution.store import ResultStore
 
 VARIABLES = ("C_a", "Z_A", "Z_H", "Z_R")
 

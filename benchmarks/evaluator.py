@@ -16,7 +16,7 @@ of several runs, as the machine is shared): the grid path design by design, the 
 design, and the adaptive evaluator on chunks of 80 designs (a quick-campaign population, what a study's
 worker gets) as a stack: the stacked state matrices (:func:`model.batch.state_space_stack`), one batched
 ``numpy.linalg.eig``, :func:`model.modal.decompose_stack` and :meth:`model.Evaluator.evaluate_stack`, as
-:func:`study.batch.evaluate_designs` does. The last line is the
+:func:`study.execution.vectorised.evaluate_designs` does. The last line is the
 speed-up of the stacked adaptive evaluator over the grid path. Run: ``python benchmarks/evaluator.py``
 (needs the ``bench`` extra).
 """
@@ -117,7 +117,7 @@ def _relative(a: dict[str, float], b: dict[str, float], keys) -> dict[str, float
 
 
 def _stacked(evaluator: Evaluator, models: list) -> dict[str, np.ndarray]:
-    """What a study's worker does with a chunk (:func:`study.batch.evaluate_designs`): the stacked state
+    """What a study's worker does with a chunk (:func:`study.execution.vectorised.evaluate_designs`): the stacked state
     matrices (:func:`model.batch.state_space_stack`), one batched eigendecomposition, grouped and labelled as a
     stack (:func:`model.modal.decompose_stack`), then the stacked evaluation."""
     if any(not np.array_equal(m.road_input, models[0].road_input) for m in models):

@@ -1,8 +1,8 @@
 """Speed-ups of parallel runs, whole runs timed in this process (planning and worker start-up included; every
 run starts from an empty cache, so each evaluates the same designs):
 
-(a) an expensive campaign (transient-design, shortened: its evaluations simulate two manoeuvres, tens of ms
-    each): n_jobs=2 against n_jobs=1;
+(a) an expensive campaign (transient-design as shipped, 60 x 40 designs: its evaluations simulate two manoeuvres,
+    tens of ms each): n_jobs=2 against n_jobs=1;
 (b) a batch of two ride campaigns (quick and a shortened acs-design) at n_jobs=2 against the two run one after
     the other at n_jobs=1;
 (c) the quick campaign with n_jobs="auto" against n_jobs=1.
@@ -22,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from study.campaign import load_campaign
+from study.campaign.parse import load_campaign
 
 CAMPAIGNS = Path(__file__).resolve().parents[1] / "campaigns"
 
@@ -47,7 +47,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=3, help="pairs of runs per ratio (the median is printed)")
     parser.add_argument("--only", default="a,b,c", help="which of the ratios a, b, c (comma-separated)")
-    parser.add_argument("--transient-generations", type=int, default=8, help="generations of (a)'s campaign")
+    parser.add_argument(
+        "--transient-generations",
+        type=int,
+        default=None,
+        help="shorten (a)'s campaign to N generations (default: as shipped)",
+    )
     args = parser.parse_args()
     which = set(args.only.split(","))
     lines = []
@@ -66,21 +71,33 @@ def main() -> None:
             one = timed(pair[:1], 1) + timed(pair[1:], 1)
             two = timed(pair, 2)
             ratios.append(one / two)
-            print(f"(b) quick + acs-design (40 generations): one after the other at n_jobs=1 {one:.2f} s, "
-                  f"batch at n_jobs=2 {two:.2f} s: {one / two:.2f}x", flush=True)
-        lines.append(f"(b) batch of two ride campaigns at n_jobs=2 against both at n_jobs=1: "
-                     f"{statistics.median(ratios):.2f}x (target >= 1.6x)")
+            print(
+                f"(b) quick + acs-design (40 generations): one after the other at n_jobs=1 {one:.2f} s, "
+                f"batch at n_jobs=2 {two:.2f} s: {one / two:.2f}x",
+                flush=True,
+            )
+        lines.append(
+            f"(b) batch of two ride campaigns at n_jobs=2 against both at n_jobs=1: "
+            f"{statistics.median(ratios):.2f}x (target >= 1.6x)"
+        )
     if "a" in which:
-        campaign = shortened("transient-design", generations=args.transient_generations)
+        campaign = load_campaign(CAMPAIGNS / "transient-design.toml")
+        if args.transient_generations:
+            campaign = shortened("transient-design", generations=args.transient_generations)
         ratios = []
         for _ in range(args.repeat):
             one, two = timed([campaign], 1), timed([campaign], 2)
             n = campaign.population * campaign.generations
             ratios.append(one / two)
-            print(f"(a) transient-design ({n} evaluations): n_jobs=1 {one:.2f} s ({one / n * 1e3:.1f} ms per "
-                  f"evaluation), n_jobs=2 {two:.2f} s: {one / two:.2f}x", flush=True)
-        lines.append(f"(a) expensive campaign (transient-design), n_jobs=2 against n_jobs=1 (target >= 1.8x): "
-                     f"{statistics.median(ratios):.2f}x")
+            print(
+                f"(a) transient-design ({n} evaluations): n_jobs=1 {one:.2f} s ({one / n * 1e3:.1f} ms per "
+                f"evaluation), n_jobs=2 {two:.2f} s: {one / two:.2f}x",
+                flush=True,
+            )
+        lines.append(
+            f"(a) expensive campaign (transient-design), n_jobs=2 against n_jobs=1 (target >= 1.8x): "
+            f"{statistics.median(ratios):.2f}x"
+        )
     for line in lines:
         print(line)
 

@@ -3,7 +3,7 @@
 Builds RUN_DIR's report with one drawing process and with two (this one and a forked one), REPEAT times
 each, and prints the best wall time, the CPU time of this process and their ratio; then times the command as a
 user runs it, ``python -m study report RUN_DIR`` from a fresh interpreter (imports included), against the
-import of ``study.report`` alone in a fresh interpreter. The machine is shared: read the best of several runs,
+import of ``study.report.pages`` alone in a fresh interpreter. The machine is shared: read the best of several runs,
 and compare the settings within one invocation.
 """
 
@@ -13,7 +13,7 @@ import subprocess
 import sys
 import time
 
-from study.report import build_report
+from study.report.pages import build_report
 
 
 def main(directory: str, repeat: int = 3) -> None:
@@ -38,11 +38,11 @@ def main(directory: str, repeat: int = 3) -> None:
         subprocess.run([sys.executable, "-m", "study", "report", directory], check=True, capture_output=True)
         command.append(time.perf_counter() - wall)
         wall = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import study.report"], check=True)
+        subprocess.run([sys.executable, "-c", "import study.report.pages"], check=True)
         imports.append(time.perf_counter() - wall)
     print(
         f"command `python -m study report`: best {min(command):.2f} s (all {', '.join(f'{w:.2f}' for w in command)});"
-        f" fresh `import study.report` alone: best {min(imports):.2f} s ({min(imports) / min(command):.0%} of it)"
+        f" fresh `import study.report.pages` alone: best {min(imports):.2f} s ({min(imports) / min(command):.0%} of it)"
     )
 
 

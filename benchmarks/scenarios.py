@@ -1,5 +1,5 @@
 """Marginal cost of a scenario: one extra road/speed operating point, and one extra load case, as a fraction
-of a full evaluation, on the batched path a campaign runs (:func:`study.batch.evaluate_designs`).
+of a full evaluation, on the batched path a campaign runs (:func:`study.execution.vectorised.evaluate_designs`).
 
 The quick campaign's base is evaluated alone (the full evaluation: matrices, one batched eigendecomposition,
 labelling, every random-road index, the statics) and with scenarios added:
@@ -10,7 +10,7 @@ labelling, every random-road index, the statics) and with scenarios added:
   delay (:meth:`model.Evaluator.evaluate_stack` with ``responses``) - target <= 0.3;
 * three road/speed scenarios (class C at 30, A at 90, B at 70 km/h), per scenario;
 * a road-class scenario (class C at the base's speed): its indexes are the base's scaled by the roughness ratio
-  (:mod:`study.scenarios`), nothing integrated;
+  (:mod:`study.campaign.scenarios`), nothing integrated;
 * a load case (340 kg, CG 0.078 m rearward): a different model, its own stack and decomposition - target <= 1.1.
 
 Times are process CPU time per design, the best of ``--repeat`` runs of each chunk of ``--chunk`` designs (a
@@ -29,10 +29,10 @@ import numpy as np
 from _timing import best_cpu_time
 from throughput import QUICK, designs
 
-from study.batch import evaluate_designs
-from study.campaign import load_campaign
-from study.design import DesignContext
-from study.scenarios import Scenario
+from study.execution.vectorised import evaluate_designs
+from study.campaign.parse import load_campaign
+from study.campaign.design import DesignContext
+from study.campaign.scenarios import Scenario
 
 LOADED = {
     "vehicle": {

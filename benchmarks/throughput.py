@@ -7,7 +7,7 @@ the static roll moment and the gas-law steady roll, the outputs in column order)
 * today's per-design path: :meth:`DesignContext.evaluate` design by design with the grid evaluator
   (1200 points), as ``evaluate_chunk`` did before;
 * the per-design path with the adaptive evaluator (the studies' evaluator now);
-* the batched path, :func:`study.batch.evaluate_designs` on chunks of a population (80 designs, what a
+* the batched path, :func:`study.execution.vectorised.evaluate_designs` on chunks of a population (80 designs, what a
   worker gets at ``n_jobs=1``) and of 10 (the loky work-sharing chunks at ``n_jobs=2``).
 
 Times are process CPU time, the best of ``--repeat`` runs of each chunk (the machine is shared). The batched
@@ -26,9 +26,9 @@ import numpy as np
 from _timing import best_cpu_time
 
 from model import Evaluator
-from study.batch import evaluate_designs
-from study.campaign import load_campaign
-from study.design import DesignContext
+from study.execution.vectorised import evaluate_designs
+from study.campaign.parse import load_campaign
+from study.campaign.design import DesignContext
 
 QUICK = Path(__file__).resolve().parents[1] / "campaigns" / "quick.toml"
 

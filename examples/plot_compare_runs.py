@@ -22,7 +22,7 @@ import study
 CAMPAIGN = """
 [campaign]
 name = "{name}"
-kind = "nsga2"
+kind = "optimisation"
 
 [base]
 suspension = "apr_ihps"
@@ -55,8 +55,24 @@ def run_campaign(name: str, road_class: str, speed_kmh: float) -> study.RunResul
     path = workdir / f"{name}.toml"
     path.write_text(CAMPAIGN.format(name=name, road_class=road_class, speed_kmh=speed_kmh))
     out = workdir / name
-    subprocess.run([sys.executable, "-m", "study", "run", str(path), "--out", str(out), "--no-cache",
-                    "--no-report", "--no-progress", "--n-jobs", "1"], check=True, capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "study",
+            "run",
+            str(path),
+            "--out",
+            str(out),
+            "--no-cache",
+            "--no-report",
+            "--no-progress",
+            "--n-jobs",
+            "1",
+        ],
+        check=True,
+        capture_output=True,
+    )
     return study.load_run(out)
 
 
@@ -92,8 +108,15 @@ for label, run in runs.items():
     scaled = (objectives - objectives.min()) / span
     best = front.loc[(scaled**2).sum(axis=1).idxmin()]
     acs = run.references.set_index("configuration").loc["acs"]
-    rows.append({"run": label, "C_a [m^3/Pa]": best["C_a [m^3/Pa]"], "Z_A [kg/(s m^4)]": best["Z_A [kg/(s m^4)]"],
-                 "R_I / ACS": best["R_I [m/s^2]"] / acs["R_I"], "D_pitch / ACS": best["D_pitch [J]"] / acs["D_pitch"]})
+    rows.append(
+        {
+            "run": label,
+            "C_a [m^3/Pa]": best["C_a [m^3/Pa]"],
+            "Z_A [kg/(s m^4)]": best["Z_A [kg/(s m^4)]"],
+            "R_I / ACS": best["R_I [m/s^2]"] / acs["R_I"],
+            "D_pitch / ACS": best["D_pitch [J]"] / acs["D_pitch"],
+        }
+    )
 pd.DataFrame(rows).set_index("run")
 
 # %%

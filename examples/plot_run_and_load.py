@@ -26,7 +26,7 @@ import study
 CAMPAIGN = """
 [campaign]
 name = "tiny"
-kind = "nsga2"
+kind = "optimisation"
 
 [base]
 suspension = "apr_ihps"
@@ -65,8 +65,20 @@ campaign.write_text(CAMPAIGN)
 # The same command a user types. ``--out`` puts the run in the temporary directory, ``--no-cache`` keeps the
 # shared cache out of it, ``--no-report`` skips the PDF (``python -m study report DIR`` draws it later).
 # Exit status 0 means done; 2, bad input (nothing written).
-command = [sys.executable, "-m", "study", "run", str(campaign), "--out", str(workdir / "tiny"),
-           "--no-cache", "--no-report", "--no-progress", "--n-jobs", "1"]
+command = [
+    sys.executable,
+    "-m",
+    "study",
+    "run",
+    str(campaign),
+    "--out",
+    str(workdir / "tiny"),
+    "--no-cache",
+    "--no-report",
+    "--no-progress",
+    "--n-jobs",
+    "1",
+]
 finished = subprocess.run(command, capture_output=True, text=True)
 print("exit status", finished.returncode)
 print(finished.stderr[-600:])

@@ -27,7 +27,7 @@ from .vehicle import Vehicle
 
 MODEL_VERSION = "1.4.0"
 """A label for people, recorded in each run's manifest. It decides nothing: run keys and cache namespaces derive
-from the model's source, the libraries' versions and the resolved parameters (:mod:`study.provenance`)."""
+from the model's source, the libraries' versions and the resolved parameters (:mod:`study.common.provenance`)."""
 
 __all__ = [
     "INDEX_UNITS",

@@ -464,7 +464,16 @@ def integrate(
     seg_end = np.array([j for j, _ in segments], dtype=np.int64)
     seg_active = np.array([a for _, a in segments], dtype=np.bool_)
     status, count = _integrate(
-        seg_end, seg_active, float(rtol), float(atol), int(max_events), bool(unilateral), TABLEAU, p, states, accel,
+        seg_end,
+        seg_active,
+        float(rtol),
+        float(atol),
+        int(max_events),
+        bool(unilateral),
+        TABLEAU,
+        p,
+        states,
+        accel,
         flights,
     )
     found = [(int(w), float(lift), float(touch)) for w, lift, touch in flights[:count]]

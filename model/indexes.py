@@ -524,7 +524,18 @@ class Evaluator:
                 first, m, c = int(start[rows[0]]), rows.size, int(count)
                 f, g = _per_design(nodes, first, m, c), _per_design(gain, first, m, c)
                 parts = self._group_responses(
-                    rows, mass, damping, stiffness, b, lam[rows], res[rows], reliable, f, g, rows_e, clusters,
+                    rows,
+                    mass,
+                    damping,
+                    stiffness,
+                    b,
+                    lam[rows],
+                    res[rows],
+                    reliable,
+                    f,
+                    g,
+                    rows_e,
+                    clusters,
                     cluster_res,
                 )
                 groups.append(_Group(rows, first, c, *parts))

@@ -10,17 +10,17 @@ import os as _os
 # Evaluations are tiny dense problems: one BLAS thread per process is fastest (OpenBLAS's idle threads spin and
 # steal the cores the workers need). These variables only help when numpy is first imported through this
 # package (they keep OpenBLAS from starting its threads at all); every evaluating process also limits its pools
-# with threadpoolctl (study.parallel.limit_blas_threads), which works whenever numpy was loaded.
+# with threadpoolctl (study.execution.parallel.limit_blas_threads), which works whenever numpy was loaded.
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     _os.environ.setdefault(_var, "1")
 
 _API = {
-    "Campaign": "campaign",
-    "CampaignError": "campaign",
-    "load_campaign": "campaign",
-    "parse_campaign": "campaign",
-    "RunResults": "results",
-    "load_run": "results",
+    "Campaign": "campaign.parse",
+    "CampaignError": "common.errors",
+    "load_campaign": "campaign.parse",
+    "parse_campaign": "campaign.parse",
+    "RunResults": "common.results",
+    "load_run": "common.results",
     "run": "api",
     "run_batch": "api",
     "RunStopped": "api",

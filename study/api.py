@@ -5,14 +5,16 @@ over it.
 >>> results = study.run("campaigns/quick.toml", out="reports/runs/quick")  # doctest: +SKIP
 >>> results.pareto.head()  # doctest: +SKIP
 
-Every problem is an exception: :class:`~study.campaign.CampaignError` for bad input (raised before anything is
+Every problem is an exception: :class:`~study.campaign.parse.CampaignError` for bad input (raised before anything is
 written or any worker started, except loky's, which start while the campaign is planned and are stopped again),
-``KeyboardInterrupt`` for Ctrl-C, :class:`~study.parallel.ClusterLost`, :class:`~study.parallel.WorkerLost` and
-:class:`~study.parallel.ChunkTimeout` for lost or stalled workers, :class:`~study.observers.ReplayMismatch` for a
+``KeyboardInterrupt`` for Ctrl-C, :class:`~study.execution.parallel.ClusterLost`,
+:class:`~study.execution.parallel.WorkerLost` and
+:class:`~study.execution.parallel.ChunkTimeout` for lost or stalled workers,
+:class:`~study.execution.observers.ReplayMismatch` for a
 continued run whose replay differs from its checkpoint, :class:`RunStopped` for any other error while the run
 went (a programming error in an evaluation: nothing of its generation was stored),
-:class:`~study.engine.AllDesignsFailed` after the results of a run in which every design failed are written, and
-:class:`~study.report.ReportError` when the results are complete but a report could not be drawn.
+:class:`~study.execution.engine.AllDesignsFailed` after the results of a run in which every design failed are written,
+and :class:`~study.report.pages.ReportError` when the results are complete but a report could not be drawn.
 A run that stops early is continued by calling :func:`run` again with the same arguments.
 """
 
@@ -21,8 +23,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .campaign import Campaign, CampaignError, load_campaign
-from .results import RunResults, load_run
+from .campaign.parse import Campaign, CampaignError, load_campaign
+from .common.results import RunResults, load_run
 
 __all__ = ["RunStopped", "load_campaign", "load_run", "run", "run_batch"]
 
@@ -70,7 +72,7 @@ def run(
     progress : "auto" (to stderr: a bar on a terminal, else a line per generation), "lines", "bar", or None
         (nothing)
     security : distributed.security.Security for a tls:// dask scheduler (None: dask's configuration;
-        :func:`study.cluster.make_security`)
+        :func:`study.campaign.cluster.make_security`)
 
     Returns
     -------
@@ -117,11 +119,11 @@ def run_batch(
     """Run several campaigns side by side, sharing the workers and the cache (each in ``out/<name>``, or its own
     ``[output] directory``); with ``report``, each run's report and, for two or more optimisations, a comparison
     in ``out/compare``. Parameters, returns and exceptions as :func:`run`, one result per campaign."""
-    from .engine import Run, execute
-    from .observers import default_observers
-    from .parallel import Executor
-    from .plan import RunLock, check_directory, plan_batch
-    from .progress import Progress
+    from .campaign.plan import RunLock, check_directory, plan_batch
+    from .execution.engine import Run, execute
+    from .execution.observers import default_observers
+    from .execution.parallel import Executor
+    from .execution.progress import Progress
 
     if progress not in ("auto", "lines", "bar", None):
         raise ValueError(f"progress = {progress!r} is not allowed; expected 'auto', 'lines', 'bar' or None")
@@ -207,7 +209,7 @@ def run_batch(
 def _early_executor(campaigns: list[Campaign], n_jobs, backend, chunk_timeout):
     """The loky executor of a batch, started now, if its settings are valid and it would use workers from the
     first generation; None otherwise (dask, n_jobs = 1, an invalid setting: planning says why)."""
-    from .parallel import Executor
+    from .execution.parallel import Executor
 
     if (backend or campaigns[0].backend) != "loky":
         return None
@@ -226,10 +228,10 @@ def _early_executor(campaigns: list[Campaign], n_jobs, backend, chunk_timeout):
 
 def _known(error: BaseException) -> bool:
     """Whether ``error`` is one the API raises as it is (bad input found late, lost or stalled workers)."""
-    from .engine import RunError
-    from .observers import ReplayMismatch
-    from .parallel import ChunkTimeout, ClusterLost, WorkerLost
-    from .store import StoreError
+    from .execution.engine import RunError
+    from .execution.observers import ReplayMismatch
+    from .execution.parallel import ChunkTimeout, ClusterLost, WorkerLost
+    from .execution.store import StoreError
 
     known = (ClusterLost, WorkerLost, ChunkTimeout, ReplayMismatch, CampaignError, RunError, StoreError)
     return isinstance(error, known)
@@ -247,7 +249,7 @@ def _log_early_stop(runs, error: BaseException) -> None:
 
 
 def _raise_if_all_failed(runs) -> None:
-    from .engine import AllDesignsFailed
+    from .execution.engine import AllDesignsFailed
 
     failed = [r for r in runs if r.n_evaluations and r.n_failed == r.n_evaluations]
     if failed:
@@ -261,11 +263,11 @@ def _raise_if_all_failed(runs) -> None:
 
 def _reports(runs, batch_out, n_jobs) -> None:
     """Each run's report, then (a batch of two or more optimisations) their comparison; a report that could not
-    be drawn is :class:`study.report.ReportError` (raised after the comparison and the runs' own checks, by
+    be drawn is :class:`study.report.pages.ReportError` (raised after the comparison and the runs' own checks, by
     :func:`run_batch`: the results are complete)."""
     import sys
 
-    from .report import build_reports
+    from .report.pages import build_reports
 
     report_error = build_reports([r.directory for r in runs], n_jobs=n_jobs)
     failed = set() if report_error is None else {d for d, _ in report_error.failures}
@@ -274,11 +276,11 @@ def _reports(runs, batch_out, n_jobs) -> None:
             r.log(f"report written to {r.directory / 'report'}")
     if report_error is not None:
         return report_error
-    optimised = [r.directory for r in runs if r.campaign.kind == "nsga2"]
+    optimised = [r.directory for r in runs if r.campaign.kind == "optimisation"]
     if len(runs) < 2 or len(optimised) < 2:
         return
-    from .compare import CompareError, build_comparison
-    from .safety import check_output_directory
+    from .common.safety import check_output_directory
+    from .report.compare import CompareError, build_comparison
 
     target = (Path(batch_out) if batch_out is not None else Path(os.path.commonpath(optimised))) / "compare"
     try:

@@ -139,15 +139,15 @@ def _resume_hint(argv: list[str]) -> str:
 
 
 def _plan_options(args: argparse.Namespace) -> dict:
-    """The keyword arguments of :func:`study.plan.plan_batch` that the execution options give; contradictory
-    ones are a :class:`~study.campaign.CampaignError`."""
-    from .campaign import CampaignError
+    """The keyword arguments of :func:`study.campaign.plan.plan_batch` that the execution options give; contradictory
+    ones are a :class:`~study.campaign.parse.CampaignError`."""
+    from .campaign.parse import CampaignError
 
     if args.scheduler and args.backend == "loky":
         raise CampaignError("--scheduler is for --backend dask; --backend loky runs no scheduler")
     security = None
     if args.tls_ca_file or args.tls_cert or args.tls_key:
-        from .cluster import make_security
+        from .campaign.cluster import make_security
 
         security = make_security(args.tls_ca_file, args.tls_cert, args.tls_key)
     return {
@@ -172,12 +172,12 @@ def _n_jobs(text: str) -> int | str:
 def _run(args: argparse.Namespace, argv: list[str], paths: list[Path], per_campaign: bool) -> int:
     """``run`` and ``batch``: :func:`study.api.run_batch`, its exceptions as one line and an exit status."""
     from .api import RunStopped, run_batch
-    from .campaign import CampaignError
-    from .engine import AllDesignsFailed, RunError
-    from .observers import ReplayMismatch
-    from .parallel import ChunkTimeout, ClusterLost, WorkerLost
-    from .report import ReportError
-    from .store import StoreError
+    from .campaign.parse import CampaignError
+    from .execution.engine import AllDesignsFailed, RunError
+    from .execution.observers import ReplayMismatch
+    from .execution.parallel import ChunkTimeout, ClusterLost, WorkerLost
+    from .execution.store import StoreError
+    from .report.pages import ReportError
 
     options = _plan_options(args)  # contradictory options are bad input before anything starts
     try:
@@ -243,17 +243,17 @@ def threading_main() -> bool:
 
 def _bad_file_errors() -> tuple[type[BaseException], ...]:
     """What reading a damaged or unreadable run file raises (report, export, compare): each is one line."""
-    from .campaign import CampaignError
-    from .results import RunFileError, unreadable_file_errors
+    from .campaign.parse import CampaignError
+    from .common.results import RunFileError, unreadable_file_errors
 
     return (RunFileError, *unreadable_file_errors(), CampaignError)
 
 
 def _naming_errors() -> tuple[type[BaseException], ...]:
     """The errors whose message names the file already."""
-    from .campaign import CampaignError
-    from .compare import CompareError
-    from .results import RunFileError
+    from .campaign.parse import CampaignError
+    from .common.results import RunFileError
+    from .report.compare import CompareError
 
     return CampaignError, CompareError, RunFileError
 
@@ -267,9 +267,9 @@ def _one_line(error: BaseException) -> str:
 def _validate(args: argparse.Namespace) -> int:
     """``validate``: for every file, what ``run FILE`` checks (plan: campaign, references, bounds, directory,
     cache, scheduler; and that no run holds the directory); every bad file is reported."""
-    from .campaign import CampaignError
-    from .plan import plan_batch
-    from .safety import lock_is_held
+    from .campaign.parse import CampaignError
+    from .campaign.plan import plan_batch
+    from .common.safety import lock_is_held
 
     bad = 0
     for path in args.campaigns:
@@ -297,9 +297,9 @@ def _validate(args: argparse.Namespace) -> int:
 
 def _main(args: argparse.Namespace, argv: list[str]) -> int:
     if args.command in ("run", "batch", "validate"):
-        from .campaign import CampaignError
-        from .engine import RunError
-        from .store import StoreError
+        from .campaign.parse import CampaignError
+        from .execution.engine import RunError
+        from .execution.store import StoreError
 
         try:
             if args.command == "validate":
@@ -313,11 +313,11 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
             print(f"error: {error}", file=sys.stderr)
             return EXIT_BAD_INPUT
     if args.command in ("report", "export", "compare"):
-        from .compare import CompareError
+        from .report.compare import CompareError
 
         bad = (*_bad_file_errors(), CompareError)
         if args.command == "compare":
-            from .safety import check_output_directory
+            from .common.safety import check_output_directory
 
             try:
                 check_output_directory(args.out, "compare --out")
@@ -331,7 +331,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         for directory in args.run_dirs:
             try:
                 if args.command == "report":
-                    from .report import build_report, log_report_failure
+                    from .report.pages import build_report, log_report_failure
 
                     try:
                         paths = build_report(directory)
@@ -343,8 +343,8 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                         continue
                     message = f"wrote {paths[-1]} and {len(paths) - 1} figures"
                 else:
-                    from .results import export_csv
-                    from .safety import check_run_directory
+                    from .common.results import export_csv
+                    from .common.safety import check_run_directory
 
                     check_run_directory(directory)
                     message = f"wrote {export_csv(directory)}"
@@ -355,7 +355,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
                 return EXIT_BAD_INPUT
             print(f"{directory}: {message}")
         if failed_reports:
-            from .report import ReportError
+            from .report.pages import ReportError
 
             print(ReportError(failed_reports).message(), file=sys.stderr)
             return EXIT_REPORT_FAILED
@@ -373,7 +373,7 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
 
 def build_comparison_cli(args: argparse.Namespace) -> list[Path]:
     """``compare``: the runs, checked (none may be the output directory), compared into ``--out``."""
-    from .compare import CompareError, build_comparison
+    from .report.compare import CompareError, build_comparison
 
     out = os.path.abspath(args.out)
     for d in args.run_dirs:

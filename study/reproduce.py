@@ -24,7 +24,7 @@ from model.statics import capacity_for_roll_moment, suspension_roll_moment
 from model.system import conventional_model, interconnected_model
 from model.vehicle import Vehicle
 
-from .atomic import write_csv
+from .common.atomic import write_csv
 
 __all__ = ["ACS_FREQUENCY_TOLERANCE", "REPORTED_INDEXES", "comparison_table", "reproduce"]
 

@@ -10,10 +10,10 @@ import study
 
 def public_objects():
     for package in (model, study):
-        for info in pkgutil.iter_modules(package.__path__):
-            if info.name.startswith("_"):
+        for info in pkgutil.walk_packages(package.__path__, f"{package.__name__}."):  # the subpackages' too
+            if info.name.rsplit(".", 1)[1].startswith("_"):
                 continue
-            module = importlib.import_module(f"{package.__name__}.{info.name}")
+            module = importlib.import_module(info.name)
             yield module.__name__, module
             for name, obj in vars(module).items():
                 if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
@@ -24,6 +24,11 @@ def public_objects():
                     for method_name, method in vars(obj).items():
                         if not method_name.startswith("_") and inspect.isfunction(method):
                             yield f"{module.__name__}.{name}.{method_name}", method
+
+
+def test_every_module_of_every_folder_is_seen():
+    names = {name for name, obj in public_objects() if inspect.ismodule(obj)}
+    assert {"study.campaign.parse", "study.execution.engine", "study.report.pages", "study.common.safety"} <= names
 
 
 def test_every_public_object_is_documented():

@@ -9,10 +9,11 @@
 ``campaign_keys.md``
     Every key of a campaign file with its type, default, allowed values and unit, read from what the code
     declares: the campaign reader's own calls (recorded while the shipped campaigns are parsed), the design
-    variables (:data:`study.design.VARIABLES`), the declared quantities of :class:`model.Vehicle`,
+    variables (:data:`study.campaign.design.VARIABLES`), the declared quantities of :class:`model.Vehicle`,
     :class:`model.ComfortPoint`, :class:`model.FrequencyGrid` and the manoeuvres
     (:data:`model.manoeuvres.MANOEUVRES`), and the scenario overrides and aggregates
-    (:data:`study.scenarios.OVERRIDES`, :data:`study.scenarios.AGGREGATES`). Only the one-line descriptions of
+    (:data:`study.campaign.scenarios.OVERRIDES`, :data:`study.campaign.scenarios.AGGREGATES`). Only the one-line
+    descriptions of
     the reader's keys are written here (:data:`KEY_DESCRIPTIONS`), because the reader declares none; the build
     fails if the reader reads a key that has no description here, or if a description names a key it no longer
     reads.
@@ -32,13 +33,17 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# The campaign reader (study.campaign._Reader) checks types, defaults, allowed values and integer ranges but
+# The campaign reader (study.campaign.parse._Reader) checks types, defaults, allowed values and integer ranges but
 # carries no description and no unit: these are the only words of the reference written by hand. Keys are
 # (table, key) as the reader names them, with entries of arrays of tables as "[[name]]".
 KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (unit, description)
     ("campaign", "name"): ("", "names the run directory and the batch entry: one path component"),
-    ("campaign", "kind"): ("", '"nsga2": an optimisation by the [algorithm] name\'d algorithm; "grid": a '
-                           "full-factorial sweep of one or two variables"),
+    ("campaign", "kind"): (
+        "",
+        '"optimisation": by the [algorithm] name\'d algorithm ("nsga2", the '
+        'name of runs written before, still reads); "grid": a full-factorial sweep of one or two '
+        "variables",
+    ),
     ("campaign", "description"): ("", "free text, shown nowhere but in the file"),
     ("base", "suspension"): ("", "the suspension the designs change"),
     ("base", "start"): ("", "paper configuration the designs start from (cylinders, pressures, valves)"),
@@ -82,17 +87,24 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
     ("algorithm", "generations"): ("", "generations (the most, with another termination)"),
     ("algorithm", "seed"): ("", "same seed, same front, whatever n_jobs and backend"),
     ("algorithm", "termination"): ("", "when to stop: after generations, or when ftol or hvtol holds"),
-    ("algorithm", "ftol"): ("1", "pymoo's objective-space tolerance (termination = \"ftol\"); in (0, 1)"),
-    ("algorithm", "hvtol"): ("1", "relative hypervolume change (termination = \"hvtol\"); in (0, 1)"),
+    ("algorithm", "ftol"): ("1", 'pymoo\'s objective-space tolerance (termination = "ftol"); in (0, 1)'),
+    ("algorithm", "hvtol"): ("1", 'relative hypervolume change (termination = "hvtol"); in (0, 1)'),
     ("algorithm", "period"): ("", "generations over which ftol or hvtol must hold"),
     ("execution", "n_jobs"): ("", 'worker processes, or "auto": the cores only where a generation pays for them'),
     ("execution", "backend"): ("", 'local processes ("loky") or a dask cluster'),
-    ("execution", "scheduler"): ("", 'dask: "local" starts a LocalCluster, or a loopback address; others only from '
-                                 "the command line or your own dask configuration"),
-    ("execution", "chunks_per_worker"): ("", "chunks of designs per worker and generation"),
-    ("execution", "chunk_timeout"): ("s", "a chunk that takes longer ends the run with one line naming --resume "
-                                     "(default: 20 times the slowest generation so far, at least 30 s; 300 s "
-                                     "before one is measured)"),
+    ("execution", "scheduler"): (
+        "",
+        'dask: "local" starts a LocalCluster, or a loopback address; others only from '
+        "the command line or your own dask configuration",
+    ),
+    ("execution", "chunks_per_worker"): ("", "chunks of designs per worker and generation; absent: 4 where the "
+                                         "evaluations are expensive (manoeuvres, load cases), else 1"),
+    ("execution", "chunk_timeout"): (
+        "s",
+        "a chunk that takes longer ends the run with one line naming --resume "
+        "(default: 20 times the slowest generation so far, at least 30 s; 300 s "
+        "before one is measured)",
+    ),
     ("output", "directory"): ("", "the run directory"),
     ("output", "cache"): ("", "shared evaluation cache directory, or false for none"),
 }
@@ -133,8 +145,16 @@ def write_reproduction_table(out: Path) -> None:
     _write(out, "\n".join(_table(columns, rows)))
 
 
-HYPOTHESIS_INDEXES = ("R_I", "gamma_SWS_front", "gamma_TDF_front", "sigma_PAD", "sigma_RAD", "D_bounce", "D_pitch",
-                      "D_roll")
+HYPOTHESIS_INDEXES = (
+    "R_I",
+    "gamma_SWS_front",
+    "gamma_TDF_front",
+    "sigma_PAD",
+    "sigma_RAD",
+    "D_bounce",
+    "D_pitch",
+    "D_roll",
+)
 
 
 def _hypotheses():
@@ -176,7 +196,7 @@ def write_reproduction_hypotheses(out: Path) -> None:
 @contextmanager
 def _recorded_reads():
     """Record every ``(table, key, kinds, default, allowed, within)`` the campaign reader is asked for."""
-    import study.campaign as campaign
+    import study.campaign.parse as campaign
 
     reader = campaign._Reader
     original = reader.get
@@ -206,9 +226,9 @@ def _normalised(where: str, key: str, variables) -> tuple[str, str]:
 
 def _reader_keys() -> dict[tuple[str, str], dict]:
     """What the reader asked for, per (table, key), over every shipped campaign."""
-    from study.campaign import parse_campaign
-    from study.design import VARIABLES
-    from study.scenarios import OVERRIDES
+    from study.campaign.design import VARIABLES
+    from study.campaign.parse import parse_campaign
+    from study.campaign.scenarios import OVERRIDES
 
     found: dict[tuple[str, str], dict] = {}
     calls = []
@@ -216,17 +236,21 @@ def _reader_keys() -> dict[tuple[str, str], dict]:
         with _recorded_reads() as these:
             campaign = parse_campaign(path.read_text(encoding="utf-8"), path.relative_to(ROOT))
         # a default derived from the campaign's name (the run directory) is shown with the placeholder
-        calls += [(w, k, ks, d.replace(campaign.name, "<name>") if isinstance(d, str) and campaign.name in d else d,
-                   a, i) for w, k, ks, d, a, i in these]
+        calls += [
+            (w, k, ks, d.replace(campaign.name, "<name>") if isinstance(d, str) and campaign.name in d else d, a, i)
+            for w, k, ks, d, a, i in these
+        ]
     for where, key, kinds, default, allowed, within in calls:
         if where == "" and key in ("manoeuvres", "scenarios", "objectives", "constraints"):
             continue  # the arrays of tables themselves
         if where == "":
             continue  # top-level tables, read as tables
         if (where == "variables" and key in VARIABLES) or (where.startswith("scenarios.") and key in OVERRIDES):
-            continue  # a variable's table; a scenario's [base] overrides (study.scenarios.OVERRIDES)
-        found.setdefault(_normalised(where, key, VARIABLES), {"kinds": kinds, "default": default,
-                                                               "allowed": allowed, "within": within})
+            continue  # a variable's table; a scenario's [base] overrides (study.campaign.scenarios.OVERRIDES)
+        found.setdefault(
+            _normalised(where, key, VARIABLES),
+            {"kinds": kinds, "default": default, "allowed": allowed, "within": within},
+        )
     for key in READ_WHEN_PRESENT:
         if key in found:
             found[key]["default"] = None
@@ -306,9 +330,20 @@ def _dataclass_section(title: str, cls, note: str) -> list[str]:
     return [f"### {title}", "", note, "", *_table(["key", "type", "default", "allowed", "unit", "description"], rows)]
 
 
-TABLE_ORDER = ("campaign", "base", "variables.<variable>", "fixed", "[[manoeuvres]]", "[[scenarios]]",
-               "[[objectives]]", "[[constraints]]", "[[constraints]].<bound>", "algorithm",
-               "execution", "output")
+TABLE_ORDER = (
+    "campaign",
+    "base",
+    "variables.<variable>",
+    "fixed",
+    "[[manoeuvres]]",
+    "[[scenarios]]",
+    "[[objectives]]",
+    "[[constraints]]",
+    "[[constraints]].<bound>",
+    "algorithm",
+    "execution",
+    "output",
+)
 
 
 class DescriptionDrift(RuntimeError):
@@ -318,8 +353,8 @@ class DescriptionDrift(RuntimeError):
 def campaign_keys_text() -> str:
     from model import ComfortPoint, FrequencyGrid, Vehicle
     from model.manoeuvres import MANOEUVRES
-    from study.design import VARIABLES
-    from study.scenarios import AGGREGATES, OVERRIDES
+    from study.campaign.design import VARIABLES
+    from study.campaign.scenarios import AGGREGATES, OVERRIDES
 
     found = _reader_keys()
     missing = sorted(set(found) - set(KEY_DESCRIPTIONS), key=str)
@@ -339,8 +374,7 @@ def campaign_keys_text() -> str:
         if table == "[[scenarios]]":
             lines += [
                 "Besides `name` and `share`, a scenario may override these keys of `[base]` (same types, defaults "
-                "from `[base]`; `vehicle` is merged over the base's): "
-                + ", ".join(f"`{k}`" for k in OVERRIDES) + ".",
+                "from `[base]`; `vehicle` is merged over the base's): " + ", ".join(f"`{k}`" for k in OVERRIDES) + ".",
                 "",
             ]
         rows = []
@@ -350,25 +384,39 @@ def campaign_keys_text() -> str:
             allowed = _allowed_text(spec["allowed"], spec["within"])
             if (t, k) in (("[[objectives]]", "aggregate"), ("[[constraints]]", "aggregate")) and not allowed:
                 allowed = ", ".join(f'"{a}"' for a in AGGREGATES)
-            rows.append([f"`{k}`", _type_name(spec["kinds"]), _default_text(spec["default"]), allowed, unit,
-                         description])
+            rows.append(
+                [f"`{k}`", _type_name(spec["kinds"]), _default_text(spec["default"]), allowed, unit, description]
+            )
         lines += _table(["key", "type", "default", "allowed", "unit", "description"], rows)
-    lines += ["### Design variables", "", "The names `[variables]` and `[fixed]` accept "
-              "(`study.design.VARIABLES`); bounds must lie in the physical range.", ""]
+    lines += [
+        "### Design variables",
+        "",
+        "The names `[variables]` and `[fixed]` accept "
+        "(`study.campaign.design.VARIABLES`); bounds must lie in the physical range.",
+        "",
+    ]
     lines += _table(
         ["variable", "unit", "physical range", "suspensions", "description"],
-        [[f"`{n}`", v.unit, f"[{v.low:g}, {v.high:g}]", ", ".join(v.suspensions), v.description]
-         for n, v in VARIABLES.items()],
+        [
+            [f"`{n}`", v.unit, f"[{v.low:g}, {v.high:g}]", ", ".join(v.suspensions), v.description]
+            for n, v in VARIABLES.items()
+        ],
     )
-    lines += _dataclass_section("`[base] comfort`", ComfortPoint,
-                                "Fields of `model.ComfortPoint`; `kind = \"cg\"` uses none of the positions.")
+    lines += _dataclass_section(
+        "`[base] comfort`", ComfortPoint, 'Fields of `model.ComfortPoint`; `kind = "cg"` uses none of the positions.'
+    )
     lines += _dataclass_section("`[base] grid`", FrequencyGrid, "Fields of `model.FrequencyGrid`.")
-    lines += _dataclass_section("`[base] vehicle`", Vehicle,
-                                "Fields of `model.Vehicle` (Appendix 2 by default); any subset may be given.")
-    lines += ["### Manoeuvre parameters", "",
-              "A `[[manoeuvres]]` entry's other keys are the parameters of its `kind` "
-              "(`model.manoeuvres.MANOEUVRES`). In a campaign, a bump without `speed_kmh` is crossed at the "
-              "operating point's speed (`[base]`'s or a scenario's), not at the default below.", ""]
+    lines += _dataclass_section(
+        "`[base] vehicle`", Vehicle, "Fields of `model.Vehicle` (Appendix 2 by default); any subset may be given."
+    )
+    lines += [
+        "### Manoeuvre parameters",
+        "",
+        "A `[[manoeuvres]]` entry's other keys are the parameters of its `kind` "
+        "(`model.manoeuvres.MANOEUVRES`). In a campaign, a bump without `speed_kmh` is crossed at the "
+        "operating point's speed (`[base]`'s or a scenario's), not at the default below.",
+        "",
+    ]
     for kind, cls in MANOEUVRES.items():
         lines += _dataclass_section(f'`kind = "{kind}"` ({cls.__name__})', cls, (cls.__doc__ or "").split("\n")[0])
     return "\n".join(lines)
@@ -386,14 +434,19 @@ def write_outputs(out: Path) -> None:
     from model.comfort import comfort_channels
     from model.indexes import INDEX_UNITS
     from model.transient import TRANSIENT_UNITS
-    from study.design import STATIC_UNITS
+    from study.campaign.design import STATIC_UNITS
 
-    rows = [[f"`a_w_{name}`", "m/s^2", f"comfort channel, weighting {w} (comfort kind {kind})"]
-            for kind in ("cg", "stretcher") for name, w, _ in comfort_channels(ComfortPoint(kind=kind))]
+    rows = [
+        [f"`a_w_{name}`", "m/s^2", f"comfort channel, weighting {w} (comfort kind {kind})"]
+        for kind in ("cg", "stretcher")
+        for name, w, _ in comfort_channels(ComfortPoint(kind=kind))
+    ]
     rows += [[f"`{k}`", u, "random-road index"] for k, u in INDEX_UNITS.items()]
     rows += [[f"`{k}`", u, "static handling"] for k, u in STATIC_UNITS.items()]
-    rows += [[f"`<manoeuvre>.{k}`", u, "transient metric (which ones a manoeuvre has depends on its kind)"]
-             for k, u in TRANSIENT_UNITS.items()]
+    rows += [
+        [f"`<manoeuvre>.{k}`", u, "transient metric (which ones a manoeuvre has depends on its kind)"]
+        for k, u in TRANSIENT_UNITS.items()
+    ]
     _write(out, "\n".join(_table(["output", "unit", "what"], rows)))
 
 
@@ -425,8 +478,11 @@ def _commands_text() -> str:
     statuses = [
         ["0", "done (a finished run replayed from its store, too)"],
         ["1", "a lost dask cluster, or an exception that is not a model failure (the traceback is in run.log)"],
-        [str(cli.EXIT_BAD_INPUT), "bad input: a campaign, option, directory or scheduler refused before anything "
-         "is written; a resume whose replay does not match its checkpoint"],
+        [
+            str(cli.EXIT_BAD_INPUT),
+            "bad input: a campaign, option, directory or scheduler refused before anything "
+            "is written; a resume whose replay does not match its checkpoint",
+        ],
         [str(cli.EXIT_ALL_FAILED), "every design failed (the commonest error is named; the results are written)"],
         [str(cli.EXIT_INTERRUPTED), "interrupted (Ctrl-C); the message names the command that continues the run"],
     ]

@@ -16,9 +16,9 @@ from model import Evaluator
 from model.energy import coalescence_weights, energy_rows
 from model.modal import MODE_LABELS, _mass_sqrt, modal_decomposition
 from model.response import direct_response
-from study.batch import evaluate_designs
-from study.campaign import load_campaign
-from study.design import DesignContext
+from study.campaign.design import DesignContext
+from study.campaign.parse import load_campaign
+from study.execution.vectorised import evaluate_designs
 
 COALESCENCE = np.array([5.52e-10, 4.86e7, 8.79e6, 5.51e6])  # C_a m^3/Pa, Z_A, Z_H, Z_R kg/(s m^4)
 LOW = np.array([6.5e-11, 1e7, 1e5, 1e5])  # paper-design's box
@@ -215,8 +215,8 @@ def test_a_campaign_can_use_the_sum_ratio_and_it_does_not_scale_with_roughness(c
     a road four times as rough, as the scenarios' roughness scaling assumes (1e-12: the same nodes)."""
     from pathlib import Path
 
-    from study.campaign import parse_campaign
-    from study.scenarios import scaled_outputs
+    from study.campaign.parse import parse_campaign
+    from study.campaign.scenarios import scaled_outputs
 
     text = Path("campaigns/quick.toml").read_text().replace('index = "D_roll"', 'index = "D_sum_ratio"')
     campaign = parse_campaign(text, "quick-with-ratio.toml")

@@ -20,8 +20,8 @@ TIME = 1e-4  # s, absolute, for the metrics that are times
 
 
 def _context():
-    from study.campaign import load_campaign
-    from study.design import DesignContext
+    from study.campaign.design import DesignContext
+    from study.campaign.parse import load_campaign
 
     campaign = load_campaign(CAMPAIGN)
     return campaign, DesignContext(campaign.base, campaign.variable_names)

@@ -8,7 +8,7 @@ import pytest
 TINY = """
 [campaign]
 name = "tiny"
-kind = "nsga2"
+kind = "optimisation"
 
 [base]
 suspension = "apr_ihps"

@@ -12,10 +12,10 @@ import pandas as pd
 import pytest
 
 from study import parse_campaign
-from study.engine import Run, execute
-from study.observers import Observer, default_observers
-from study.parallel import Executor
-from study.plan import plan_batch
+from study.campaign.plan import plan_batch
+from study.execution.engine import Run, execute
+from study.execution.observers import Observer, default_observers
+from study.execution.parallel import Executor
 
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
 
@@ -134,7 +134,7 @@ def test_a_run_leaves_the_global_numpy_generator_alone_and_pymoo_is_pinned(tiny_
 BLAS_PROBE = """
 import numpy  # loaded first, so that environment variables set afterwards would do nothing
 from threadpoolctl import threadpool_info
-from study.parallel import Executor
+from study.execution.parallel import Executor
 
 def blas():
     return sorted({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})

@@ -11,7 +11,7 @@ import pytest
 
 import study
 from study.api import RunStopped
-from study.engine import AllDesignsFailed
+from study.execution.engine import AllDesignsFailed
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -42,9 +42,9 @@ def test_bad_input_is_an_exception_and_nothing_is_written(tiny_campaign, tmp_pat
 def test_a_run_that_stops_raises_and_one_where_every_design_fails_raises_after_its_results(
     tiny_campaign, tmp_path, monkeypatch
 ):
-    import study.batch
+    import study.execution.vectorised
     from model.errors import UnstableSystem
-    from study.design import DesignContext
+    from study.campaign.design import DesignContext
 
     real = DesignContext._outputs
     failure = {"error": ValueError("a programming error")}
@@ -55,7 +55,7 @@ def test_a_run_that_stops_raises_and_one_where_every_design_fails_raises_after_i
         return real(self, model)
 
     monkeypatch.setattr(DesignContext, "_outputs", outputs)
-    monkeypatch.setattr(study.batch, "batchable", lambda ctx: False)
+    monkeypatch.setattr(study.execution.vectorised, "vectorisable", lambda ctx: False)
     with pytest.raises(RunStopped, match="ValueError: a programming error") as stopped:
         study.run(tiny_campaign(generations=1), out=tmp_path / "a", n_jobs=1, report=False, progress=None)
     assert isinstance(stopped.value.__cause__, ValueError) and stopped.value.logs == [tmp_path / "a" / "run.log"]

@@ -14,7 +14,7 @@ CAMPAIGNS = sorted(Path(__file__).resolve().parents[2].joinpath("campaigns").glo
 GOOD = """
 [campaign]
 name = "t"
-kind = "nsga2"
+kind = "optimisation"
 [base]
 suspension = "apr_ihps"
 [variables]
@@ -33,13 +33,25 @@ def test_shipped_campaigns_are_valid():
         load_campaign(path)
 
 
+def test_the_old_kind_name_of_earlier_runs_still_reads_as_an_optimisation():
+    """Run directories written before the rename keep ``kind = "nsga2"`` in their campaign.toml."""
+    from dataclasses import replace
+
+    old = parse_campaign(GOOD.replace('kind = "optimisation"', 'kind = "nsga2"'), "old.toml")
+    new = parse_campaign(GOOD, "old.toml")
+    assert old.kind == "optimisation" and replace(old, source=new.source) == new
+
+
 def test_good_campaign_parses():
     c = parse_campaign(GOOD, "good.toml")
-    assert c.variable_names == ("Z_A",) and c.objectives == ("R_I",) and c.kind == "nsga2"
+    assert c.variable_names == ("Z_A",) and c.objectives == ("R_I",) and c.kind == "optimisation"
 
 
 BAD = [
-    (GOOD.replace('kind = "nsga2"', 'kind = "random"'), ["[campaign.kind]", "'random'", "'nsga2'", "'grid'"]),
+    (
+        GOOD.replace('kind = "optimisation"', 'kind = "random"'),
+        ["[campaign.kind]", "'random'", "'optimisation'", "'grid'"],
+    ),
     (GOOD.replace("[base]", '[base]\ncolour = "red"'), ["[base.colour]", "not a known key", "suspension"]),
     (GOOD.replace('suspension = "apr_ihps"', "suspension = 3"), ["[base.suspension]", "must be str"]),
     (GOOD.replace("low = 1e7, high = 1e9", "low = 1e9, high = 1e7"), ["[variables.Z_A.low]", "must be below high"]),
@@ -74,7 +86,7 @@ BAD = [
         GOOD.replace('suspension = "apr_ihps"', 'suspension = "acs"\nstart = "acs"'),
         ["[variables.Z_A]", "does not apply"],
     ),
-    (GOOD.replace('kind = "nsga2"', 'kind = "grid"'), ["[variables.Z_A.points]", "required for a grid"]),
+    (GOOD.replace('kind = "optimisation"', 'kind = "grid"'), ["[variables.Z_A.points]", "required for a grid"]),
     (GOOD.replace('[[objectives]]\nindex = "R_I"\n', ""), ["[objectives]", "at least one objective"]),
     (GOOD.replace("[output]", "[fixed]\nZ_A = 1e8\n[output]"), ["[fixed.Z_A]", "also a design variable"]),
     ("this is = not toml [", ["not valid TOML"]),
@@ -148,7 +160,7 @@ def test_manoeuvre_metrics_become_outputs():
     ).replace('index = "R_I"', 'index = "stop.pitch_peak"')
     c = parse_campaign(text, "m.toml")
     assert c.objectives == ("stop.pitch_peak",)
-    from study.design import output_units
+    from study.campaign.design import output_units
 
     units = output_units(c.base.comfort_point(), c.base.manoeuvre_objects())
     assert units["stop.pitch_peak"] == "rad" and units["stop.pelvis_vertical_vdv"] == "m/s^1.75"
@@ -156,7 +168,7 @@ def test_manoeuvre_metrics_become_outputs():
 
 
 def test_vehicle_overrides_reach_the_model():
-    from study.design import DesignContext
+    from study.campaign.design import DesignContext
 
     c = parse_campaign(GOOD.replace("[base]", "[base]\nvehicle = { sprung_mass = 3800.0, cg_height = 1.2 }"), "v.toml")
     ctx = DesignContext(c.base, c.variable_names)

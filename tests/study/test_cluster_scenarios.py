@@ -11,7 +11,7 @@ from .test_engine import manifest, run_cli
 CAMPAIGN = """
 [campaign]
 name = "scen"
-kind = "nsga2"
+kind = "optimisation"
 [base]
 suspension = "apr_ihps"
 start = "apr_ihps_optimized"

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study.compare import load_runs, shared_indexes
+from study.report.compare import load_runs, shared_indexes
 
 from .conftest import TINY
 from .test_report import A4_POINTS, pdf_outline
@@ -18,7 +18,7 @@ from .test_report import A4_POINTS, pdf_outline
 ACS_TINY = """
 [campaign]
 name = "acs-tiny"
-kind = "nsga2"
+kind = "optimisation"
 
 [base]
 suspension = "acs"
@@ -57,14 +57,14 @@ def cli(*args):
 def batch(tmp_path_factory):
     """A batch of a PR-IHPS and an ACS study, run in this process; the runs' own reports are skipped (they
     are tested in test_report), the batch's comparison is not."""
-    import study.report
+    import study.report.pages
     from study.cli import main
 
     tmp = tmp_path_factory.mktemp("compare")
     (tmp / "a.toml").write_text(TINY.format(population=8, generations=2, out="unused", cache=(tmp / "c").as_posix()))
     (tmp / "b.toml").write_text(ACS_TINY)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(study.report, "build_report", lambda directory, **kwargs: [])
+        patch.setattr(study.report.pages, "build_report", lambda directory, **kwargs: [])
         assert (
             main(["batch", str(tmp / "a.toml"), str(tmp / "b.toml"), "--out", str(tmp / "runs"), "--no-progress"]) == 0
         )

@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 
 from study import parse_campaign
-from study.compare import load_runs
-from study.design import DesignContext
+from study.campaign.design import DesignContext
+from study.report.compare import load_runs
 
 from .conftest import TINY
 from .test_compare import cli
@@ -143,8 +143,8 @@ def test_a_scenario_comparison_page_shows_aggregates_and_main_indexes(runs, tmp_
     import matplotlib
 
     matplotlib.use("Agg")
-    from study import figures
-    from study.compare import evaluate_in_scenarios, scenario_tables
+    from study.report import figures
+    from study.report.compare import evaluate_in_scenarios, scenario_tables
 
     loaded = load_runs([runs / "plain", runs / "s1"])
     across = evaluate_in_scenarios(loaded, runs / "s2.toml")

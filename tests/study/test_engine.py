@@ -15,8 +15,8 @@ import pandas as pd
 import pytest
 
 from study import load_campaign, load_run
-from study.design import DesignContext
-from study.store import ResultStore
+from study.campaign.design import DesignContext
+from study.execution.store import ResultStore
 
 
 def run_cli(*args, check=True, report=False):
@@ -223,7 +223,7 @@ def test_cache_hit_costs_a_small_fraction_of_an_evaluation(tmp_path):
 def test_concurrent_writers_do_not_corrupt_the_cache(tmp_path):
     script = (
         "import sys, numpy as np\n"
-        "from study.store import ResultStore\n"
+        "from study.execution.store import ResultStore\n"
         "s = ResultStore(sys.argv[1], 2, ('a', 'b', 'c'))\n"
         "k = int(sys.argv[2])\n"
         "for i in range(200):\n"
@@ -304,7 +304,7 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
     import io
     import types
 
-    from study.progress import Progress
+    from study.execution.progress import Progress
 
     class Info:
         total_steps, started, directory = 4, time.perf_counter(), "runs/demo"
@@ -364,9 +364,9 @@ def test_a_failed_replay_check_is_refused_with_workers(tiny_campaign, tmp_path):
 
 
 def test_loky_workers_evaluate_every_generation_and_give_the_same_front(tiny_campaign, tmp_path):
-    from study.engine import Run, execute
-    from study.parallel import Executor
-    from study.plan import plan_batch
+    from study.campaign.plan import plan_batch
+    from study.execution.engine import Run, execute
+    from study.execution.parallel import Executor
 
     path = _nocache(tiny_campaign, tmp_path, generations=3)
 
@@ -389,7 +389,8 @@ def test_loky_workers_evaluate_every_generation_and_give_the_same_front(tiny_cam
 def test_the_manifest_reads_library_versions_without_importing_them():
     # found in review: a Ctrl-C inside the first manifest's lazy `import matplotlib` left a half-imported module,
     # and the stop that followed failed and wrote no manifest; the versions now come from the packages' metadata
-    code = "import sys, study.engine as e; v = e._versions(); print('matplotlib' in sys.modules, v['matplotlib'])"
+    code = "import sys, study.execution.engine as e; v = e._versions(); "
+    code += "print('matplotlib' in sys.modules, v['matplotlib'])"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     import matplotlib
 

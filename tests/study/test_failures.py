@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-import study.batch
+import study.execution.vectorised
 from model.errors import NoEquilibrium, UnstableSystem
 from study import load_campaign, load_run
+from study.campaign.design import BaseConfig, DesignContext
+from study.campaign.plan import plan_batch
 from study.cli import main
-from study.design import BaseConfig, DesignContext
-from study.plan import plan_batch
-from study.scoring import FAILED, ResolvedBound, Scoring
-from study.store import ResultStore
+from study.common.scoring import FAILED, ResolvedBound, Scoring
+from study.execution.store import ResultStore
 
 
 def _run(path, out, *extra):
@@ -36,7 +36,9 @@ def patch_outputs(monkeypatch):
             return real(self, model)
 
         monkeypatch.setattr(DesignContext, "_outputs", outputs)
-        monkeypatch.setattr(study.batch, "batchable", lambda ctx: False)  # every design through _outputs
+        monkeypatch.setattr(
+            study.execution.vectorised, "vectorisable", lambda ctx: False
+        )  # every design through _outputs
 
     return install
 
@@ -113,9 +115,9 @@ def test_a_grid_study_of_an_acs_is_feasible_although_c_a_is_nan(tmp_path):
 
 
 def test_the_manifest_is_updated_as_the_run_goes(tiny_campaign, tmp_path):
-    from study.engine import Run, execute
-    from study.observers import Observer, default_observers
-    from study.parallel import Executor
+    from study.execution.engine import Run, execute
+    from study.execution.observers import Observer, default_observers
+    from study.execution.parallel import Executor
 
     seen = []
 

@@ -9,8 +9,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study import load_run, parse_campaign, verdict
-from study.report_data import select_designs
+from study import load_run, parse_campaign
+
+from study.report import verdict
+from study.report.data import select_designs
 
 from .test_engine import run_cli
 
@@ -159,7 +161,7 @@ def test_compromise_is_nearest_to_the_ideal_point():
     campaign = parse_campaign("""
 [campaign]
 name = "t"
-kind = "nsga2"
+kind = "optimisation"
 [variables]
 Z_A = { low = 1e7, high = 1e9 }
 [[objectives]]
@@ -204,7 +206,7 @@ def test_verdict_numbers_are_the_runs_tables(nsga2_run):
 
 
 def _variable(name, low, high, scale="log"):
-    from study.campaign import DesignVariable
+    from study.campaign.parse import DesignVariable
 
     return DesignVariable(name=name, low=low, high=high, scale=scale)
 
@@ -266,7 +268,7 @@ def test_a_body_mode_that_is_not_one_is_flagged():
 
 
 def test_one_drawing_process_gives_the_same_report_and_a_progress_line(nsga2_run):
-    from study.report import build_report
+    from study.report.pages import build_report
 
     report = nsga2_run / "report"
     before = sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]

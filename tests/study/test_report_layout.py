@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from study import figures
-from study.compare import _pages, comparison_tables, load_runs, verdict_tables
-from study.report import report_pages
-from study.report_data import compute_report_data
+from study.report import figures
+from study.report.compare import _pages, comparison_tables, load_runs, verdict_tables
+from study.report.data import compute_report_data
+from study.report.pages import report_pages
 
 from .test_engine import run_cli
 
@@ -71,7 +71,7 @@ def _pages_of(directory: Path):
 
 
 def _problems(fig) -> list[str]:
-    """:func:`study.figures.layout_problems` at the page size, drawn at 50 dpi (extents scale with the dpi; the
+    """:func:`study.report.figures.layout_problems` at the page size, drawn at 50 dpi (extents scale with the dpi; the
     1-pixel tolerance is then 1.4 pt)."""
     if tuple(round(x, 2) for x in fig.get_size_inches()) != figures.PAGE:
         fig.set_size_inches(*figures.PAGE)

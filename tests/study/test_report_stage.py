@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
-import study.report
+import study.report.pages
 from study import load_run
 from study.cli import EXIT_REPORT_FAILED, main
 
@@ -57,7 +57,7 @@ def test_a_grid_with_failed_designs_is_reported_with_them(failing_grid, tmp_path
 
 
 def test_a_contour_page_draws_failed_points_as_failed(failing_grid, tmp_path):
-    from study import figures
+    from study.report import figures
 
     main(["run", str(failing_grid), "--no-progress", "--no-report", "--n-jobs", "1"])
     ev = load_run(tmp_path / "run").evaluations
@@ -74,7 +74,7 @@ def _broken(*args, **kwargs):
 def test_a_report_error_has_its_own_status_and_says_the_results_are_complete(
     failing_grid, tmp_path, monkeypatch, capsys
 ):
-    monkeypatch.setattr(study.report, "report_pages", _broken)
+    monkeypatch.setattr(study.report.pages, "report_pages", _broken)
     status = main(["run", str(failing_grid), "--no-progress", "--n-jobs", "1"])
     err = capsys.readouterr().err
     assert status == EXIT_REPORT_FAILED
@@ -98,7 +98,7 @@ def test_a_batch_keeps_one_progress_line_per_run_on_a_terminal():
     import time
     import types
 
-    from study.progress import Progress
+    from study.execution.progress import Progress
 
     def fake(name):  # what the progress observer passes: the run's RunInfo and a StepRecord (or RunEnd)
         info = type(

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from study.results import effective_status
-from study.safety import lock_is_held
+from study.common.results import effective_status
+from study.common.safety import lock_is_held
 
 from .test_engine import _foreground_sigint, manifest, run_cli
 
@@ -35,7 +35,7 @@ def _assert_one_line(proc, status, *needles):
 # ----- Ctrl-C while worker processes start ----------------------------------------------------------------------
 _HELD_BACK = """
 import os, signal, subprocess, sys, time
-from study.safety import sigint_ignored
+from study.common.safety import sigint_ignored
 signal.signal(signal.SIGINT, signal.default_int_handler)
 ended = False
 try:
@@ -154,9 +154,9 @@ def test_files_get_the_users_umask(tiny_campaign, tmp_path, umask, mode):
 # ----- kill -9: temporary files and stale statuses -------------------------------------------------------------
 KILLED_WRITER = """
 import os, sys, time
-import study.atomic
+import study.common.atomic
 os.replace = lambda *a: time.sleep(600)  # the rename never comes: the process is killed with its .tmp written
-study.atomic.write_text(sys.argv[1], "x" * 1000)
+study.common.atomic.write_text(sys.argv[1], "x" * 1000)
 """
 
 

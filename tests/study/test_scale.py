@@ -13,19 +13,19 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from study import load_run
-from study.atomic import csv_text
-from study.engine import Run, execute
-from study.observers import ResultsObserver, default_observers
-from study.parallel import Executor
-from study.plan import plan_batch
-from study.results import export_csv, load_evaluations
-from study.store import ResultStore
+from study.campaign.plan import plan_batch
+from study.common.atomic import csv_text
+from study.common.results import export_csv, load_evaluations
+from study.execution.engine import Run, execute
+from study.execution.observers import ResultsObserver, default_observers
+from study.execution.parallel import Executor
+from study.execution.store import ResultStore
 
 N_OUT = 41  # outputs of the Z_H x Z_R grid
 
 
 def test_a_large_store_opens_in_bounded_memory_and_skips_damage_across_blocks(tmp_path, monkeypatch):
-    import study.store
+    import study.execution.store
 
     n = 20_000
     xs = np.column_stack([np.arange(n, dtype=float), np.full(n, 0.5)])
@@ -38,7 +38,7 @@ def test_a_large_store_opens_in_bounded_memory_and_skips_damage_across_blocks(tm
     record = len(data) // n + 1  # error records are longer; the flipped byte lands inside some record's payload
     data[len(data) // 2 + record // 2] ^= 0xFF
     segment.write_bytes(bytes(data))
-    monkeypatch.setattr(study.store, "READ_BLOCK", 1 << 16)  # many block boundaries
+    monkeypatch.setattr(study.execution.store, "READ_BLOCK", 1 << 16)  # many block boundaries
     tracemalloc.start()
     store = ResultStore(tmp_path / "s", 2, tuple(f"c{j}" for j in range(N_OUT)))
     _, peak = tracemalloc.get_traced_memory()

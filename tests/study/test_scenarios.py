@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from study import CampaignError, parse_campaign
-from study.batch import evaluate_designs
-from study.design import DesignContext
+from study.campaign.design import DesignContext
+from study.execution.vectorised import evaluate_designs
 
 BASE = """
 [campaign]
 name = "s"
-kind = "nsga2"
+kind = "optimisation"
 [base]
 suspension = "apr_ihps"
 start = "apr_ihps_original"
@@ -196,7 +196,7 @@ def test_scenario_definitions_enter_the_run_key():
 
 
 def test_scenario_campaign_references_resolve_per_scenario(scenario_run):
-    from study.plan import check_campaign
+    from study.campaign.plan import check_campaign
 
     c, _, _ = scenario_run
     _, references, bounds = check_campaign(c)

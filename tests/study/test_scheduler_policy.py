@@ -49,7 +49,7 @@ def test_validate_checks_the_scheduler_as_run_does_and_reports_every_bad_file(ti
     assert val.returncode == 2 and "Traceback" not in val.stderr, val.stderr
     errors = [line for line in val.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 2 and "cannot reach the dask scheduler" in errors[0] and REMOTE in errors[1], val.stderr
-    assert f"{good}: valid nsga2 campaign" in val.stdout and "2 of 3 campaign files refused" in val.stderr
+    assert f"{good}: valid optimisation campaign" in val.stdout and "2 of 3 campaign files refused" in val.stderr
 
 
 @contextlib.contextmanager

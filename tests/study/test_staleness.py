@@ -10,8 +10,8 @@ import sys
 from pathlib import Path
 
 from study import parse_campaign
-from study.design import DesignContext
-from study.provenance import model_source_hash
+from study.campaign.design import DesignContext
+from study.common.provenance import model_source_hash
 
 from .test_engine import manifest
 
@@ -74,7 +74,11 @@ def test_a_model_change_without_a_version_bump_changes_the_namespace_and_stops_a
     work = tmp_path / "work"
     work.mkdir()  # the subprocesses run here, so that `import model` finds the copy first
     probe = subprocess.run(
-        [sys.executable, "-c", "import model, study.provenance as p; print(model.__file__, p.model_source_hash())"],
+        [
+            sys.executable,
+            "-c",
+            "import model, study.common.provenance as p; print(model.__file__, p.model_source_hash())",
+        ],
         capture_output=True,
         text=True,
         cwd=work,
@@ -138,17 +142,20 @@ def test_a_failed_replay_check_fails_again_on_every_resume(tiny_campaign, tmp_pa
 
 
 def test_the_evaluation_code_in_study_is_part_of_the_key(tmp_path):
-    """The study modules that evaluate a design are found by parsing imports from design.py and batch.py: a
-    change in one of them (here scenarios.py, which aggregates) changes the hash; a change in a module they do
-    not import (the report) does not."""
-    from study.provenance import evaluation_modules, evaluation_source_hash
+    """The study modules that evaluate a design are found by parsing imports from campaign/design.py and
+    execution/vectorised.py: a change in one of them (here campaign/scenarios.py, which aggregates) changes the
+    hash; a change in a module they do not import (the report's pages) does not."""
+    from study.common.provenance import evaluation_modules, evaluation_source_hash
 
-    assert {"design.py", "batch.py", "scenarios.py"} <= set(evaluation_modules())
-    assert "report.py" not in evaluation_modules() and "cli.py" not in evaluation_modules()
+    modules = set(evaluation_modules())
+    assert {"campaign/design.py", "execution/vectorised.py", "campaign/scenarios.py", "campaign/__init__.py"} <= modules
+    assert {"common/provenance.py", "__init__.py"} <= modules  # design imports provenance; every package's init
+    assert not {"report/pages.py", "cli.py", "execution/engine.py"} & modules
     copy = tmp_path / "study"
     shutil.copytree(MODEL_DIR.parent / "study", copy, ignore=shutil.ignore_patterns("__pycache__"))
     before = evaluation_source_hash(str(copy))
-    (copy / "report.py").write_text((copy / "report.py").read_text() + "\n# cosmetic\n")
+    (copy / "report" / "pages.py").write_text((copy / "report" / "pages.py").read_text() + "\n# cosmetic\n")
     assert evaluation_source_hash.__wrapped__(str(copy)) == before
-    (copy / "scenarios.py").write_text((copy / "scenarios.py").read_text() + "\n# an aggregate fixed\n")
+    scenarios = copy / "campaign" / "scenarios.py"
+    scenarios.write_text(scenarios.read_text() + "\n# an aggregate fixed\n")
     assert evaluation_source_hash.__wrapped__(str(copy)) != before

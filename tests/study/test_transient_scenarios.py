@@ -5,16 +5,16 @@ manoeuvre), one simulation per load case and manoeuvre, the bit-for-bit one-scen
 import numpy as np
 import pytest
 
-import study.design
+import study.campaign.design
 from study import CampaignError, parse_campaign
-from study.batch import batchable, evaluate_designs
-from study.design import DesignContext
-from study.scenarios import aggregate_values
+from study.campaign.design import DesignContext
+from study.campaign.scenarios import aggregate_values
+from study.execution.vectorised import evaluate_designs, vectorisable
 
 BASE = """
 [campaign]
 name = "t"
-kind = "nsga2"
+kind = "optimisation"
 [base]
 suspension = "apr_ihps"
 start = "apr_ihps_original"
@@ -101,7 +101,7 @@ def run():
 
 def test_every_manoeuvre_output_of_every_scenario_is_a_column(run):
     c, ctx, col = run
-    assert not batchable(ctx)  # per design, as every campaign with manoeuvres
+    assert not vectorisable(ctx)  # per design, as every campaign with manoeuvres
     assert c.objectives == ("exposure(bump.pelvis_vertical_vdv)", "max(brake.pitch_peak)")
     assert [k.index for k in c.constraints] == [
         "urban.dlc.roll_peak",
@@ -173,13 +173,13 @@ def test_each_load_case_simulates_each_manoeuvre_once(monkeypatch):
     c = campaign()
     ctx = DesignContext(c.base, c.variable_names)
     calls = []
-    real = study.design.simulate
+    real = study.campaign.design.simulate
 
     def counted(model, manoeuvre, comfort, solver):
         calls.append((model.vehicle.sprung_mass, manoeuvre.kind, getattr(manoeuvre, "speed_kmh", None)))
         return real(model, manoeuvre, comfort, solver=solver)
 
-    monkeypatch.setattr(study.design, "simulate", counted)
+    monkeypatch.setattr(study.campaign.design, "simulate", counted)
     _, error = ctx.evaluate(DESIGNS[0])
     assert error == ""
     # empty: the stop and the lane change once, the bump at 50 km/h (base, rough) and at 20 (urban); loaded:
@@ -264,7 +264,7 @@ def test_bad_transient_scenarios_are_rejected_with_file_and_key(scenarios, objec
 def test_the_scenario_page_reads_manoeuvre_outputs_and_lower_bounds_as_higher_is_better(run):
     import pandas as pd
 
-    from study.report_data import scenario_tables
+    from study.report.data import scenario_tables
 
     _, ctx, col = run
     extra = campaign(

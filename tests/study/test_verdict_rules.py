@@ -5,9 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study import figures, verdict
-from study.compare import dominated_share
-from study.report import _roll_moment_note
+from study.report import figures, verdict
+from study.report.compare import dominated_share
+from study.report.pages import _roll_moment_note
 
 UNITS = {"R_I": "m/s^2", "phi_static": "rad", "M_roll_limit": "N m", "bump.airborne_time": "s"}
 
@@ -131,7 +131,7 @@ def test_dominated_shares_on_a_hand_made_pair():
     ],
 )
 def test_the_sweep_roll_moment_sentence_reads_as_the_numbers_are(moments, expected):
-    from study.campaign import DesignVariable
+    from study.campaign.parse import DesignVariable
 
     v = DesignVariable(name="Z_A", low=1e7, high=2e9, scale="log", points=4)
     ev = pd.DataFrame({"Z_A": np.geomspace(1e7, 2e9, 4), "M_roll_limit": moments})

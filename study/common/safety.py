@@ -19,7 +19,7 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
-from .campaign import CampaignError
+from .errors import CampaignError
 
 __all__ = [
     "UnsafePath",
@@ -36,8 +36,8 @@ __all__ = [
 ]
 
 TEMPORARY_PATTERNS = (".*.tmp", ".*.partial", ".*.png", ".*.pdf")
-"""Names of the files an atomic write or a streamed result uses before its rename (:mod:`study.atomic`,
-:class:`study.observers.ResultsObserver`, the report's PNGs)."""
+"""Names of the files an atomic write or a streamed result uses before its rename (:mod:`study.common.atomic`,
+:class:`study.execution.observers.ResultsObserver`, the report's PNGs)."""
 
 
 RUN_ENTRIES = (
@@ -194,7 +194,7 @@ def sigint_ignored():
 
 
 def lock_is_held(directory: str | os.PathLike[str]) -> bool:
-    """Whether a live process holds the run lock of ``directory`` (``DIR/.lock``, :class:`study.plan.RunLock`);
+    """Whether a live process holds the run lock of ``directory`` (``DIR/.lock``, :class:`study.campaign.plan.RunLock`);
     a status "running" without one is stale (the process that wrote it was killed)."""
     import fcntl
 

@@ -12,7 +12,7 @@ algorithm draws from its own generator seeded by the campaign, so a run is a pur
 termination is after ``generations`` or, whichever is first, with ``termination = "ftol"`` when pymoo's
 objective-space tolerance (``MultiObjectiveSpaceTermination(ftol)``) holds over ``period`` generations, with
 ``termination = "hvtol"`` when the relative change of the feasible designs' hypervolume (the run's own,
-:func:`study.scoring.normalised_hypervolume`; a pymoo ``DeltaToleranceTermination``) stays within ``hvtol`` over
+:func:`study.common.scoring.normalised_hypervolume`; a pymoo ``DeltaToleranceTermination``) stays within ``hvtol`` over
 ``period`` generations.
 """
 
@@ -21,8 +21,8 @@ from __future__ import annotations
 import numpy as np
 from pymoo.termination.delta import DeltaToleranceTermination
 
-from .campaign import Campaign
-from .scoring import Scoring, normalised_hypervolume
+from ..campaign.parse import Campaign
+from ..common.scoring import Scoring, normalised_hypervolume
 
 __all__ = ["GRID_BATCH", "Driver", "GridDriver", "HypervolumeTolerance", "OptimisationDriver", "make_driver"]
 
@@ -86,7 +86,7 @@ def _algorithm(c: Campaign):
 class HypervolumeTolerance(DeltaToleranceTermination):
     """pymoo termination: the relative change of the hypervolume of the algorithm's feasible optimum between
     generations is at most ``tol`` (objectives signed as pymoo sees them; ``signs`` and ``scale`` as in
-    :func:`study.scoring.normalised_hypervolume`)."""
+    :func:`study.common.scoring.normalised_hypervolume`)."""
 
     def __init__(self, tol: float, signs: np.ndarray, scale: np.ndarray) -> None:
         super().__init__(tol)

@@ -356,7 +356,7 @@ WARNING_WIDTH = 112  # characters a warning line is wrapped at (7.5 pt on the pa
 
 def warning_lines(warnings: pd.DataFrame) -> list[str]:
     """The verdict's warnings as printed: heaviest first (their order in ``warnings``), each tagged with its
-    kind (``kind`` column, :data:`study.verdict.WARNING_KINDS`)."""
+    kind (``kind`` column, :data:`study.report.verdict.WARNING_KINDS`)."""
     if not len(warnings):
         return []
     kinds = warnings["kind"] if "kind" in warnings else ["front"] * len(warnings)
@@ -1424,7 +1424,7 @@ def _versus_table(frame: pd.DataFrame, labels: list[str]) -> pd.DataFrame:
 def comparison_verdict_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Figure:
     """First page of a comparison: a headline per pair of runs, the dominance shares and hypervolumes of the
     fronts, where each wins index by index at its best and at its compromise, and the caveats on fairness;
-    every number a change against each run's own ACS (:func:`study.compare.verdict_tables`)."""
+    every number a change against each run's own ACS (:func:`study.report.compare.verdict_tables`)."""
     fig = _page()
     fig.text(0.06, 0.975, "Verdict: " + " vs ".join(labels), fontsize=14, weight="bold", va="top")
     pairs, wins = tables["verdict_pairs"], tables["verdict_wins"]
@@ -1676,7 +1676,7 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
     Parameters
     ----------
     changes : DataFrame; ``design, scenario, share, index, change, higher_is_better``
-        (:func:`study.report_data.scenario_tables`)
+        (:func:`study.report.data.scenario_tables`)
     worst : DataFrame; ``objective, design, scenario, value, acs_in_that_scenario, acs_worst_scenario, acs_worst``
     """
     fig = _page()

@@ -1,7 +1,8 @@
 """What determines a result, derived rather than declared: the run key and the cache namespace.
 
 A design's outputs are a function of the model's source code, of the study code that maps a design vector to a
-model and its outputs to columns (:func:`evaluation_source_hash`: ``study.design`` and ``study.batch`` and
+model and its outputs to columns (:func:`evaluation_source_hash`: ``study.campaign.design`` and
+``study.execution.vectorised`` and
 every module of the package they import, found by parsing the imports, not listed by hand), of the numerical
 libraries that execute it and of the *resolved* parameters of the base configuration (the vehicle, the
 starting PR-IHPS, the road, the frequency grid, the comfort point, the manoeuvres, the scenarios, after every
@@ -31,8 +32,9 @@ __all__ = [
     "namespace",
 ]
 
-EVALUATION_ROOTS = ("design.py", "batch.py")
-"""The study modules whose functions evaluate a design (the per-design and the batched path)."""
+EVALUATION_ROOTS = ("campaign/design.py", "execution/vectorised.py")
+"""The study modules whose functions evaluate a design (the per-design and the vectorised path), as paths
+relative to the package directory."""
 
 
 @cache
@@ -61,50 +63,71 @@ def _source_digest(root: Path, paths: list[Path]) -> str:
     return digest.hexdigest()[:24]
 
 
-def _package_imports(path: Path, package: str) -> set[str]:
-    """File names (``x.py``) of the modules of ``package`` that the module at ``path`` imports: ``from .x``,
-    ``from . import x``, ``from package.x`` and ``import package.x``."""
-    found = set()
+def _package_imports(path: Path, root: Path) -> set[Path]:
+    """The source files of the package at ``root`` that the module at ``path`` imports, by parsing it:
+    ``from .x import y``, ``from ..x import y``, ``from . import x``, ``from package.x import y`` and
+    ``import package.x``; each with the ``__init__.py`` of every package on the way (importing a module runs
+    them)."""
+    package = root.name
+    here = path.parent.relative_to(root).parts  # the importing module's package, below ``root``
+    found: set[Path] = set()
+
+    def add(parts: tuple[str, ...], names: tuple[str, ...] = ()) -> None:
+        for k in range(len(parts) + 1):  # the packages on the way
+            init = root.joinpath(*parts[:k], "__init__.py")
+            if init.is_file():
+                found.add(init)
+        target = root.joinpath(*parts)
+        if parts and target.with_suffix(".py").is_file():
+            found.add(target.with_suffix(".py"))
+        for name in names:  # ``from package import module``
+            if target.joinpath(f"{name}.py").is_file():
+                found.add(target.joinpath(f"{name}.py"))
+            elif target.joinpath(name, "__init__.py").is_file():
+                found.add(target.joinpath(name, "__init__.py"))
+
     for node in ast.walk(ast.parse(path.read_bytes())):
         if isinstance(node, ast.ImportFrom):
-            module = node.module or ""
-            if node.level == 1:
-                names = [module.split(".")[0]] if module else [alias.name for alias in node.names]
-            elif node.level == 0 and module.split(".")[0] == package:
-                parts = module.split(".")
-                names = [parts[1]] if len(parts) > 1 else [alias.name for alias in node.names]
+            module = tuple(node.module.split(".")) if node.module else ()
+            if node.level:
+                if node.level - 1 > len(here):
+                    continue
+                base = here[: len(here) - (node.level - 1)]
+            elif module[:1] == (package,):
+                base, module = (), module[1:]
             else:
                 continue
+            add(base + module, tuple(alias.name for alias in node.names))
         elif isinstance(node, ast.Import):
-            names = [a.name.split(".")[1] for a in node.names if a.name.startswith(package + ".")]
-        else:
-            continue
-        found |= {f"{name}.py" for name in names if name}
+            for alias in node.names:
+                parts = tuple(alias.name.split("."))
+                if parts[0] == package:
+                    add(parts[1:])
     return found
 
 
 def evaluation_modules(package_dir: str | None = None, roots: tuple[str, ...] = EVALUATION_ROOTS) -> list[str]:
     """The ``study`` modules that take part in evaluating a design: ``roots`` and, transitively, every module of
-    the package they import (sorted file names).
+    the package they import, with the ``__init__.py`` of each package on the way (sorted paths relative to the
+    package directory, ``/``-separated).
 
     Parameters
     ----------
     package_dir : str, optional
         The package directory; default: the imported :mod:`study`'s.
     roots : tuple of str
-        File names of the modules to start from.
+        Paths of the modules to start from, relative to the package directory.
     """
-    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
-    package = root.name
-    seen: set[str] = set()
-    todo = [name for name in roots if (root / name).is_file()]
+    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parents[1]
+    seen: set[Path] = set()
+    todo = [root / name for name in roots if (root / name).is_file()]
     while todo:
-        name = todo.pop()
-        if name in seen:
+        path = todo.pop()
+        if path in seen:
             continue
-        seen.add(name)
-        todo += [n for n in _package_imports(root / name, package) if (root / n).is_file() and n not in seen]
-    return sorted(seen)
+        seen.add(path)
+        todo += [p for p in _package_imports(path, root) if p not in seen]
+    return sorted(p.relative_to(root).as_posix() for p in seen)
 
 
 @cache
@@ -116,7 +139,7 @@ def evaluation_source_hash(package_dir: str | None = None) -> str:
     package_dir : str, optional
         The package directory; default: the imported :mod:`study`'s.
     """
-    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parent
+    root = Path(package_dir) if package_dir is not None else Path(__file__).resolve().parents[1]
     return _source_digest(root, [root / name for name in evaluation_modules(str(root))])
 
 

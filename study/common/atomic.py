@@ -1,7 +1,7 @@
 """Atomic file output: write to a temporary file in the same directory, then rename over the target.
 
 The rename replaces whatever is at the target, a symbolic link included (the link, not its target, is
-replaced), and the new file gets the permissions the user's umask gives (:func:`study.safety.creation_mode`;
+replaced), and the new file gets the permissions the user's umask gives (:func:`study.common.safety.creation_mode`;
 ``mkstemp`` alone would give 0600)."""
 
 from __future__ import annotations

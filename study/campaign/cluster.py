@@ -25,7 +25,7 @@ import os
 import time
 from urllib.parse import urlsplit
 
-from .campaign import CampaignError
+from ..common.errors import CampaignError
 
 __all__ = [
     "SCHEMES",

@@ -23,11 +23,11 @@ from model.response import direct_response
 from model.statics import arb_roll_moment, prihps_roll_moment
 from model.system import LinearModel
 
+from ..campaign.design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
+from ..campaign.design import VARIABLES as _VARIABLES
+from ..campaign.parse import Campaign, parse_campaign
+from ..common.results import RunResults, load_run
 from . import verdict
-from .campaign import Campaign, parse_campaign
-from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
-from .design import VARIABLES as _VARIABLES
-from .results import RunResults, load_run
 
 VARIABLE_UNITS = {name: v.unit for name, v in _VARIABLES.items()}
 
@@ -87,7 +87,7 @@ class ReportData:
 
     def save(self, directory: Path) -> None:
         """Write every table to ``directory/<name>.csv`` atomically."""
-        from .atomic import write_csv
+        from ..common.atomic import write_csv
 
         for name, frame in self.tables.items():
             write_csv(directory / f"{name}.csv", frame)
@@ -412,7 +412,7 @@ def _run_info(run: RunResults, campaign: Campaign, units: dict[str, str] | None 
     )
     names = tuple(s.name for s in b.scenarios)
     constraints = _grouped_constraints(m.get("constraints", []), names, units)
-    if campaign.kind == "nsga2":
+    if campaign.kind == "optimisation":
         algorithm = (
             f"NSGA-II, population {campaign.population}, {campaign.generations} generations, seed {campaign.seed}"
         )
@@ -547,7 +547,7 @@ def _roll_moment_family(ctx: DesignContext, campaign: Campaign, limit: float, n:
 
 def _grid_columns(names: list[str], campaign: Campaign) -> list[str]:
     """The evaluation columns a grid report reads: the variables, feasibility and constraint values, the
-    swept and compared indexes, and the body modes (:func:`study.verdict.mode_warnings`)."""
+    swept and compared indexes, and the body modes (:func:`study.report.verdict.mode_warnings`)."""
     wanted = {"generation", "feasible", "error", *campaign.variable_names, *SWEEP_INDEXES, *CHANGE_INDEXES}
     return [n for n in names if n in wanted or n.startswith(("g_", "f_body_", "zeta_body_"))]
 
@@ -634,7 +634,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
         warnings = _grouped_warnings(warnings, tuple(sc.name for sc in campaign.base.scenarios))
         tables["scenario_changes"], tables["scenario_worst"] = scenario_tables(campaign, selected, refs, units)
     decisive = []
-    if campaign.kind == "nsga2":
+    if campaign.kind == "optimisation":
         plain = run.evaluations.rename(columns=lambda c: c.split(" [")[0])
         decisive = verdict.consequence_warnings(
             list(campaign.objectives),
@@ -653,7 +653,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
     if run.manifest.get("model_warning"):  # made by another model than the installed one: say so first
         decisive.insert(0, ("model", f"MODEL MISMATCH: {run.manifest['model_warning']}"))
     tables["warnings"] = verdict.ranked_warnings(decisive, warnings)
-    if campaign.kind == "nsga2":
+    if campaign.kind == "optimisation":
         lines = verdict.headline(
             tables.get("changes"), list(campaign.objectives), tables["warnings"], campaign.base.suspension
         )
@@ -682,7 +682,7 @@ def compute_report_data(directory: str | Path) -> ReportData:
     )
     if compromise is not None:
         models["compromise"] = ctx.model(np.array([compromise[v] for v in campaign.variable_names], dtype=float))
-    if campaign.kind == "nsga2":
+    if campaign.kind == "optimisation":
         tables["spectra"], tables["mode_energy"] = _spectra(ctx, models)
         tables["hydraulic_forces"] = _forces(ctx, models)
     tables["roll_moment"] = _roll_moments(models, campaign.base.limit_roll_angle)

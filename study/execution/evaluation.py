@@ -4,7 +4,7 @@
 into the run store at once); :meth:`CachedEvaluator.record` appends what the workers computed to both stores:
 found at once, on disk after :meth:`CachedEvaluator.flush` (the run flushes each step while the workers compute
 the next).
-Both stores belong to the run's namespace (:mod:`study.provenance`), so a changed model never reads them.
+Both stores belong to the run's namespace (:mod:`study.common.provenance`), so a changed model never reads them.
 """
 
 from __future__ import annotations

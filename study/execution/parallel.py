@@ -55,6 +55,11 @@ __all__ = [
 
 DASK_RETRIES = 3
 WORKER_RETRIES = 2  # a generation whose loky worker was killed is sent again to a fresh pool this many times
+EXPENSIVE_CHUNKS_PER_WORKER = 4
+"""Chunks per worker and generation where evaluations are expensive (transient manoeuvres, load cases), unless
+the campaign sets ``[execution] chunks_per_worker``: a transient's cost varies with the design (a wheel that lifts
+off takes more steps), a generation ends with its slowest chunk, and a chunk's round trip (milliseconds) is small
+against a chunk of such evaluations."""
 # n_jobs = "auto": a generation evaluated in this process that costs at least this uses the workers from then on
 # (a loky round trip costs a few ms a chunk; below this the serial ask and tell dominate anyway)
 AUTO_GENERATION_S = 0.25
@@ -122,13 +127,13 @@ def worker_setup(parent: int) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _watch_parent(parent)
-    from . import batch  # noqa: F401  (first: the BLAS libraries it loads, scipy's too, are then limited)
+    from . import vectorised  # noqa: F401  (first: the BLAS libraries it loads, scipy's too, are then limited)
 
     limit_blas_threads()
 
 
 def _context(base, variables: tuple[str, ...]):
-    from .design import DesignContext
+    from ..campaign.design import DesignContext
 
     key = (repr(base), variables)
     ctx = _CONTEXTS.get(key)
@@ -138,11 +143,12 @@ def _context(base, variables: tuple[str, ...]):
 
 
 def evaluate_chunk(base, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Evaluate the designs ``xs`` (n, n_var) of one namespace, as a stack (:func:`study.batch.evaluate_designs`).
+    """Evaluate the designs ``xs`` (n, n_var) of one namespace, as a stack
+    (:func:`study.execution.vectorised.evaluate_designs`).
 
     Parameters
     ----------
-    base : study.design.BaseConfig; what the designs share
+    base : study.campaign.design.BaseConfig; what the designs share
     variables : tuple of str; the names of the columns of ``xs``
     xs : numpy.ndarray, shape (n, n_var); the designs
 
@@ -152,10 +158,10 @@ def evaluate_chunk(base, variables: tuple[str, ...], xs: np.ndarray) -> tuple[np
         design
     errors : list of str; "" or the failure's message, per design
 
-    A failure (:data:`study.design.FAILURES`) is a recorded design; any other exception propagates, with a
+    A failure (:data:`study.campaign.design.FAILURES`) is a recorded design; any other exception propagates, with a
     note naming the chunk's designs.
     """
-    from .batch import evaluate_designs
+    from .vectorised import evaluate_designs
 
     limit_blas_threads()
     ctx = _context(base, variables)
@@ -176,7 +182,8 @@ def _evaluate(chunk: tuple) -> tuple[np.ndarray, list[str]]:
 
 @dataclass(frozen=True)
 class Task:
-    """Designs of one namespace to evaluate: ``base`` (study.design.BaseConfig), ``variables``, ``xs`` (n, n_var)."""
+    """Designs of one namespace to evaluate: ``base`` (study.campaign.design.BaseConfig), ``variables``, ``xs`` (n,
+    n_var)."""
 
     base: object
     variables: tuple[str, ...]
@@ -193,14 +200,16 @@ class Executor:
     backend : {"loky", "dask"}
     scheduler : str; for dask, "local" starts a LocalCluster on loopback with ``n_jobs`` single-threaded worker
         processes, otherwise the address of a running scheduler (e.g. ``tcp://10.0.0.5:8786``)
-    chunks_per_worker : int; chunks per worker per generation
+    chunks_per_worker : int or None; chunks per worker per generation; None: :data:`EXPENSIVE_CHUNKS_PER_WORKER`
+        where the evaluations are expensive (their costs vary from design to design, and a generation waits
+        for its slowest chunk), else 1 (a stacked evaluation of many designs costs less per design)
     chunk_timeout : float or None; seconds a chunk may take before the run stops with :class:`ChunkTimeout`;
         None: :data:`TIMEOUT_FACTOR` times the slowest generation so far (at least :data:`MIN_CHUNK_TIMEOUT_S`;
         :data:`FIRST_CHUNK_TIMEOUT_S` before any)
     expensive : bool; the evaluations are known to be expensive (transient manoeuvres, load cases): with
         ``n_jobs = "auto"``, the workers start at once
     security : distributed.security.Security, optional; TLS settings for a remote scheduler (None: dask's
-        configuration; :func:`study.cluster.make_security`)
+        configuration; :func:`study.campaign.cluster.make_security`)
     """
 
     def __init__(
@@ -208,13 +217,15 @@ class Executor:
         n_jobs: int | str = 1,
         backend: str = "loky",
         scheduler: str = "local",
-        chunks_per_worker: int = 1,
+        chunks_per_worker: int | None = None,
         chunk_timeout: float | None = None,
         expensive: bool = False,
         security=None,
     ) -> None:
         self.auto = n_jobs == "auto"
         self.n_jobs = available_cores() if self.auto else int(n_jobs)
+        if chunks_per_worker is None:
+            chunks_per_worker = EXPENSIVE_CHUNKS_PER_WORKER if expensive else 1
         self.backend, self.scheduler, self.chunks_per_worker = backend, scheduler, chunks_per_worker
         self.chunk_timeout, self.expensive, self.security = chunk_timeout, expensive, security
         self.workers = self.n_jobs
@@ -276,7 +287,7 @@ class Executor:
     def _start_loky(self) -> None:
         parallel = self._new_parallel()
         self._free.append(parallel)
-        from .safety import sigint_ignored
+        from ..common.safety import sigint_ignored
 
         pool = parallel._backend._workers  # loky's reusable executor: one no-op each says the workers are up
         with sigint_ignored():  # the workers spawn now, and would take a Ctrl-C of the terminal while importing
@@ -287,7 +298,7 @@ class Executor:
 
         from dask.distributed import Client, LocalCluster
 
-        from .safety import sigint_ignored
+        from ..common.safety import sigint_ignored
 
         # the client's own logging of a lost connection is a page of tracebacks; the run reports it in one line
         names = [
@@ -430,7 +441,7 @@ class Executor:
         from joblib import delayed
         from joblib.externals.loky.process_executor import BrokenProcessPool
 
-        from .safety import sigint_ignored
+        from ..common.safety import sigint_ignored
 
         parallel = self._free.pop() if self._free else self._new_parallel()
         parallel.timeout = self.timeout()

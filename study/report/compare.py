@@ -42,9 +42,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .campaign import Campaign, CampaignError, load_campaign, parse_campaign
-from .report_data import CHANGE_INDEXES, RADAR_INDEXES, select_designs
-from .results import RunResults, load_run
+from ..campaign.parse import Campaign, CampaignError, load_campaign, parse_campaign
+from ..common.results import RunResults, load_run
+from .data import CHANGE_INDEXES, RADAR_INDEXES, select_designs
 
 __all__ = [
     "CompareError",
@@ -104,7 +104,7 @@ def load_runs(directories: list[str | os.PathLike[str]]) -> list[ComparedRun]:
         if run.manifest.get("status") != "finished":
             raise CompareError(f"{d}: the run has not finished (status {run.manifest.get('status')!r})")
         campaign = parse_campaign((d / "campaign.toml").read_text(encoding="utf-8"), d / "campaign.toml")
-        if campaign.kind != "nsga2" or run.pareto.empty:
+        if campaign.kind != "optimisation" or run.pareto.empty:
             raise CompareError(
                 f"{d}: run {campaign.name!r} has no feasible Pareto front to compare (kind {campaign.kind!r}, "
                 f"{len(run.pareto)} front designs); compare takes optimisation runs"
@@ -310,9 +310,9 @@ def _stored_scenarios(runs: list[ComparedRun]) -> ScenarioComparison | None:
 
 
 def _context_for(run: ComparedRun, scenarios: Campaign):
-    """A :class:`study.design.DesignContext` of ``run``'s design (suspension, start, conventions, fixed values,
+    """A :class:`study.campaign.design.DesignContext` of ``run``'s design (suspension, start, conventions, fixed values,
     variables) at the operating points of campaign ``scenarios`` (its base, scenarios and aggregates)."""
-    from .design import DesignContext
+    from ..campaign.design import DesignContext
 
     r = run.campaign.base
     base = replace(
@@ -335,7 +335,7 @@ def evaluate_in_scenarios(runs: list[ComparedRun], path: str | os.PathLike[str])
     CompareError
         If ``path`` is not a valid campaign, has no ``[[scenarios]]``, or a run's design cannot be placed in it.
     """
-    from .design import FAILURES
+    from ..campaign.design import FAILURES
 
     try:
         scenarios = load_campaign(path)
@@ -498,8 +498,8 @@ def build_comparison(
     ``scenarios`` if given; returns the PNG paths and the PDF path (last). Every run and the scenario campaign
     are checked, and every design evaluated, before anything is written (:func:`load_runs`,
     :func:`evaluate_in_scenarios`)."""
-    from .atomic import write_csv
-    from .report import write_pages
+    from ..common.atomic import write_csv
+    from .pages import write_pages
 
     runs = load_runs(directories)
     across = evaluate_in_scenarios(runs, scenarios) if scenarios is not None else _stored_scenarios(runs)
@@ -625,7 +625,7 @@ def verdict_tables(runs: list[ComparedRun]) -> dict[str, pd.DataFrame]:
         ACS [%] and the ``winner``;
         ``caveats``: ``note``.
     """
-    from .scoring import normalised_hypervolume
+    from ..common.scoring import normalised_hypervolume
 
     shared = shared_indexes(runs)
     pairs, wins = [], []

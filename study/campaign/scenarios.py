@@ -78,10 +78,10 @@ class Scenario:
     overrides: dict[str, Any] = field(default_factory=dict)
 
     def apply(self, base):
-        """``base`` (a :class:`study.design.BaseConfig` without scenarios) with this scenario's overrides;
+        """``base`` (a :class:`study.campaign.design.BaseConfig` without scenarios) with this scenario's overrides;
         ``vehicle`` overrides are merged over the base's, a road class replaces a base roughness and a
         roughness a base road class (its ``speed_kmh`` also drives a bump without a speed of its own:
-        :meth:`study.design.BaseConfig.manoeuvre_objects`)."""
+        :meth:`study.campaign.design.BaseConfig.manoeuvre_objects`)."""
         changes = dict(self.overrides)
         if "vehicle" in changes:
             changes["vehicle"] = dict(base.vehicle) | dict(changes["vehicle"])
@@ -167,7 +167,7 @@ def aggregate_values(kind: str, values: np.ndarray, shares: np.ndarray, index: s
 
 def roughness_ratio(base, other) -> float | None:
     """``G_d(n0)`` of ``other`` over that of ``base`` if the two bases differ in their road roughness only,
-    else None (both :class:`study.design.BaseConfig` without scenarios)."""
+    else None (both :class:`study.campaign.design.BaseConfig` without scenarios)."""
     plain = {"road_class": None, "roughness": 1.0}
     if replace(base, **plain) != replace(other, **plain):
         return None

@@ -169,7 +169,7 @@ def variable_bounds(variables: list, front: pd.DataFrame, compromise: pd.Series 
 
     Parameters
     ----------
-    variables : the campaign's :class:`~study.campaign.DesignVariable` objects (``name, low, high, scale``)
+    variables : the campaign's :class:`~study.campaign.parse.DesignVariable` objects (``name, low, high, scale``)
     front : Pareto designs, plain column names
     compromise : the compromise design (or None)
 

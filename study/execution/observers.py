@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .atomic import write_csv, write_text
-from .results import export_csv
+from ..common.atomic import write_csv, write_text
+from ..common.results import export_csv
 
 __all__ = [
     "CheckpointObserver",
@@ -53,7 +53,7 @@ class RunInfo:
     Attributes
     ----------
     directory : pathlib.Path; the run directory
-    campaign : study.campaign.Campaign
+    campaign : study.campaign.parse.Campaign
     state : str; "new", "continue" or "restart"
     namespace : str; the design namespace's fingerprint
     damaged : int; damaged store records skipped
@@ -146,7 +146,7 @@ class RunEnd:
 
 def append_log(directory: Path, line: str) -> None:
     """Append a time-stamped line to ``directory/run.log`` (never through a symbolic link)."""
-    from .safety import append_line
+    from ..common.safety import append_line
 
     append_line(Path(directory) / "run.log", f"{now()} {line}")
 
@@ -394,7 +394,7 @@ def _warn(info: RunInfo, message: str) -> None:
 
 
 class ProgressObserver(Observer):
-    """The progress line (:class:`study.progress.Progress`)."""
+    """The progress line (:class:`study.execution.progress.Progress`)."""
 
     def __init__(self, progress) -> None:
         self.progress = progress
@@ -413,7 +413,7 @@ class ResultsObserver(Observer):
     rows are buffered up to ``row_group`` rows, then written as one Parquet row group to a hidden partial
     file, which is fsynced and renamed into place at the end, so the file is always a whole run's. Runs of at
     most ``csv_limit`` planned evaluations also get ``evaluations.csv``, converted from it at the end
-    (:func:`study.results.export_csv`; larger ones: ``python -m study export RUN_DIR``). ``pareto.csv`` and
+    (:func:`study.common.results.export_csv`; larger ones: ``python -m study export RUN_DIR``). ``pareto.csv`` and
     ``references.csv`` are written at the end.
 
     Parameters

@@ -1,7 +1,7 @@
 """``report/`` of a run: a multi-page PDF (bookmarked, numbered, A4 portrait) and one PNG per page, headless.
 
-:func:`build_report` computes the tables (:mod:`study.report_data`, written to ``report/data/``), draws every
-page from them (:mod:`study.figures`) and writes the files atomically. ``python -m study report RUN_DIR``
+:func:`build_report` computes the tables (:mod:`study.report.data`, written to ``report/data/``), draws every
+page from them (:mod:`study.report.figures`) and writes the files atomically. ``python -m study report RUN_DIR``
 rebuilds it; every finished run writes it.
 
 The PDF is written by matplotlib's ``PdfPages``; its outline (bookmarks) is added with pypdf, because
@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import figures  # matplotlib only when a page is drawn (study.figures imports it lazily)
-from .report_data import reference_designs
-from .safety import append_line, check_run_directory, creation_mode
+from ..common.safety import append_line, check_run_directory, creation_mode
+from . import figures  # matplotlib only when a page is drawn (study.report.figures imports it lazily)
+from .data import reference_designs
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -46,7 +46,7 @@ __all__ = [
 Page = tuple[str, str, Callable[[], "Figure"]]  # (file stem, bookmark title, figure factory)
 
 
-def _nsga2_pages(data) -> list[Page]:
+def _optimisation_pages(data) -> list[Page]:
     run, campaign, t = data.run, data.campaign, data.tables
     units = {v.name: v.unit for v in campaign.variables} | _output_units(t["summary"])
     refs = t["references"]
@@ -276,7 +276,7 @@ def _roll_moment_note(ev, v, ref: float, angle: float) -> str:
 def report_pages(data) -> list[Page]:
     """The report's pages, in order, as (file stem, bookmark title, figure factory); stems numbered from 01.
     Figures are built only when drawn, so that each drawing process builds only its own."""
-    pages = _nsga2_pages(data) if data.campaign.kind == "nsga2" else _grid_pages(data)
+    pages = _optimisation_pages(data) if data.campaign.kind == "optimisation" else _grid_pages(data)
     return [(f"{k + 1:02d}-{stem}", title, fig) for k, (stem, title, fig) in enumerate(pages)]
 
 
@@ -356,7 +356,7 @@ def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
 
 def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
     """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
-    from .report_data import compute_report_data
+    from .data import compute_report_data
 
     data = compute_report_data(run_directory)
     pages = report_pages(data)
@@ -423,7 +423,7 @@ def build_report(
     ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
     (:func:`_render_in_parallel`).
     """
-    from .report_data import compute_report_data
+    from .data import compute_report_data
 
     t0 = time.perf_counter()
     run_directory = Path(run_directory)

@@ -1,7 +1,7 @@
 """On-disk result store: the evaluation cache shared by campaigns, and each run's own record.
 
 A store is a directory for one *namespace* (one model configuration, one ordered list of design variables,
-one model version: :meth:`study.design.DesignContext.fingerprint`). ``meta.json`` names its columns. Each
+one model version: :meth:`study.campaign.design.DesignContext.fingerprint`). ``meta.json`` names its columns. Each
 writing process appends to a segment file of its own (host, pid and a random suffix in the name), so
 concurrent writers never interleave. A record is::
 
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import write_text
+from ..common.atomic import write_text
 
 __all__ = ["ResultStore", "StoreError"]
 
@@ -60,7 +60,7 @@ class ResultStore:
     directory : path; created if missing
     n_var : int; length of a design vector
     columns : sequence of str; output names, in order
-    namespace : str, optional; the namespace the store must hold (:func:`study.provenance.namespace`)
+    namespace : str, optional; the namespace the store must hold (:func:`study.common.provenance.namespace`)
     """
 
     def __init__(
@@ -76,7 +76,7 @@ class ResultStore:
         meta_path = self.directory / "meta.json"
         self.repaired: str | None = None  # what was done about damaged metadata, if anything
         self._strict = False  # after a rebuild: each record's length must be this layout's too
-        from .safety import refuse_symlinks
+        from ..common.safety import refuse_symlinks
 
         refuse_symlinks(self.directory, ["meta.json", *(p.name for p in self.directory.glob("*.seg"))])
         existing = None

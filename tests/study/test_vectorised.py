@@ -12,9 +12,9 @@ from model import Accumulator, Vehicle, modal_decomposition
 from model.batch import accumulator_stack, field_ok, statics_stack
 from model.paper import configuration
 from model.statics import steady_roll, suspension_roll_moment
-from study.batch import batchable, evaluate_designs
-from study.design import BaseConfig, DesignContext
-from study.parallel import evaluate_chunk
+from study.campaign.design import BaseConfig, DesignContext
+from study.execution.parallel import evaluate_chunk
+from study.execution.vectorised import evaluate_designs, vectorisable
 
 APR_VARIABLES = ("C_a", "Z_A", "Z_H", "Z_R", "P_p", "P_bar", "eta_f", "eta_r", "mu", "k_s_front", "c_s_rear")
 ACS_VARIABLES = ("k_s_front", "k_s_rear", "c_s_front", "c_s_rear", "k_arb_front", "k_arb_rear")
@@ -126,7 +126,7 @@ def test_the_chunk_evaluation_goes_through_the_stack(apr_context):
 def test_contexts_with_manoeuvres_are_evaluated_design_by_design():
     base = BaseConfig(manoeuvres=({"name": "brake", "kind": "braking"},))
     ctx = DesignContext(base, ("Z_A",))
-    assert not batchable(ctx)
+    assert not vectorisable(ctx)
     assert_same(ctx, np.array([[3e8], [1e9]]))
 
 
@@ -207,7 +207,7 @@ def test_failures_agree_over_the_whole_accumulator_range():
     """Large, nearly linear accumulators (C_a up to the 1e-7 physical bound): the per-design solver stopped short
     of its step tolerance at an equilibrium found to rounding and called it NoEquilibrium where the batched
     Newton converged, so a design's feasibility depended on its chunk (found in review: 30 of 200 designs)."""
-    from study.campaign import load_campaign
+    from study.campaign.parse import load_campaign
 
     campaign = load_campaign(Path(__file__).resolve().parents[2] / "campaigns" / "quick.toml")
     ctx = DesignContext(campaign.base, campaign.variable_names)

@@ -1,5 +1,5 @@
-"""Population-batched evaluation of a chunk of design vectors: the same outputs as
-:meth:`study.design.DesignContext.evaluate`, design by design, at a fraction of the cost.
+"""Vectorised evaluation of a chunk of design vectors (all of them at once, as stacked matrices): the same outputs as
+:meth:`study.campaign.design.DesignContext.evaluate`, design by design, at a fraction of the cost.
 
 The vectors map to stacked matrices (:mod:`model.batch`) without building a dataclass per design: each value
 is checked once, vectorised, against the interval its dataclass field declares (and the cross-field rules:
@@ -11,7 +11,7 @@ vectorised Newton iteration (:func:`model.batch.statics_stack`).
 
 Failures keep the per-design semantics exactly: a design that fails a check, whose modal decomposition
 raises a :class:`model.errors.ModelError`, or whose gas-law equilibrium the iteration does not find, is
-evaluated by :meth:`~study.design.DesignContext.evaluate` itself, which records its error (or raises, for a
+evaluated by :meth:`~study.campaign.design.DesignContext.evaluate` itself, which records its error (or raises, for a
 programming error) as it always does.
 """
 
@@ -33,12 +33,12 @@ from model.batch import (
 from model.hydraulics import PRIHPS
 from model.modal import decompose_stack
 
-from .design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
+from ..campaign.design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
 
-__all__ = ["batchable", "evaluate_designs"]
+__all__ = ["evaluate_designs", "vectorisable"]
 
 
-def batchable(ctx: DesignContext) -> bool:
+def vectorisable(ctx: DesignContext) -> bool:
     """Whether :func:`evaluate_designs` evaluates ``ctx``'s designs as a stack (no manoeuvres: the transient
     simulations are per design)."""
     return not ctx.manoeuvres and ctx.base.suspension in ("acs", "apr_ihps")
@@ -64,7 +64,7 @@ def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, li
     errors = [""] * n
     if not n:
         return values, errors
-    if not batchable(ctx):
+    if not vectorisable(ctx):
         for i, x in enumerate(xs):
             values[i], errors[i] = ctx.evaluate(x)
         return values, errors

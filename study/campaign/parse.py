@@ -22,22 +22,20 @@ from model.paper import CONFIGURATIONS, ORIGINAL_READINGS
 from model.road import COHERENCE_MODELS, ISO8608_CLASSES
 from model.suspension import ARB_CONVENTIONS
 
+from ..common.errors import CampaignError
 from .design import VARIABLES, BaseConfig, output_units
 from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
-KINDS = ("nsga2", "grid")  # "nsga2": an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
+KINDS = ("optimisation", "grid")  # an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
+LEGACY_KINDS = {"nsga2": "optimisation"}  # the name runs written before it was renamed keep in campaign.toml
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
 TERMINATIONS = ("generations", "ftol", "hvtol")
 SENSES = ("min", "max")
 BACKENDS = ("loky", "dask")
 NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9._-]*"  # a campaign name is one path component: no separators, no ".."
 REFERENCES = CONFIGURATIONS
-
-
-class CampaignError(ValueError):
-    """A campaign file is unreadable or invalid."""
 
 
 @dataclass(frozen=True)
@@ -81,7 +79,8 @@ class Constraint:
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validated campaign (module docstring of :mod:`study.campaign`; every key in docs/campaign-reference.md)."""
+    """A validated campaign (module docstring of :mod:`study.campaign.parse`; every key in
+    docs/campaign-reference.md)."""
 
     name: str
     path: Path
@@ -103,7 +102,7 @@ class Campaign:
     n_jobs: int | str = "auto"
     backend: str = "loky"
     scheduler: str = "local"
-    chunks_per_worker: int = 1
+    chunks_per_worker: int | None = None
     chunk_timeout: float | None = None
     output: Path = field(default_factory=lambda: Path("reports/runs"))
     cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
@@ -398,7 +397,7 @@ def _scenarios(path: Path, items: list, base: BaseConfig) -> tuple[Scenario, ...
 
 def _manoeuvres_at_speed(r: _Reader, base: BaseConfig) -> None:
     """Check that a scenario's manoeuvres build and fit their window at its speed and on its vehicle (a bump
-    without a speed of its own is crossed at the scenario's, :func:`study.scenarios.with_speed`)."""
+    without a speed of its own is crossed at the scenario's, :func:`study.campaign.scenarios.with_speed`)."""
     if "speed_kmh" not in r.table and "vehicle" not in r.table:
         return
     wheelbase = base.vehicle_parameters().wheelbase
@@ -545,6 +544,9 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             "name",
             f"= {name!r} is not allowed; expected letters, digits, '.', '_' and '-' (one path component, no '..')",
         )
+    kind = LEGACY_KINDS.get(meta.table.get("kind"), meta.table.get("kind"))
+    if kind != meta.table.get("kind"):
+        meta.table = {**meta.table, "kind": kind}
     kind = meta.get("kind", str, allowed=KINDS)
     meta.get("description", str, "")
     meta.done()
@@ -569,9 +571,9 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         senses.append(sense)
         o.done()
         objectives.append(index)
-    if kind == "nsga2" and not objectives:
+    if kind == "optimisation" and not objectives:
         raise CampaignError(
-            f"{path}: [objectives] an nsga2 study needs at least one objective; allowed indexes: {', '.join(outputs)}"
+            f"{path}: [objectives] an optimisation needs at least one objective; allowed indexes: {', '.join(outputs)}"
         )
     if len(set(objectives)) != len(objectives):
         raise CampaignError(f"{path}: [objectives] lists an index twice")
@@ -628,7 +630,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
     refused = campaign_scheduler_allowed(scheduler)
     if refused is not None:
         raise ex.fail("scheduler", f"= {scheduler!r} is not allowed: {refused}")
-    chunks = ex.get("chunks_per_worker", int, 1, within=(1, 64))
+    chunks = ex.get("chunks_per_worker", int, None, within=(1, 64))  # None: by the evaluations' cost
     chunk_timeout = ex.get("chunk_timeout", float, None)
     if chunk_timeout is not None and not chunk_timeout > 0:
         raise ex.fail("chunk_timeout", f"= {chunk_timeout!r} is not allowed; expected a positive number of seconds")

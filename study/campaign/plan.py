@@ -5,7 +5,7 @@ started.
 output directories (not a file or below one, distinct, holding no run or a run of the same campaign and the
 same key), the cache directory, evaluates the reference configurations and resolves every bound (finite,
 lower below upper), and checks the dask scheduler (the address parses, something answers, it speaks dask's
-protocol, it has workers; every wait bounded). Any problem is a :class:`~study.campaign.CampaignError` naming
+protocol, it has workers; every wait bounded). Any problem is a :class:`~study.campaign.parse.CampaignError` naming
 the file (or the command-line option) and the key: exit status 2, nothing written.
 
 A directory that holds a run of the same campaign and key is *continued* (replayed from its store; a finished
@@ -26,12 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaign import Campaign, CampaignError, load_campaign
+from ..common.provenance import changed_entries
+from ..common.safety import check_run_directory, clean_temporaries, is_temporary, open_nofollow, refuse_symlinks
+from ..common.scoring import ResolvedBound
 from .cluster import parse_address, resolve_scheduler
 from .design import FAILURES, DesignContext
-from .provenance import changed_entries
-from .safety import check_run_directory, clean_temporaries, is_temporary, open_nofollow, refuse_symlinks
-from .scoring import ResolvedBound
+from .parse import Campaign, CampaignError, load_campaign
 
 __all__ = ["BatchPlan", "RunLock", "RunPlan", "check_campaign", "check_directory", "check_scheduler", "plan_batch"]
 
@@ -65,7 +65,7 @@ class RunPlan:
 
     @property
     def key(self) -> dict[str, str]:
-        """The run's design key (:meth:`study.design.DesignContext.key`)."""
+        """The run's design key (:meth:`study.campaign.design.DesignContext.key`)."""
         return self.ctx.key()
 
 
@@ -77,7 +77,7 @@ class BatchPlan:
     n_jobs: int | str
     backend: str
     scheduler: str
-    chunks_per_worker: int
+    chunks_per_worker: int | None  # None: chosen by the evaluations' cost (study.execution.parallel.Executor)
     chunk_timeout: float | None = None
     argv: list[str] = field(default_factory=list)
     security: object = None  # distributed.security.Security for a dask scheduler
@@ -209,7 +209,7 @@ def check_scheduler(
 
     Every step is bounded: a TCP connection (``timeout`` s), for tcp the scheduler's handshake, which a dask
     scheduler sends unasked on every connection (``timeout`` s; an HTTP server sends nothing), then dask's own
-    handshake and an ``identity`` request with nothing unpickled (:func:`study.cluster.probe_scheduler`), until
+    handshake and an ``identity`` request with nothing unpickled (:func:`study.campaign.cluster.probe_scheduler`), until
     it has at least one worker (``worker_wait`` s). ``security``: a :class:`distributed.security.Security`
     (default: dask's configuration).
 
@@ -323,7 +323,7 @@ def plan_batch(
             refuse_symlinks(cache_dir, recursive=True)
         runs.append(RunPlan(c, directory, ctx, references, bounds, cache_dir, state))
     if backend == "dask":
-        # a remote address only from the command line or the user's dask configuration (study.cluster)
+        # a remote address only from the command line or the user's dask configuration (study.campaign.cluster)
         scheduler, where = resolve_scheduler(scheduler, first.scheduler)
         if where == "[execution.scheduler]":
             where = f"{first.path}: [execution.scheduler]"
@@ -349,7 +349,7 @@ class RunLock:
     """An exclusive lock on a run directory (``DIR/.lock``, ``fcntl.flock``), released by :meth:`release` or
     when the process ends (even by ``kill -9``). A ``.lock`` that is a symbolic link is refused, never
     followed. Once it holds the lock, it removes the temporary files a killed run left
-    (:func:`study.safety.clean_temporaries`; ``removed`` lists them)."""
+    (:func:`study.common.safety.clean_temporaries`; ``removed`` lists them)."""
 
     def __init__(self, directory: Path) -> None:
         import fcntl

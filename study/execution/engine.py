@@ -1,9 +1,10 @@
 """Running planned campaigns: campaign -> plan -> driver <-> cached evaluator -> observers -> results -> report.
 
-A :class:`Run` joins one :class:`~study.plan.RunPlan` to a driver (:mod:`study.drivers`, ask/tell), a cached
-evaluator (:mod:`study.evaluation`: the run store and the shared cache) and observers (:mod:`study.observers`:
-checkpoint, history, results, manifest, log, progress). :func:`execute` steps every run side by side on one
-:class:`~study.parallel.Executor` and returns their :class:`~study.results.RunResults`.
+A :class:`Run` joins one :class:`~study.campaign.plan.RunPlan` to a driver (:mod:`study.execution.drivers`,
+ask/tell), a cached evaluator (:mod:`study.execution.evaluation`: the run store and the shared cache) and
+observers (:mod:`study.execution.observers`: checkpoint, history, results, manifest, log, progress).
+:func:`execute` steps every run side by side on one :class:`~study.execution.parallel.Executor` and returns their
+:class:`~study.common.results.RunResults`.
 
 Determinism and resume: a run is a pure function of its campaign (the algorithm draws from its own generator
 seeded by the campaign). Every evaluation is appended, CRC-checked, to the run's store and to the shared cache
@@ -18,7 +19,7 @@ per evaluation in memory: the evaluations stream to disk, and the Pareto front i
 dictionary-lookup cost, so a run killed at any moment and resumed reaches the same populations, bit for bit,
 and computes only what was never finished; the checkpoint verifies every replayed generation.
 
-Failures (:data:`study.design.FAILURES`) are recorded designs; any other exception stops the run (see
+Failures (:data:`study.campaign.design.FAILURES`) are recorded designs; any other exception stops the run (see
 :func:`execute`). A run in which every design failed is :class:`AllDesignsFailed` (raised by :func:`study.api.run`
 after its results are written).
 """
@@ -39,15 +40,15 @@ import pandas as pd
 
 from model import MODEL_VERSION
 
+from ..campaign.plan import RunPlan, clear_run
+from ..common.atomic import write_text
+from ..common.results import RunResults
+from ..common.scoring import Scoring, normalised_hypervolume
 from .archive import ParetoArchive
-from .atomic import write_text
 from .drivers import make_driver
 from .evaluation import CachedEvaluator
 from .observers import Observer, RunEnd, RunInfo, StepRecord, append_log, default_observers, now
 from .parallel import Executor, Task
-from .plan import RunPlan, clear_run
-from .results import RunResults
-from .scoring import Scoring, normalised_hypervolume
 from .store import ResultStore
 
 __all__ = ["AllDesignsFailed", "Run", "RunError", "Step", "execute"]
@@ -122,7 +123,7 @@ class Run:
     ----------
     plan : RunPlan
     caches : dict; shared :class:`ResultStore` objects by directory, so that a batch shares one per namespace
-    observers : list of Observer; default :func:`study.observers.default_observers`
+    observers : list of Observer; default :func:`study.execution.observers.default_observers`
     """
 
     def __init__(self, plan: RunPlan, caches: dict[Path, ResultStore], observers: list[Observer] | None = None):
@@ -363,7 +364,7 @@ class Run:
         return entry
 
     def _hypervolume(self, values: np.ndarray) -> float:
-        """:func:`study.scoring.normalised_hypervolume` of feasible designs' outputs (n, n_out)."""
+        """:func:`study.common.scoring.normalised_hypervolume` of feasible designs' outputs (n, n_out)."""
         raw = values[:, self.scoring.objective_cols]
         return normalised_hypervolume(raw, self.scoring.signs, self.hv_scale)
 
@@ -478,7 +479,7 @@ def _frozen(mapping: dict):
 
 def _submit(run: Run, executor: Executor) -> tuple:
     """Ask ``run`` for its next step and dispatch the designs the stores do not hold: (designs, the lookup,
-    the :class:`~study.parallel.Pending` evaluation)."""
+    the :class:`~study.execution.parallel.Pending` evaluation)."""
     xs = run.ask()
     lookup = run.lookup(xs)
     return xs, lookup, executor.submit([Task(run.campaign.base, run.campaign.variable_names, xs[lookup[2]])])

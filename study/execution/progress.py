@@ -45,8 +45,8 @@ class Progress:
         )
 
     def update(self, info, record) -> None:
-        """Show the state after a run's latest generation (:class:`study.observers.RunInfo`,
-        :class:`study.observers.StepRecord`)."""
+        """Show the state after a run's latest generation (:class:`study.execution.observers.RunInfo`,
+        :class:`study.execution.observers.StepRecord`)."""
         if self.tty:
             width = 40
             filled = int(width * record.generation / max(info.total_steps, 1))
@@ -56,7 +56,8 @@ class Progress:
         self.stream.flush()
 
     def finish(self, info, end) -> None:
-        """Report a run's totals (:class:`study.observers.RunInfo`, :class:`study.observers.RunEnd`)."""
+        """Report a run's totals (:class:`study.execution.observers.RunInfo`,
+        :class:`study.execution.observers.RunEnd`)."""
         failed = end.n_failed
         text = (
             f"{info.campaign.name}: done in {time.perf_counter() - info.started:.1f} s; {end.n_evaluations} "

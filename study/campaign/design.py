@@ -21,7 +21,7 @@ from model.statics import steady_roll, suspension_roll_moment
 from model.system import LinearModel, conventional_model, interconnected_model
 from model.transient import TRANSIENT_UNITS, metric_names, simulate, transient_metrics
 
-from .provenance import design_key, namespace
+from ..common.provenance import design_key, namespace
 
 __all__ = ["FAILURES", "VARIABLES", "BaseConfig", "DesignContext", "Variable", "output_units"]
 
@@ -117,7 +117,7 @@ class BaseConfig:
     fixed: dict[str, float] = field(default_factory=dict)
     manoeuvres: tuple[dict[str, Any], ...] = ()
     vehicle: dict[str, float] = field(default_factory=dict)
-    scenarios: tuple[Any, ...] = ()  # study.scenarios.Scenario: operating points evaluated besides the base
+    scenarios: tuple[Any, ...] = ()  # study.campaign.scenarios.Scenario: operating points evaluated besides the base
     aggregates: tuple[tuple[str, str, tuple[str, ...]], ...] = ()  # (kind, output, scenarios or () for all)
 
     def vehicle_parameters(self) -> Vehicle:
@@ -135,7 +135,7 @@ class BaseConfig:
 
     def manoeuvre_objects(self) -> list[tuple[str, str, Manoeuvre]]:
         """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry; a bump whose entry gives no
-        ``speed_kmh`` is crossed at this base's (:func:`study.scenarios.with_speed`)."""
+        ``speed_kmh`` is crossed at this base's (:func:`study.campaign.scenarios.with_speed`)."""
         from .scenarios import with_speed
 
         out = []
@@ -204,7 +204,8 @@ class DesignContext:
 
     def _init_scenarios(self) -> None:
         """The operating points of the scenarios (each distinct one once), the roughness-scaled ones
-        (:func:`study.scenarios.scaled_outputs`) and the columns ``<scenario>.<output>``, ``<kind>(<output>)``."""
+        (:func:`study.campaign.scenarios.scaled_outputs`) and the columns ``<scenario>.<output>``,
+        ``<kind>(<output>)``."""
         from .scenarios import aggregate_column, roughness_ratio
 
         plain = replace(self.base, scenarios=(), aggregates=())
@@ -289,7 +290,7 @@ class DesignContext:
 
     def key(self) -> dict[str, str]:
         """What determines the evaluation of a design vector, entry by entry
-        (:func:`study.provenance.design_key`): the model's source, the library versions, the resolved base."""
+        (:func:`study.common.provenance.design_key`): the model's source, the library versions, the resolved base."""
         if self._key is None:
             self._key = design_key(self.resolved(), self.variables, self.columns)
         return self._key

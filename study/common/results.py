@@ -57,7 +57,7 @@ def _read(path: Path, reader):
 
 def effective_status(directory: str | os.PathLike[str], manifest: dict) -> tuple[str, str | None]:
     """The run's status and reason as they stand: a manifest's "running" with no live process holding the
-    directory's lock (:func:`study.safety.lock_is_held`) is stale, "interrupted" (the process was killed)."""
+    directory's lock (:func:`study.common.safety.lock_is_held`) is stale, "interrupted" (the process was killed)."""
     from .safety import lock_is_held
 
     status, reason = manifest.get("status"), manifest.get("reason")
@@ -68,9 +68,9 @@ def effective_status(directory: str | os.PathLike[str], manifest: dict) -> tuple
 
 def model_mismatch(manifest: dict) -> str | None:
     """A one-line warning if the run was made by another model or other numerical libraries than the ones
-    installed now (its manifest's ``key`` against :func:`study.provenance.model_source_hash`,
-    :func:`study.provenance.evaluation_source_hash` and :func:`study.provenance.library_versions`); None if they
-    match."""
+    installed now (its manifest's ``key`` against :func:`study.common.provenance.model_source_hash`,
+    :func:`study.common.provenance.evaluation_source_hash` and :func:`study.common.provenance.library_versions`); None
+    if they match."""
     from .provenance import evaluation_source_hash, library_versions, model_source_hash
 
     key = manifest.get("key")

@@ -10,7 +10,6 @@ import pandas as pd
 import pytest
 
 from study import load_run, parse_campaign
-
 from study.report import verdict
 from study.report.data import select_designs
 

@@ -63,7 +63,7 @@ cache = false
 
 @pytest.mark.slow
 def test_a_scenario_campaign_on_dask_survives_a_killed_worker_and_equals_loky(tmp_path, cluster):  # noqa: F811
-    generations = 16
+    generations = 10  # the worker is killed at generation 2: eight more leave the run time to notice
     path = tmp_path / "scen.toml"
     path.write_text(CAMPAIGN.format(generations=generations, out=(tmp_path / "run").as_posix()))
     run_cli("run", path, "--out", tmp_path / "loky", "--n-jobs", "2", "--backend", "loky")

@@ -135,10 +135,11 @@ def test_out_wins_over_the_files_cache_unless_cache_is_given(tiny_campaign, tmp_
     assert any((tmp_path / "mine").iterdir()) and not (tmp_path / "cache").exists()
 
 
-@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o027, 0o640)])
-def test_files_get_the_users_umask(tiny_campaign, tmp_path, umask, mode):
+@pytest.mark.parametrize(("umask", "mode", "report"), [(0o022, 0o644, False), (0o027, 0o640, True)])
+def test_files_get_the_users_umask(tiny_campaign, tmp_path, umask, mode, report):
     out = tmp_path / "a"
     args = ["run", str(tiny_campaign(generations=1)), "--out", str(out), "--no-cache", "--no-progress"]
+    args += [] if report else ["--no-report"]  # the report's files once: drawing it costs more than the run
     proc = subprocess.run(
         [sys.executable, "-m", "study", *args],
         capture_output=True,
@@ -148,7 +149,8 @@ def test_files_get_the_users_umask(tiny_campaign, tmp_path, umask, mode):
     assert proc.returncode == 0, proc.stderr
     for name in ("manifest.json", "checkpoint.json", "history.csv", "evaluations.csv", "pareto.csv", "run.log"):
         assert stat.S_IMODE((out / name).stat().st_mode) == mode, name
-    assert stat.S_IMODE((out / "report" / "report.pdf").stat().st_mode) == mode
+    if report:
+        assert stat.S_IMODE((out / "report" / "report.pdf").stat().st_mode) == mode
 
 
 # ----- kill -9: temporary files and stale statuses -------------------------------------------------------------

@@ -165,6 +165,7 @@ def _bin_response(name: str, n_fft: int, step: float) -> np.ndarray:
     return h
 
 
+@cache
 def _padding(name: str) -> float:
     """Time (s) for the slowest pole of the weighting to decay by e^-20."""
     decay = min(float(np.min(-np.roots(a).real)) for _, a in weighting_stages(name))
@@ -176,13 +177,14 @@ def weighted_history(signal: np.ndarray, step: float, weighting_name: str) -> np
 
     Parameters
     ----------
-    signal : array_like, shape (n,); acceleration, m/s^2, sampled every ``step``; zero before the record
+    signal : array_like, shape (..., n); acceleration, m/s^2, sampled every ``step`` along the last axis (a
+        stack of records is weighted at once); zero before the record
     step : float, s; at most :data:`MAX_TIME_STEP`
     weighting_name : {"Wk", "Wd", "We", "Wj"}
 
     Returns
     -------
-    numpy.ndarray, shape (n,), m/s^2
+    numpy.ndarray, shape of ``signal``, m/s^2
 
     Raises
     ------
@@ -197,5 +199,6 @@ def weighted_history(signal: np.ndarray, step: float, weighting_name: str) -> np
             f"{BAND_UPPER_FREQUENCY:g} Hz must lie below {NYQUIST_FRACTION:g} of Nyquist (step <= {MAX_TIME_STEP:g} s)"
         )
     x = np.asarray(signal, dtype=float)
-    n_fft = next_fast_len(x.size + math.ceil(_padding(weighting_name) / step), real=True)
-    return irfft(rfft(x, n_fft) * _bin_response(weighting_name, n_fft, step), n_fft)[: x.size]
+    n = x.shape[-1]
+    n_fft = next_fast_len(n + math.ceil(_padding(weighting_name) / step), real=True)
+    return irfft(rfft(x, n_fft) * _bin_response(weighting_name, n_fft, step), n_fft)[..., :n]

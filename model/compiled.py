@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-__all__ = ["CHATTER", "FAILED", "OK", "TABLEAU", "integrate"]
+__all__ = ["CHATTER", "FAILED", "OK", "TABLEAU", "integrate", "modal_outputs"]
 
 OK, FAILED, CHATTER = 0, 1, 2
 """Status of :func:`integrate`: finished; stopped (NaN gas law or too small a step); too many contact events."""
@@ -480,3 +480,46 @@ def integrate(
     if status == OK and not (np.all(np.isfinite(states)) and np.all(np.isfinite(accel))):
         status = FAILED  # an accumulator's gas compressed to nothing (the gas law's inf)
     return int(status), states, accel[:, 7:], found
+
+
+
+@njit(cache=True)
+def modal_outputs(e, beta0, beta1, modal_input, output, count, u):
+    """Outputs of a stack of linear systems from rest, by the first-order-hold recursion of its modes
+    (:func:`model.transient.modal_step_response`).
+
+    Mode ``j`` of design ``d`` obeys ``q_0 = 0``, ``q_i = e q_{i-1} + beta1 w_i + beta0 w_{i-1}`` with
+    ``w_i = modal_input[d, j] . u_i``; the outputs are ``y_i = Re(sum_j output[d, :, j] q_j)``.
+
+    Parameters
+    ----------
+    e, beta0, beta1 : numpy.ndarray, complex, shape (n, m); ``e^{lambda h}`` and the hold's input weights
+    modal_input : numpy.ndarray, complex, shape (n, m, p); the inputs' projection on the modes
+    output : numpy.ndarray, complex, shape (n, r, m); each output's modal coefficients
+    count : numpy.ndarray of int, shape (n,); the design's modes are its first ``count`` (the others unused)
+    u : numpy.ndarray, shape (k, p); the input samples (shared by the stack)
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, r, k)
+    """
+    n = e.shape[0]
+    k, p = u.shape
+    r = output.shape[1]
+    y = np.zeros((n, r, k))
+    for d in range(n):
+        for j in range(count[d]):
+            ej, b0, b1 = e[d, j], beta0[d, j], beta1[d, j]
+            w_prev = 0.0j
+            for c in range(p):
+                w_prev += modal_input[d, j, c] * u[0, c]
+            q = 0.0j
+            for i in range(1, k):
+                w = 0.0j
+                for c in range(p):
+                    w += modal_input[d, j, c] * u[i, c]
+                q = ej * q + b1 * w + b0 * w_prev
+                w_prev = w
+                for o in range(r):
+                    y[d, o, i] += output[d, o, j].real * q.real - output[d, o, j].imag * q.imag
+    return y

@@ -32,16 +32,19 @@ from model.batch import (
 )
 from model.hydraulics import PRIHPS
 from model.modal import decompose_stack
+from model.transient import metric_names
+from model.transient_stack import linear_metrics_stack
 
-from ..campaign.design import ACCUMULATOR_FIELDS, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
+from ..campaign.design import ACCUMULATOR_FIELDS, FAILURES, VALVE_FIELDS, VEHICLE_FIELDS, DesignContext
 
 __all__ = ["evaluate_designs", "vectorisable"]
 
 
 def vectorisable(ctx: DesignContext) -> bool:
-    """Whether :func:`evaluate_designs` evaluates ``ctx``'s designs as a stack (no manoeuvres: the transient
-    simulations are per design)."""
-    return not ctx.manoeuvres and ctx.base.suspension in ("acs", "apr_ihps")
+    """Whether :func:`evaluate_designs` evaluates ``ctx``'s designs as a stack: linear manoeuvres only
+    (:func:`model.transient_stack.linear_metrics_stack`; the gas-law simulations are per design)."""
+    linear = all(solver == "linear" for _, solver, _ in ctx.manoeuvres)
+    return linear and ctx.base.suspension in ("acs", "apr_ihps")
 
 
 def evaluate_designs(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -189,12 +192,15 @@ def _point_outputs(
     capacity: np.ndarray,
     statics=None,
     responses=None,
+    transients: dict | None = None,
 ) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Outputs by name of decomposed designs at ``ctx``'s operating point, and which of them the statics
     solved (the others fail); raises :class:`numpy.linalg.LinAlgError` for an exactly singular static
     stiffness in the stack. ``statics``: the designs' :func:`model.batch.statics_stack` if already solved (at
     the same vehicle, limit roll angle and lateral acceleration); ``responses``: their
-    :meth:`model.Evaluator.stack_responses` if already computed (same model, band and comfort point)."""
+    :meth:`model.Evaluator.stack_responses` if already computed (same model, band and comfort point);
+    ``transients``: the designs' manoeuvre metrics by what determines them, shared by the operating points
+    (:meth:`DesignContext._outputs`' keys)."""
     indexes = ctx.evaluator.evaluate_stack(sub.mass, sub.damping, sub.stiffness, b, modals, responses=responses)
     if statics is None:
         statics = statics_stack(vehicle, sub, ctx.base.limit_roll_angle, ctx.base.lateral_acceleration)
@@ -204,9 +210,25 @@ def _point_outputs(
         "phi_static_suspension": statics.suspension,
         "C_a": capacity,
     }
-    # no equilibrium, or a roll moment the gas law has no answer for (bottomed out, gas gone): the per-design
-    # path raises the failure and records its message
-    return results, statics.converged & np.isfinite(statics.roll_moment_limit)
+    solved = statics.converged & np.isfinite(statics.roll_moment_limit)
+    transients = {} if transients is None else transients
+    for name, solver, manoeuvre in ctx.manoeuvres:
+        key = (ctx.start_vehicle, manoeuvre, solver, ctx.transient_comfort)
+        if key not in transients:
+            try:
+                transients[key] = linear_metrics_stack(
+                    vehicle, sub.mass, sub.damping, sub.stiffness, sub.road_input, manoeuvre, ctx.transient_comfort
+                )
+            except FAILURES:  # the per-design path records it
+                transients[key] = None
+        metrics = transients[key]
+        if metrics is None:
+            metrics = dict.fromkeys(metric_names(manoeuvre), np.full(sub.mass.shape[0], np.nan))
+            solved = np.zeros_like(solved)
+        results |= {f"{name}.{k}": v for k, v in metrics.items()}
+    # no equilibrium, or a roll moment the gas law has no answer for (bottomed out, gas gone), or a manoeuvre
+    # that failed: the per-design path raises the failure and records its message
+    return results, solved
 
 
 def _outputs(
@@ -260,6 +282,7 @@ def _scenario_designs(
         statics: dict[tuple, object] = {}  # (model, limit roll angle, lateral acceleration) -> solved statics
         models: dict[int, tuple] = {}  # model -> its stack, input matrices and decompositions of the rows
         responses: dict[tuple, object] = {}  # (model, response basis) -> road-free responses, shared by roads
+        transients: dict = {}  # the manoeuvres' metrics, shared by the points of a load case
 
         def point(j: int) -> dict[str, np.ndarray]:
             g, base = group_of[j], ctx.points[j].base
@@ -278,7 +301,7 @@ def _scenario_designs(
             if basis not in responses:
                 responses[basis] = evaluator.stack_responses(sub.mass, sub.damping, sub.stiffness, b_rows, kept)
             results, good = _point_outputs(
-                ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key], responses[basis]
+                ctx.points[j], vehicle, sub, b_rows, kept, capacity[rows], statics[key], responses[basis], transients
             )
             solved[~good] = False
             return results

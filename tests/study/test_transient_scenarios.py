@@ -101,7 +101,7 @@ def run():
 
 def test_every_manoeuvre_output_of_every_scenario_is_a_column(run):
     c, ctx, col = run
-    assert not vectorisable(ctx)  # per design, as every campaign with manoeuvres
+    assert vectorisable(ctx)  # linear manoeuvres: as a stack (model.transient_stack)
     assert c.objectives == ("exposure(bump.pelvis_vertical_vdv)", "max(brake.pitch_peak)")
     assert [k.index for k in c.constraints] == [
         "urban.dlc.roll_peak",

@@ -123,11 +123,13 @@ def test_the_chunk_evaluation_goes_through_the_stack(apr_context):
     assert errors == batch_errors
 
 
-def test_contexts_with_manoeuvres_are_evaluated_design_by_design():
+def test_linear_manoeuvres_are_evaluated_as_a_stack_and_gas_law_ones_design_by_design():
     base = BaseConfig(manoeuvres=({"name": "brake", "kind": "braking"},))
     ctx = DesignContext(base, ("Z_A",))
-    assert not vectorisable(ctx)
+    assert vectorisable(ctx)  # model.transient_stack
     assert_same(ctx, np.array([[3e8], [1e9]]))
+    gas = BaseConfig(manoeuvres=({"name": "brake", "kind": "braking", "solver": "nonlinear"},))
+    assert not vectorisable(DesignContext(gas, ("Z_A",)))
 
 
 @settings(max_examples=15, deadline=None)

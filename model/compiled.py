@@ -358,10 +358,11 @@ def _integrate(seg_end, seg_active, rtol, atol, max_events, unilateral, tab, p, 
     n = t.size
     airborne = np.zeros(4, dtype=np.bool_)
     lifted_at = np.full(4, np.nan)
-    count = 0
+    # np.int64, not the literal 0: numba would compile _solve and _flip once more for a literal argument
+    count = np.int64(0)
     t0 = t[0]
     y0 = np.zeros(14)
-    filled = 0
+    filled = np.int64(0)
     first_step = -1.0
     events_seen = 0
     result = np.empty(15)

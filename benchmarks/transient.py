@@ -11,7 +11,10 @@ times in s). ``--compile`` also measures, in fresh processes, numba's import and
 cache (compilation) and with the cache it left (a later run).
 
 The last line ends with the smallest nonlinear speed-up (reference / compiled) over transient-liftoff's
-manoeuvres, as ``Nx``. Run: ``python benchmarks/transient.py [--compile]``.
+manoeuvres, as ``Nx``. The linear manoeuvres are also evaluated for a stack of random designs of
+``campaigns/transient-design.toml``'s box at once (:func:`model.transient_stack.linear_metrics_stack`, as a
+chunk of a campaign is), against the per-design path on the same designs (cost per design, worst metric
+difference). Run: ``python benchmarks/transient.py [--compile]``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,10 @@ from model import Evaluator
 from model.manoeuvres import Braking, Bump, DoubleLaneChange, SteadySteer, StepSteer
 from model.paper import configuration
 from model.transient import TRANSIENT_UNITS, simulate, transient_metrics
+from model.transient_stack import linear_metrics_stack
+
+STACK = 32
+"""Designs of the stacked linear manoeuvres: a chunk of random designs of transient-design's box."""
 
 _FIRST_CALL = """
 import time
@@ -70,6 +77,57 @@ def _compile_cost() -> None:
             print(f"numba import {float(out[0]):.2f} s; first bump simulation, {label}: {float(out[1]):.2f} s")
 
 
+def _stack_models(n: int) -> list:
+    """``n`` models of random designs of ``campaigns/transient-design.toml``'s box that evaluate."""
+    from pathlib import Path
+
+    from study.campaign import load_campaign
+    from study.design import FAILURES, DesignContext
+
+    campaign = load_campaign(Path(__file__).resolve().parents[1] / "campaigns" / "transient-design.toml")
+    ctx = DesignContext(campaign.base, campaign.variable_names)
+    rng = np.random.default_rng(23)
+    models = []
+    while len(models) < n:
+        x = [
+            np.exp(rng.uniform(np.log(v.low), np.log(v.high))) if v.scale == "log" else rng.uniform(v.low, v.high)
+            for v in campaign.variables
+        ]
+        try:
+            models.append(ctx.model(np.array(x)))
+        except FAILURES:
+            continue
+    return models
+
+
+def _stacked_linear(manoeuvres: tuple) -> float:
+    """Print the stacked linear manoeuvres' cost per design against the per-design path on :data:`STACK`
+    designs; return the smallest ratio."""
+    models = _stack_models(STACK)
+    vehicle, road_input = models[0].vehicle, models[0].road_input
+    mass, damping, stiffness = (np.array([getattr(m, k) for m in models]) for k in ("mass", "damping", "stiffness"))
+    ratios = []
+    for manoeuvre in manoeuvres:
+        stacked = linear_metrics_stack(vehicle, mass, damping, stiffness, road_input, manoeuvre)  # numba loads once
+        t_stack = (
+            best_cpu_time(lambda m=manoeuvre: linear_metrics_stack(vehicle, mass, damping, stiffness, road_input, m), 5)
+            / STACK
+        )
+        t_one = best_cpu_time(lambda m=manoeuvre: [transient_metrics(simulate(d, m)) for d in models], 3) / STACK
+        worst = 0.0
+        for i, d in enumerate(models):
+            worst = max(
+                worst,
+                _worst_difference({k: v[i] for k, v in stacked.items()}, transient_metrics(simulate(d, manoeuvre)))[0],
+            )
+        ratios.append(t_one / t_stack)
+        print(
+            f"{manoeuvre.kind:20s} linear, stack of {STACK}: {t_stack * 1e3:5.2f} ms a design, per design "
+            f"{t_one * 1e3:5.2f} ms ({t_one / t_stack:.1f}x; worst metric difference {worst:.1e})"
+        )
+    return min(ratios)
+
+
 def main() -> None:
     if "--compile" in sys.argv[1:]:
         _compile_cost()
@@ -83,6 +141,7 @@ def main() -> None:
         steps = manoeuvre.inputs(model.vehicle.wheelbase).time.size
         worst_linear = max(worst_linear, t / t_road)
         print(f"{manoeuvre.kind:20s} linear: {t * 1e3:6.2f} ms for {steps} steps ({t / t_road:.2f} x random road)")
+    stack_ratio = _stacked_linear((Braking(), SteadySteer(), StepSteer(), DoubleLaneChange(), Bump()))
     transient_metrics(simulate(model, Bump(), solver="nonlinear"))  # numba loads (or compiles) its code once
     speedups, worst = [], (0.0, "")
     for label, manoeuvre, liftoff in (
@@ -108,6 +167,7 @@ def main() -> None:
         )
     print(f"worst metric difference, compiled against solve_ivp: {worst[0]:.2e} ({worst[2]}: {worst[1] or '-'})")
     print(f"worst linear manoeuvre evaluation / random-road evaluation: {worst_linear:.2f}x")
+    print(f"linear manoeuvres, per-design path / stack of {STACK} (the smaller): {stack_ratio:.1f}x")
     print(f"gas-law manoeuvres of transient-liftoff, solve_ivp / compiled (the smaller): {min(speedups):.0f}x")
 
 

@@ -81,8 +81,8 @@ def _stack_models(n: int) -> list:
     """``n`` models of random designs of ``campaigns/transient-design.toml``'s box that evaluate."""
     from pathlib import Path
 
-    from study.campaign import load_campaign
-    from study.design import FAILURES, DesignContext
+    from study.campaign.parse import load_campaign
+    from study.campaign.design import FAILURES, DesignContext
 
     campaign = load_campaign(Path(__file__).resolve().parents[1] / "campaigns" / "transient-design.toml")
     ctx = DesignContext(campaign.base, campaign.variable_names)

@@ -483,7 +483,6 @@ def integrate(
     return int(status), states, accel[:, 7:], found
 
 
-
 @njit(cache=True)
 def modal_outputs(e, beta0, beta1, modal_input, output, count, u):
     """Outputs of a stack of linear systems from rest, by the first-order-hold recursion of its modes

@@ -97,8 +97,11 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
         'dask: "local" starts a LocalCluster, or a loopback address; others only from '
         "the command line or your own dask configuration",
     ),
-    ("execution", "chunks_per_worker"): ("", "chunks of designs per worker and generation; absent: 4 where the "
-                                         "evaluations are expensive (manoeuvres, load cases), else 1"),
+    ("execution", "chunks_per_worker"): (
+        "",
+        "chunks of designs per worker and generation; absent: 4 where the "
+        "evaluations are expensive (manoeuvres, load cases), else 1",
+    ),
     ("execution", "chunk_timeout"): (
         "s",
         "a chunk that takes longer ends the run with one line naming --resume "

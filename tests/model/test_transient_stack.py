@@ -90,13 +90,13 @@ FULL_SAMPLES = [pytest.param(name, 200, marks=pytest.mark.validation) for name, 
 
 @pytest.mark.parametrize(("name", "n"), SAMPLES + FULL_SAMPLES)
 def test_random_designs_of_the_shipped_linear_campaigns_match_the_per_design_path(name, n, monkeypatch):
-    from study.batch import batchable, evaluate_designs
-    from study.campaign import load_campaign
-    from study.design import DesignContext
+    from study.campaign.design import DesignContext
+    from study.campaign.parse import load_campaign
+    from study.execution.vectorised import evaluate_designs, vectorisable
 
     campaign = load_campaign(CAMPAIGNS / f"{name}.toml")
     ctx = DesignContext(campaign.base, campaign.variable_names)
-    assert ctx.manoeuvres and batchable(ctx)
+    assert ctx.manoeuvres and vectorisable(ctx)
     windows = []
     real = transient_stack._simulate
 

@@ -1,14 +1,15 @@
 """Speed-ups of parallel runs, whole runs timed in this process (planning and worker start-up included; every
 run starts from an empty cache, so each evaluates the same designs):
 
-(a) an expensive campaign (transient-design as shipped, 60 x 40 designs: its evaluations simulate two manoeuvres,
-    tens of ms each): n_jobs=2 against n_jobs=1;
+(a) an expensive campaign: transient-liftoff shortened to 12 generations (480 designs; each simulates a bump and
+    a step steer with the gas law and unilateral tyres, tens of ms), or ``--expensive transient-design`` (whose
+    linear manoeuvres are evaluated as a stack, a few ms a design): n_jobs=2 against n_jobs=1;
 (b) a batch of two ride campaigns (quick and a shortened acs-design) at n_jobs=2 against the two run one after
     the other at n_jobs=1;
 (c) the quick campaign with n_jobs="auto" against n_jobs=1.
 
 Each ratio is the median of ``--repeat`` pairs; the last line is (a), ending with the ratio as ``Nx``. Run:
-``python benchmarks/parallel.py [--repeat N] [--only a,b,c] [--transient-generations N]``.
+``python benchmarks/parallel.py [--repeat N] [--only a,b,c] [--expensive NAME] [--transient-generations N]``.
 """
 
 from __future__ import annotations
@@ -50,8 +51,14 @@ def main() -> None:
     parser.add_argument(
         "--transient-generations",
         type=int,
-        default=None,
-        help="shorten (a)'s campaign to N generations (default: as shipped)",
+        default=12,
+        help="shorten (a)'s campaign to N generations (default 12; 0: as shipped)",
+    )
+    parser.add_argument(
+        "--expensive",
+        default="transient-liftoff",
+        choices=("transient-liftoff", "transient-design"),
+        help="(a)'s campaign (default transient-liftoff: gas-law manoeuvres)",
     )
     args = parser.parse_args()
     which = set(args.only.split(","))
@@ -81,21 +88,21 @@ def main() -> None:
             f"{statistics.median(ratios):.2f}x (target >= 1.6x)"
         )
     if "a" in which:
-        campaign = load_campaign(CAMPAIGNS / "transient-design.toml")
+        campaign = load_campaign(CAMPAIGNS / f"{args.expensive}.toml")
         if args.transient_generations:
-            campaign = shortened("transient-design", generations=args.transient_generations)
+            campaign = shortened(args.expensive, generations=args.transient_generations)
         ratios = []
         for _ in range(args.repeat):
             one, two = timed([campaign], 1), timed([campaign], 2)
             n = campaign.population * campaign.generations
             ratios.append(one / two)
             print(
-                f"(a) transient-design ({n} evaluations): n_jobs=1 {one:.2f} s ({one / n * 1e3:.1f} ms per "
+                f"(a) {args.expensive} ({n} evaluations): n_jobs=1 {one:.2f} s ({one / n * 1e3:.1f} ms per "
                 f"evaluation), n_jobs=2 {two:.2f} s: {one / two:.2f}x",
                 flush=True,
             )
         lines.append(
-            f"(a) expensive campaign (transient-design), n_jobs=2 against n_jobs=1 (target >= 1.8x): "
+            f"(a) expensive campaign ({args.expensive}), n_jobs=2 against n_jobs=1 (target >= 1.8x): "
             f"{statistics.median(ratios):.2f}x"
         )
     for line in lines:

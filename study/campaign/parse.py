@@ -25,10 +25,11 @@ from model.suspension import ARB_CONVENTIONS
 from ..common.errors import CampaignError
 from .design import VARIABLES, BaseConfig, output_units
 from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
+from .sensitivity import METHODS, SensitivitySpec
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
-KINDS = ("optimisation", "grid")  # an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
+KINDS = ("optimisation", "grid", "sensitivity")  # an optimisation by the [algorithm] name'd pymoo algorithm
 LEGACY_KINDS = {"nsga2": "optimisation"}  # the name runs written before it was renamed keep in campaign.toml
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
 TERMINATIONS = ("generations", "ftol", "hvtol")
@@ -106,6 +107,7 @@ class Campaign:
     chunk_timeout: float | None = None
     output: Path = field(default_factory=lambda: Path("reports/runs"))
     cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
+    sensitivity: SensitivitySpec | None = None  # kind "sensitivity": the [sensitivity] table
 
     @property
     def variable_names(self) -> tuple[str, ...]:
@@ -523,6 +525,50 @@ def _bound(r: _Reader, key: str) -> Bound | None:
     return Bound(relative_to=ref, factor=factor)
 
 
+def _sensitivity(
+    r: _Reader, kind: str, objectives: list[str], constraints: list[Constraint], named: _Outputs
+) -> SensitivitySpec | None:
+    """The ``[sensitivity]`` table of a ``kind = "sensitivity"`` campaign (:mod:`study.campaign.sensitivity`)."""
+    if kind != "sensitivity":
+        if r.table:
+            raise r.fail(next(iter(r.table)), f"belongs to kind = 'sensitivity' studies; this campaign is {kind!r}")
+        return None
+    method = r.get("method", str, "sobol", allowed=METHODS)
+    samples = r.get("samples", int, 1024, within=(2, 2**20))
+    seed = r.get("seed", int, 1, within=(0, 2**32 - 1))
+    second = r.get("second_order", bool, True)
+    confidence = r.get("confidence", float, 0.95)
+    resamples = r.get("resamples", int, 500, within=(10, 100000))
+    levels = r.get("levels", int, 4, within=(2, 64))
+    threshold = r.get("threshold", float, 0.05)
+    default = list(dict.fromkeys([*objectives, *(c.index for c in constraints)]))
+    indexes = r.get("indexes", list, default)
+    r.done()
+    if method == "sobol" and samples & (samples - 1):
+        raise r.fail(
+            "samples",
+            f"= {samples} is not allowed for method = 'sobol'; expected a power of 2 (a Sobol' sequence is balanced "
+            f"only at powers of 2), e.g. {1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()}",
+        )
+    if method == "morris" and levels % 2:
+        raise r.fail("levels", f"= {levels} is not allowed; expected an even number of grid levels (Morris)")
+    if not 0.5 < confidence < 1.0:
+        raise r.fail("confidence", f"= {confidence!r} is not allowed; expected a level in (0.5, 1)")
+    if not 0.0 < threshold < 1.0:
+        raise r.fail("threshold", f"= {threshold!r} is not allowed; expected a share in (0, 1)")
+    if not indexes:
+        raise r.fail(
+            "indexes",
+            f"lists no output (and the campaign has no objectives or constraints); allowed: {', '.join(named.names)}",
+        )
+    for index in indexes:
+        if not isinstance(index, str) or index not in named.names:
+            raise r.fail("indexes", f"= {index!r} is not allowed; expected outputs among {', '.join(named.names)}")
+    if len(set(indexes)) != len(indexes):
+        raise r.fail("indexes", "lists an output twice")
+    return SensitivitySpec(method, samples, seed, second, confidence, resamples, levels, threshold, tuple(indexes))
+
+
 def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Campaign:
     """Validate a campaign from its TOML text.
 
@@ -594,11 +640,16 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             constraints += [Constraint(columns[0], upper, None), Constraint(columns[1], None, lower)]
         else:
             constraints += [Constraint(index, upper, lower) for index in columns]
+    if kind == "sensitivity" and "algorithm" in data:
+        raise top.fail("algorithm", "does not apply to a kind = 'sensitivity' study; [sensitivity] sets its sample")
+    sensitivity = _sensitivity(top.table_at("sensitivity"), kind, objectives, constraints, named)
     alg = top.table_at("algorithm")
     algorithm = alg.get("name", str, "nsga2", allowed=ALGORITHMS)
     population = alg.get("population", int, 40, within=(4, 100000))
     generations = alg.get("generations", int, 20, within=(1, 100000))
     seed = alg.get("seed", int, 1, within=(0, 2**32 - 1))
+    if sensitivity is not None:  # the run's one seed: the sample's and the bootstrap's
+        seed = sensitivity.seed
     termination = alg.get("termination", str, "generations", allowed=TERMINATIONS)
     ftol = alg.get("ftol", float, 0.0025)
     hvtol = alg.get("hvtol", float, 0.001)
@@ -669,6 +720,7 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         chunk_timeout=chunk_timeout,
         output=Path(directory),
         cache=Path(cache) if cache else None,
+        sensitivity=sensitivity,
     )
 
 

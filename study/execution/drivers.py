@@ -24,7 +24,15 @@ from pymoo.termination.delta import DeltaToleranceTermination
 from ..campaign.parse import Campaign
 from ..common.scoring import Scoring, normalised_hypervolume
 
-__all__ = ["GRID_BATCH", "Driver", "GridDriver", "HypervolumeTolerance", "OptimisationDriver", "make_driver"]
+__all__ = [
+    "GRID_BATCH",
+    "Driver",
+    "GridDriver",
+    "HypervolumeTolerance",
+    "OptimisationDriver",
+    "SensitivityDriver",
+    "make_driver",
+]
 
 GRID_BATCH = 2000
 
@@ -218,8 +226,24 @@ class GridDriver(Driver):
         return self._last
 
 
+class SensitivityDriver(GridDriver):
+    """A ``kind = "sensitivity"`` study's SALib sample (:func:`study.campaign.sensitivity.sample`, a pure function
+    of the campaign), evaluated in SALib's order in batches of :data:`GRID_BATCH` points like a grid, so that a
+    stopped study resumes from its store and shares the cache."""
+
+    def __init__(self, campaign: Campaign) -> None:
+        Driver.__init__(self)
+        from ..campaign.sensitivity import sample
+
+        self.points = sample(campaign.sensitivity, campaign.variables)
+        self.total_steps = int(np.ceil(len(self.points) / GRID_BATCH))
+        self._last = self.points[:0]
+
+
 def make_driver(campaign: Campaign, scoring: Scoring, hv_scale: np.ndarray | None = None) -> Driver:
     """The driver of the campaign's study kind (``hv_scale``: :class:`OptimisationDriver`)."""
     if campaign.kind == "grid":
         return GridDriver(campaign)
+    if campaign.kind == "sensitivity":
+        return SensitivityDriver(campaign)
     return OptimisationDriver(campaign, scoring, hv_scale)

@@ -399,7 +399,7 @@ class Run:
 
     @property
     def planned_evaluations(self) -> int:
-        """Evaluations the campaign plans: a grid's points, or population x generations."""
+        """Evaluations the campaign plans: a grid's or a sensitivity sample's points, or population x generations."""
         points = getattr(self.driver, "points", None)
         if points is not None:
             return len(points)
@@ -425,7 +425,7 @@ class Run:
             "campaign": c.name,
             "campaign_file": str(c.path),
             "kind": c.kind,
-            "algorithm": c.algorithm if c.kind != "grid" else None,
+            "algorithm": c.algorithm if c.kind == "optimisation" else None,
             "status": status,
             "reason": reason,
             "campaign_source_sha256": c.source_sha256,

@@ -348,7 +348,7 @@ class LogObserver(Observer):
         c = info.campaign
         self._log(
             f"start {c.name} ({info.state}): {c.kind}"
-            + (f" {c.algorithm}" if c.kind != "grid" else "")
+            + (f" {c.algorithm}" if c.kind == "optimisation" else "")
             + f", seed {c.seed}, namespace {info.namespace}"
         )
         for message in info.repaired:
@@ -359,10 +359,16 @@ class LogObserver(Observer):
     def step(self, record: StepRecord) -> None:
         """After each step."""
         h = record.history
-        self._log(
-            f"generation {h['generation']}: {h['evaluations']} evaluations ({h['computed']} computed, "
-            f"{h['cached']} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
-        )
+        if self.info.campaign.kind == "sensitivity":  # a sample in batches: no front, no hypervolume
+            self._log(
+                f"batch {h['generation']}: {h['evaluations']} evaluations ({h['computed']} computed, "
+                f"{h['cached']} from cache), failed {h['failed_share']:.0%}"
+            )
+        else:
+            self._log(
+                f"generation {h['generation']}: {h['evaluations']} evaluations ({h['computed']} computed, "
+                f"{h['cached']} from cache), feasible {h['feasible_share']:.0%}, hypervolume {h['hypervolume']:.4g}"
+            )
         if h["failed_share"] > 0.5:
             self._log(
                 f"WARNING: generation {h['generation']}: {h['failed_share']:.0%} of the designs failed; "

@@ -38,6 +38,11 @@ class Progress:
         failed = h.get("failed_share", 0.0)
         flag = f"  FAILED {failed:.0%}" + (" (most designs fail)" if failed > 0.5 else "") if failed else ""
         cached = h.get("cached", record.cached)
+        if info.campaign.kind == "sensitivity":  # a sample in batches: no front, no hypervolume
+            return (
+                f"{info.campaign.name}: batch {done}/{total}  evaluations {h['evaluations']} "
+                f"(cache hits {cached}){flag}  ETA {eta:.0f} s"
+            )
         return (
             f"{info.campaign.name}: generation {done}/{total}  evaluations {h['evaluations']} "
             f"(cache hits {cached})  feasible {h['feasible_share']:.0%}  hypervolume {h['hypervolume']:.4g}"

@@ -559,6 +559,10 @@ def compute_report_data(directory: str | Path) -> ReportData:
         (Path(directory) / "campaign.toml").read_text(encoding="utf-8"), Path(directory) / "campaign.toml"
     )
     ctx = DesignContext(campaign.base, campaign.variable_names)
+    if campaign.kind == "sensitivity":  # its own tables: the indices (study.report.sensitivity)
+        from .sensitivity import sensitivity_data
+
+        return sensitivity_data(run, campaign, ctx)
     if campaign.kind == "grid":  # a grid may have a million points: load only the columns its pages read
         run = run.with_columns(_grid_columns(run.evaluation_names, campaign))
     tables: dict[str, pd.DataFrame] = {}

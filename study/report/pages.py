@@ -276,7 +276,12 @@ def _roll_moment_note(ev, v, ref: float, angle: float) -> str:
 def report_pages(data) -> list[Page]:
     """The report's pages, in order, as (file stem, bookmark title, figure factory); stems numbered from 01.
     Figures are built only when drawn, so that each drawing process builds only its own."""
-    pages = _optimisation_pages(data) if data.campaign.kind == "optimisation" else _grid_pages(data)
+    if data.campaign.kind == "sensitivity":
+        from .sensitivity import sensitivity_pages
+
+        pages = sensitivity_pages(data)
+    else:
+        pages = _optimisation_pages(data) if data.campaign.kind == "optimisation" else _grid_pages(data)
     return [(f"{k + 1:02d}-{stem}", title, fig) for k, (stem, title, fig) in enumerate(pages)]
 
 

@@ -136,7 +136,7 @@ def sensitivity_data(run: RunResults, campaign: Campaign, ctx: DesignContext):
 
 def _quantity(value: float, unit: str) -> str:
     v, u = figures._engineering(value, unit)
-    return f"{v:.4g} {u}".strip()
+    return f"{v:.3g} {u if u != '1' else ''}".strip()
 
 
 def verdict_lines(campaign: Campaign, tables: dict[str, pd.DataFrame]) -> list[str]:
@@ -211,7 +211,15 @@ def _verdict_figure(data):
     return fig
 
 
-def _bars(ax, rows: pd.DataFrame, sobol: bool, index: str, unit: str) -> None:
+def _title(index: str) -> str:
+    """The index's label as the other reports print it, with its name when that differs."""
+    label = figures.LABELS.get(index, index).split(" [")[0]
+    return label if label == index else f"{label}  ({index})"
+
+
+def _bars(ax, rows: pd.DataFrame, sobol: bool, out) -> None:
+    """One index's ranked bars; ``out`` its row of the ``outputs`` table (unit, mean, std over the sample)."""
+    index, unit = out["index"], out["unit"]
     rows = rows.sort_values("rank")
     y = np.arange(len(rows))[::-1]
     if sobol:
@@ -227,11 +235,13 @@ def _bars(ax, rows: pd.DataFrame, sobol: bool, index: str, unit: str) -> None:
         scale = shown
         ax.barh(y, rows.mu_star * scale, 0.6, xerr=rows.mu_star_conf * scale, color="#d62728", label="mu*", capsize=2)
         ax.plot(rows.sigma * scale, y, "D", color="black", markerfacecolor="white", markersize=5,
-                label="sigma (spread: interactions, non-linearity)")  # fmt: skip
+                label="sigma")  # fmt: skip
         ax.set_xlabel(f"mean |elementary effect| [{u}] over the variable's whole range")
     ax.axvline(0.0, color="#555555", linewidth=0.6)
     ax.set_yticks(y, [f"{v}{' *' if m else ''}" for v, m in zip(rows.variable, rows.matters, strict=True)])
-    ax.set_title(index, fontsize=10, loc="left")
+    ax.set_title(_title(index), fontsize=10, loc="left")
+    spread = f"over the box: {_quantity(out['mean'], unit)} ± {_quantity(out['std'], unit)} (mean ± sd)"
+    ax.set_title(spread, fontsize=8, loc="right", color="#444444")
     ax.grid(axis="x", alpha=0.3)
 
 
@@ -241,18 +251,21 @@ def _bar_figure(data, chosen: list[str]):
     fig = figures._page()
     fig.text(0.06, 0.975, "Sensitivity indices, ranked" + (" (S1 and ST)" if sobol else " (Morris)"), fontsize=12,
              weight="bold", va="top")  # fmt: skip
-    units = dict(zip(t["outputs"]["index"], t["outputs"]["unit"], strict=True))
+    outputs = t["outputs"].set_index("index", drop=False)
     axes = fig.subplots(len(chosen), 1, squeeze=False)[:, 0]
     for ax, index in zip(axes, chosen, strict=True):
-        _bars(ax, t["indices"][t["indices"]["index"] == index], sobol, index, units.get(index, ""))
-    figures._layout(fig, 0.09, 0.93)
+        _bars(ax, t["indices"][t["indices"]["index"] == index], sobol, outputs.loc[index])
+    figures._layout(fig, 0.11, 0.93)
     fig.subplots_adjust(hspace=0.5)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper right", bbox_to_anchor=(0.9, 0.985), fontsize=8, ncol=len(labels))
     figures._caption(
         fig,
-        f"Bars: the index estimate; whiskers: its {c.sensitivity.confidence:.0%} bootstrap interval; * the variable "
-        "matters (verdict page). " + _method_text(c) + ".",
+        f"Bars: the index estimate; whiskers: its {c.sensitivity.confidence:.0%} bootstrap interval"
+        + ("" if sobol else "; diamonds: sigma, the spread of the effects (interactions, non-linearity)")
+        + "; * the variable matters (verdict page).\n"
+        + _method_text(c)
+        + ".",
     )
     return fig
 

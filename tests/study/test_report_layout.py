@@ -33,6 +33,7 @@ SMALL = {  # campaign -> edits that keep its question and make it small
     "sweep-za": {"points = 40": "points = 5"},
     "sweep-ca": {"points = 46": "points = 5"},
     "sweep-zh-zr": {"points = 41": "points = 3"},
+    "sensitivity-paper": {"samples = 1024": "samples = 16", "resamples = 500": "resamples = 50"},
 }
 
 

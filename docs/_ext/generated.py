@@ -42,7 +42,7 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
         "",
         '"optimisation": by the [algorithm] name\'d algorithm ("nsga2", the '
         'name of runs written before, still reads); "grid": a full-factorial sweep of one or two '
-        "variables",
+        'variables; "sensitivity": global sensitivity indices over the box, by [sensitivity]',
     ),
     ("campaign", "description"): ("", "free text, shown nowhere but in the file"),
     ("base", "suspension"): ("", "the suspension the designs change"),
@@ -90,6 +90,18 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
     ("algorithm", "ftol"): ("1", 'pymoo\'s objective-space tolerance (termination = "ftol"); in (0, 1)'),
     ("algorithm", "hvtol"): ("1", 'relative hypervolume change (termination = "hvtol"); in (0, 1)'),
     ("algorithm", "period"): ("", "generations over which ftol or hvtol must hold"),
+    ("sensitivity", "method"): ("", "Sobol' indices (Saltelli sample) or Morris screening (elementary effects)"),
+    ("sensitivity", "samples"): ("", "Sobol: base samples N, a power of 2; Morris: trajectories"),
+    ("sensitivity", "seed"): ("", "seeds the sample and the bootstrap: the run's one seed"),
+    ("sensitivity", "second_order"): ("", "Sobol: also S2 of each pair; N (2 D + 2) evaluations instead of N (D + 2)"),
+    ("sensitivity", "confidence"): ("1", "level of the bootstrap confidence intervals; in (0.5, 1)"),
+    ("sensitivity", "resamples"): ("", "bootstrap resamples of the intervals"),
+    ("sensitivity", "levels"): ("", "Morris: grid levels per variable (even)"),
+    ("sensitivity", "threshold"): (
+        "1",
+        "a variable matters if ST (Morris: mu* / the largest mu*) exceeds it; in (0, 1)",
+    ),
+    ("sensitivity", "indexes"): ("", "the outputs analysed (default: the objectives and constrained indexes)"),
     ("execution", "n_jobs"): ("", 'worker processes, or "auto": the cores only where a generation pays for them'),
     ("execution", "backend"): ("", 'local processes ("loky") or a dask cluster'),
     ("execution", "scheduler"): (
@@ -344,6 +356,7 @@ TABLE_ORDER = (
     "[[constraints]]",
     "[[constraints]].<bound>",
     "algorithm",
+    "sensitivity",
     "execution",
     "output",
 )

@@ -267,9 +267,10 @@ def _reports(runs, batch_out, n_jobs) -> None:
     :func:`run_batch`: the results are complete)."""
     import sys
 
+    from .execution.vectorised import evaluate_designs
     from .report.pages import build_reports
 
-    report_error = build_reports([r.directory for r in runs], n_jobs=n_jobs)
+    report_error = build_reports([r.directory for r in runs], n_jobs=n_jobs, evaluate=evaluate_designs)
     failed = set() if report_error is None else {d for d, _ in report_error.failures}
     for r in runs:
         if r.directory not in failed:

@@ -331,10 +331,11 @@ def _main(args: argparse.Namespace, argv: list[str]) -> int:
         for directory in args.run_dirs:
             try:
                 if args.command == "report":
+                    from .execution.vectorised import evaluate_designs
                     from .report.pages import build_report, log_report_failure
 
                     try:
-                        paths = build_report(directory)
+                        paths = build_report(directory, evaluate=evaluate_designs)
                     except bad:
                         raise
                     except Exception as error:  # the run is complete; only its report failed

@@ -102,6 +102,17 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
         "a variable matters if ST (Morris: mu* / the largest mu*) exceeds it; in (0, 1)",
     ),
     ("sensitivity", "indexes"): ("", "the outputs analysed (default: the objectives and constrained indexes)"),
+    ("[[uncertain]]", "name"): (
+        "",
+        "gas_temperature (K), payload_mass (kg), payload_position (m ahead of the CG) or a model.Vehicle field",
+    ),
+    ("[[uncertain]]", "distribution"): ("", "uniform on [low, high]; normal or truncnormal with mean and sd"),
+    ("[[uncertain]]", "low"): ("the parameter's", "physical lower bound (uniform: the range's)"),
+    ("[[uncertain]]", "high"): ("the parameter's", "physical upper bound (normal: both at least 4 sd from the mean)"),
+    ("[[uncertain]]", "mean"): ("the parameter's", "normal and truncnormal: the mean, within [low, high]"),
+    ("[[uncertain]]", "sd"): ("the parameter's", "normal and truncnormal: the standard deviation (> 0)"),
+    ("robustness", "samples"): ("", "operating points of the Latin-hypercube sample of [[uncertain]]"),
+    ("robustness", "seed"): ("", "seeds that sample"),
     ("execution", "n_jobs"): ("", 'worker processes, or "auto": the cores only where a generation pays for them'),
     ("execution", "backend"): ("", 'local processes ("loky") or a dask cluster'),
     ("execution", "scheduler"): (
@@ -229,7 +240,7 @@ def _recorded_reads():
 
 
 def _normalised(where: str, key: str, variables) -> tuple[str, str]:
-    where = re.sub(r"^(manoeuvres|scenarios|objectives|constraints)\.\d+", r"[[\1]]", where)
+    where = re.sub(r"^(manoeuvres|scenarios|objectives|constraints|uncertain)\.\d+", r"[[\1]]", where)
     where = re.sub(r"^\[\[constraints\]\]\.(upper|lower)$", "[[constraints]].<bound>", where)
     head, _, rest = where.partition(".")
     if head == "variables" and rest in variables:
@@ -256,7 +267,7 @@ def _reader_keys() -> dict[tuple[str, str], dict]:
             for w, k, ks, d, a, i in these
         ]
     for where, key, kinds, default, allowed, within in calls:
-        if where == "" and key in ("manoeuvres", "scenarios", "objectives", "constraints"):
+        if where == "" and key in ("manoeuvres", "scenarios", "objectives", "constraints", "uncertain"):
             continue  # the arrays of tables themselves
         if where == "":
             continue  # top-level tables, read as tables
@@ -357,6 +368,8 @@ TABLE_ORDER = (
     "[[constraints]].<bound>",
     "algorithm",
     "sensitivity",
+    "[[uncertain]]",
+    "robustness",
     "execution",
     "output",
 )

@@ -26,6 +26,7 @@ from ..common.errors import CampaignError
 from .design import VARIABLES, BaseConfig, output_units
 from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
 from .sensitivity import METHODS, SensitivitySpec
+from .uncertainty import DISTRIBUTIONS, SPECIAL, Uncertain, vehicle_units
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
@@ -108,6 +109,9 @@ class Campaign:
     output: Path = field(default_factory=lambda: Path("reports/runs"))
     cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
     sensitivity: SensitivitySpec | None = None  # kind "sensitivity": the [sensitivity] table
+    uncertain: tuple[Uncertain, ...] = ()  # [[uncertain]]: operating parameters the selected designs meet
+    robustness_samples: int = 200  # [robustness] samples: the size of their sample
+    robustness_seed: int = 1  # [robustness] seed
 
     @property
     def variable_names(self) -> tuple[str, ...]:
@@ -569,6 +573,63 @@ def _sensitivity(
     return SensitivitySpec(method, samples, seed, second, confidence, resamples, levels, threshold, tuple(indexes))
 
 
+def _uncertain(path: Path, items: list, kind: str, base: BaseConfig) -> tuple[Uncertain, ...]:
+    """The ``[[uncertain]]`` entries (:mod:`study.campaign.uncertainty`)."""
+    units = {**SPECIAL, **vehicle_units()}
+    out: list[Uncertain] = []
+    for i, item in enumerate(items):
+        where = f"uncertain.{i + 1}"
+        if not isinstance(item, dict):
+            raise CampaignError(f"{path}: [{where}] must be a table with keys name, distribution, low, high")
+        if kind != "optimisation":
+            raise CampaignError(f"{path}: [{where}] applies to kind = 'optimisation' (its selected designs)")
+        r = _Reader(path, item, where)
+        name = r.get("name", str)
+        if name not in units:
+            raise r.fail("name", f"= {name!r} is not allowed; expected one of {', '.join(units)}")
+        if any(u.name == name for u in out):
+            raise r.fail("name", f"= {name!r} is declared twice")
+        dist = r.get("distribution", str, "uniform", allowed=DISTRIBUTIONS)
+        low, high = r.get("low", float), r.get("high", float)
+        mean = r.get("mean", float) if dist != "uniform" else math.nan
+        sd = r.get("sd", float) if dist != "uniform" else math.nan
+        r.done()
+        unit = units[name]
+        if not low < high:
+            raise r.fail("low", f"= {low:g} must be below high = {high:g} {unit}")
+        if name == "gas_temperature" and low <= 0:
+            raise r.fail("low", f"= {low:g} K is not allowed; expected an absolute temperature > 0 K")
+        if name == "payload_mass" and low < 0:
+            raise r.fail("low", f"= {low:g} kg is not allowed; expected a mass >= 0 kg")
+        if dist != "uniform":
+            if not sd > 0:
+                raise r.fail("sd", f"= {sd:g} {unit} is not allowed; expected > 0")
+            if not low <= mean <= high:
+                raise r.fail(
+                    "mean", f"= {mean:g} {unit} is not allowed; expected within [low, high] = [{low:g}, {high:g}]"
+                )
+            if dist == "normal" and min(mean - low, high - mean) < 4 * sd:
+                raise r.fail(
+                    "distribution",
+                    f"= 'normal' needs low and high at least 4 sd from the mean (got {min(mean - low, high - mean):g}"
+                    f" {unit} against 4 sd = {4 * sd:g} {unit}); use 'truncnormal' to truncate it",
+                )
+        out.append(Uncertain(name, dist, low, high, mean, sd, unit))
+    if "payload_position" in {u.name for u in out} and "payload_mass" not in {u.name for u in out}:
+        raise CampaignError(f"{path}: [uncertain] payload_position needs a payload_mass entry")
+    vehicle = base.vehicle_parameters()
+    for u in out:
+        if u.name in vehicle_units():
+            from model import ParameterError
+
+            for value in (u.low, u.high):
+                try:
+                    vehicle.replace(**{u.name: value})
+                except ParameterError as error:
+                    raise CampaignError(f"{path}: [uncertain] {u.name}: {error}") from None
+    return tuple(out)
+
+
 def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Campaign:
     """Validate a campaign from its TOML text.
 
@@ -670,6 +731,13 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         )
     if algorithm in ("nsga3", "moead") and len(objectives) < 2:
         raise alg.fail("name", f"= {algorithm!r} needs at least two objectives (reference directions)")
+    uncertain = _uncertain(path, top.get("uncertain", list, []), kind, base)
+    rob = top.table_at("robustness")
+    robustness_samples = rob.get("samples", int, 200, within=(2, 100000))
+    robustness_seed = rob.get("seed", int, 1, within=(0, 2**32 - 1))
+    rob.done()
+    if rob.table and not uncertain:
+        raise rob.fail(next(iter(rob.table)), "needs [[uncertain]] entries: it sets the size of their sample")
     ex = top.table_at("execution")
     n_jobs = ex.get("n_jobs", (int, str), "auto")
     if not (n_jobs == "auto" or (isinstance(n_jobs, int) and 1 <= n_jobs <= 1024)):
@@ -721,6 +789,9 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         output=Path(directory),
         cache=Path(cache) if cache else None,
         sensitivity=sensitivity,
+        uncertain=uncertain,
+        robustness_samples=robustness_samples,
+        robustness_seed=robustness_seed,
     )
 
 

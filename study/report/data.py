@@ -552,8 +552,12 @@ def _grid_columns(names: list[str], campaign: Campaign) -> list[str]:
     return [n for n in names if n in wanted or n.startswith(("g_", "f_body_", "zeta_body_"))]
 
 
-def compute_report_data(directory: str | Path) -> ReportData:
-    """Load a run and compute every table its report shows."""
+def compute_report_data(directory: str | Path, evaluate=None) -> ReportData:
+    """Load a run and compute every table its report shows.
+
+    ``evaluate``: how the robustness page's sample evaluates a chunk of designs, ``(ctx, xs) -> (values,
+    errors)`` (the API and the command line pass the batched evaluator; None: design by design,
+    :func:`study.campaign.robustness.per_design`); only a campaign with ``[[uncertain]]`` entries uses it."""
     run = load_run(directory)
     campaign = parse_campaign(
         (Path(directory) / "campaign.toml").read_text(encoding="utf-8"), Path(directory) / "campaign.toml"
@@ -598,6 +602,11 @@ def compute_report_data(directory: str | Path) -> ReportData:
     compromise = selected.iloc[0] if len(selected) else None
     constraints = run.manifest.get("constraints", [])
     tables["constraints"] = verdict.constraint_status(constraints, front, compromise, run.evaluations)
+    if campaign.uncertain:  # the selected designs and the ACS over the [[uncertain]] sample
+        from .robustness import cached_robustness_table
+
+        data_dir = Path(directory) / "report" / "data"
+        tables["robustness"] = cached_robustness_table(data_dir, campaign, selected, constraints, evaluate)
     tables["bounds"] = verdict.variable_bounds(list(campaign.variables), front, compromise)
     tables["spans"] = (
         verdict.front_spans(front, list(campaign.objectives))

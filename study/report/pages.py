@@ -62,6 +62,10 @@ def _optimisation_pages(data) -> list[Page]:
         ("verdict" if k == 0 else f"verdict-{k + 1}", "Verdict" if k == 0 else f"Verdict (warnings, {k + 1})", f)
         for k, f in enumerate(verdicts)
     ]
+    if "robustness" in t:
+        from .robustness import robustness_figure
+
+        pages.append(("robustness", "Robustness", lambda: robustness_figure(campaign, t["robustness"], units)))
     pages += [
         (
             "constraints-variables-modes",
@@ -420,9 +424,12 @@ def build_report(
     run_directory: str | os.PathLike[str],
     progress: Callable[[str], None] | None = _stderr_line,
     n_jobs: int | None = None,
+    evaluate=None,
 ) -> list[Path]:
     """Write ``RUN/report/report.pdf``, one PNG per page and ``report/data/*.csv``; returns the PNG paths and
     the PDF path (last).
+
+    ``evaluate``: how the robustness page's sample is evaluated (:func:`study.report.data.compute_report_data`).
 
     ``progress`` receives one line when the report starts and one when it is written (None: silent).
     ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
@@ -434,7 +441,7 @@ def build_report(
     run_directory = Path(run_directory)
     check_run_directory(run_directory)  # report/ linked elsewhere would be written, and its PNGs deleted, there
     n_jobs = n_jobs or min(2, os.cpu_count() or 1)
-    data = compute_report_data(run_directory)
+    data = compute_report_data(run_directory, evaluate)
     target = run_directory / "report"
     (target / "data").mkdir(parents=True, exist_ok=True)
     data.save(target / "data")
@@ -492,18 +499,20 @@ def build_reports(
     run_directories: list[str | os.PathLike[str]],
     n_jobs: int | None = None,
     progress: Callable[[str], None] | None = _stderr_line,
+    evaluate=None,
 ) -> ReportError | None:
     """The report stage: :func:`build_report` for every run, each failure's traceback appended to its
     ``run.log``; returns a :class:`ReportError` naming every failure (None if every report was written), so
     that the caller decides when to raise it (after the runs' own checks).
 
-    ``n_jobs`` drawing processes (default: :func:`build_report`'s), never more than the machine's cores.
+    ``n_jobs`` drawing processes (default: :func:`build_report`'s), never more than the machine's cores;
+    ``evaluate`` as for :func:`build_report`.
     """
     failures = []
     n = None if n_jobs is None else max(1, min(int(n_jobs), os.cpu_count() or 1))
     for directory in map(Path, run_directories):
         try:
-            build_report(directory, progress=progress, n_jobs=n)
+            build_report(directory, progress=progress, n_jobs=n, evaluate=evaluate)
         except Exception as error:  # any failure of this stage: the run itself is complete
             log_report_failure(directory, error)
             failures.append((directory, error))

@@ -21,7 +21,9 @@ from ..campaign.robustness import Evaluate, evaluate_over, per_design, summarise
 from ..campaign.uncertainty import CHARGE_TEMPERATURE, sample
 from . import figures
 
-__all__ = ["cached_robustness_table", "robustness_figure", "robustness_table"]
+__all__ = ["DESIGNS_PER_TABLE", "cached_robustness_table", "robustness_figure", "robustness_table"]
+
+DESIGNS_PER_TABLE = 3  # columns of designs in one table of the page
 
 
 def _indexes(campaign: Campaign, columns: tuple[str, ...], bounds) -> list[str]:
@@ -129,7 +131,7 @@ def robustness_figure(campaign: Campaign, table: pd.DataFrame, units: dict[str, 
         row = {"index": index, "unit": shown_unit}
         for d in designs:
             c = cell.loc[(index, d)]
-            row[d] = f"{c['mean'] * scale:.4g} [{c['p05'] * scale:.4g}, {c['p95'] * scale:.4g}]"
+            row[d] = f"{c['mean'] * scale:.3g} [{c['p05'] * scale:.3g}, {c['p95'] * scale:.3g}]"
         spread_rows.append(row)
         if np.isfinite(cell.loc[(index, designs[0]), "p_violation"]) or np.isfinite(
             cell.loc[(index, designs[-1]), "p_violation"]
@@ -142,9 +144,13 @@ def robustness_figure(campaign: Campaign, table: pd.DataFrame, units: dict[str, 
     risk_rows.append({"constraint on": "failed evaluation"} | {d: _share(first.loc[d, "failed"]) for d in designs})
     fig.text(0.06, y, "Mean [5 %, 95 %] over the sample", fontsize=10, weight="bold", va="top")
     spread = pd.DataFrame(spread_rows)
-    h = figures._rows_height(len(spread), 7)
-    figures._table(fig.add_axes([0.06, y - 0.02 - h, 0.88, h]), spread, fontsize=7)
-    y -= 0.05 + h
+    y -= 0.02
+    for k in range(0, len(designs), DESIGNS_PER_TABLE):  # a readable width: a few designs a table
+        part = spread[["index", "unit", *designs[k : k + DESIGNS_PER_TABLE]]]
+        h = figures._rows_height(len(part), 7)
+        figures._table(fig.add_axes([0.06, y - h, 0.88, h]), part, fontsize=7)
+        y -= h + 0.015
+    y -= 0.02
     fig.text(0.06, y, "Probability over the sample", fontsize=10, weight="bold", va="top")
     risk = pd.DataFrame(risk_rows)
     h = figures._rows_height(len(risk), 7)

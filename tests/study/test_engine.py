@@ -308,7 +308,7 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
 
     class Info:
         total_steps, started, directory = 4, time.perf_counter(), "runs/demo"
-        campaign = type("C", (), {"name": "demo"})
+        campaign = type("C", (), {"name": "demo", "kind": "optimisation"})
 
     class Record:
         generation, cached, computed = 2, 3, 5
@@ -321,6 +321,14 @@ def test_progress_is_a_bar_on_a_terminal_and_lines_otherwise():
     line = plain.getvalue()
     assert line.endswith("\n") and "generation 2/4" in line and "cache hits 3" in line and "feasible 50%" in line
     assert "hypervolume 1.25" in line and "ETA" in line
+
+    class Sample(Info):  # a sensitivity study's sample in batches: no front, no hypervolume
+        campaign = type("C", (), {"name": "demo", "kind": "sensitivity"})
+
+    plain = io.StringIO()
+    Progress(plain, tty=False).update(Sample, Record)
+    line = plain.getvalue()
+    assert "batch 2/4" in line and "evaluations 8" in line and "hypervolume" not in line and "feasible" not in line
 
 
 def test_batch_rejects_campaigns_with_the_same_name(tiny_campaign, tmp_path):

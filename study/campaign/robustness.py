@@ -40,19 +40,22 @@ GAS_LIMIT_ERRORS = ("GasFullyCompressed", "AccumulatorBottomedOut")
 
 
 def _scaled_base(base: BaseConfig, variables: tuple[str, ...], ratio: float) -> tuple[BaseConfig, np.ndarray]:
-    """The base with its gas pressures scaled by ``ratio`` (the fixed ``P_p`` and ``C_a``; the start's ``P_p``
-    when neither designs nor fixes it), and the factor of each design variable."""
+    """The base with its gas pressures scaled by ``ratio`` = ``T / T_charge`` and the capacity by its inverse
+    (designed, fixed, or the start's pressures when neither designs nor fixes them; the volumes stay), and the
+    factor of each design variable (:mod:`study.campaign.uncertainty`: a closed circuit)."""
     factors = np.ones(len(variables))
     if base.suspension != "apr_ihps" or ratio == 1.0:
         return base, factors
     fixed = dict(base.fixed)
-    for name in ("P_p", "C_a"):
+    accumulator = base.start_model().prihps.accumulator
+    start = {"P_p": accumulator.precharge_pressure, "P_bar": accumulator.mean_pressure}
+    for name, factor in (("P_p", ratio), ("P_bar", ratio), ("C_a", 1.0 / ratio)):
         if name in variables:
-            factors[variables.index(name)] = ratio
+            factors[variables.index(name)] = factor
         elif name in fixed:
-            fixed[name] = fixed[name] * ratio
-    if "P_p" not in variables and "P_p" not in fixed:
-        fixed["P_p"] = base.start_model().prihps.accumulator.precharge_pressure * ratio
+            fixed[name] = fixed[name] * factor
+        elif name in start:
+            fixed[name] = start[name] * factor
     return replace(base, fixed=fixed), factors
 
 

@@ -9,10 +9,13 @@ The parameters and their physics:
 
 * ``gas_temperature`` (K): the accumulators are charged at :data:`CHARGE_TEMPERATURE` (20 C). A charge of fixed
   gas mass in the fixed pre-charge volume ``V_p`` is an ideal gas at constant volume, so its pre-charge pressure
-  scales with the absolute temperature: ``P_p(T) = P_p T / T_charge``. The circuit's mean pressure ``P_bar`` is
-  held (the static load is carried by the coil springs and the circuit is brought to its working pressure at
-  the static position); with it the capacity ``C_a = P_p V_p / Pbar^2`` and the mean gas volume
-  ``Vbar = P_p V_p / Pbar`` scale by ``T / T_charge`` too: a cold accumulator is stiffer and holds less gas.
+  scales with the absolute temperature: ``P_p(T) = P_p T / T_charge``. The circuit is closed and passive (no
+  pump; the coil springs carry the static load), and its fluid is taken as incompressible and of fixed volume
+  (its thermal expansion is neglected), so the gas in the working circuit keeps the volume it had when charged:
+  ``Vbar = P_p V_p / Pbar`` stays, and the mean pressure scales like the pre-charge, ``Pbar(T) = Pbar T /
+  T_charge``. The capacity ``C_a = P_p V_p / Pbar^2 = Vbar / Pbar`` then scales by ``T_charge / T``: a cold
+  accumulator is softer (less roll and pitch stiffness), a hot one stiffer; the pressures' ratio, and with it
+  how far the gas can give before a diaphragm bottoms out, stays.
   A conventional suspension (ACS) has no gas: the temperature changes nothing there.
 * ``payload_mass`` (kg) at ``payload_position`` (m ahead of the body's CG, on the centre line; 0 when not
   declared): a point mass added to the body. The sprung mass grows by it, the CG moves by
@@ -102,7 +105,8 @@ def sample(entries: Sequence[Uncertain], n: int, seed: int) -> np.ndarray:
 
 
 def pressure_ratio(entries: Sequence[Uncertain], point: np.ndarray) -> float:
-    """``T / T_charge`` at one sample point (1 without ``gas_temperature``): the factor of the gas pressures."""
+    """``T / T_charge`` at one sample point (1 without ``gas_temperature``): the factor of the gas pressures
+    (and the inverse one of the capacity)."""
     for e, value in zip(entries, point, strict=True):
         if e.name == "gas_temperature":
             return float(value) / CHARGE_TEMPERATURE

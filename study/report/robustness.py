@@ -111,8 +111,8 @@ def robustness_figure(campaign: Campaign, table: pd.DataFrame, units: dict[str, 
         f"{campaign.robustness_samples} operating points, a Latin-hypercube sample (seed {campaign.robustness_seed}) "
         "of:",
         *[_describe(u) for u in campaign.uncertain],
-        f"Gas temperature acts through the pre-charge: P_p scales with T / {CHARGE_TEMPERATURE:g} K (fixed gas mass "
-        "and volume), the mean circuit pressure is held, so the capacity and the mean gas volume scale with it. "
+        f"Gas temperature: P_p and the mean circuit pressure scale with T / {CHARGE_TEMPERATURE:g} K (fixed gas "
+        "masses; the closed circuit's gas keeps its volume), so the capacity scales with its inverse. "
         "A payload is a point mass on the centre line: it adds to the sprung mass, moves the CG and adds to the "
         "pitch inertia.",
         "Per design and index: mean and 5-95 % band over the points; P(viol.): share of the points where the "

@@ -9,7 +9,7 @@ import pytest
 
 from study import CampaignError, parse_campaign
 from study.campaign.design import BaseConfig, DesignContext
-from study.campaign.robustness import evaluate_over, per_design, summarise
+from study.campaign.robustness import _scaled_base, evaluate_over, per_design, summarise
 from study.campaign.uncertainty import CHARGE_TEMPERATURE, Uncertain, operating_point, sample
 from study.execution.vectorised import evaluate_designs
 
@@ -22,21 +22,29 @@ def _column(columns, name):
     return list(columns).index(name)
 
 
-def test_gas_temperature_scales_the_precharge_and_keeps_the_charged_gas_volume():
-    """P_p V_p = n R T at the fixed pre-charge volume: the capacity P_p V_p / Pbar^2 scales with T / T_charge; the
-    ACS has no gas."""
+def test_gas_temperature_scales_the_pressures_and_keeps_the_charged_gas_volume():
+    """P V = n R T in a closed circuit of incompressible fluid: P_p and Pbar scale with T / T_charge, the gas
+    volumes stay, so the capacity P_p V_p / Pbar^2 scales with T_charge / T; the ACS has no gas."""
     entries = [Uncertain("gas_temperature", "uniform", 233.15, 333.15, unit="K")]
     points = np.array([[253.15], [CHARGE_TEMPERATURE], [313.15]])
     values, errors, columns = evaluate_over(BASE, VARIABLES, DESIGN, entries, points, evaluate=evaluate_designs)
     assert not errors.any()
     capacity = values[:, 0, _column(columns, "C_a")]
-    np.testing.assert_allclose(capacity, 1.5e-10 * points[:, 0] / CHARGE_TEMPERATURE, rtol=1e-12)
+    np.testing.assert_allclose(capacity, 1.5e-10 * CHARGE_TEMPERATURE / points[:, 0], rtol=1e-12)
+    nominal_accumulator = DesignContext(BASE, VARIABLES).model(DESIGN[0]).prihps.accumulator
+    for t in points[:, 0]:
+        base, factors = _scaled_base(BASE, VARIABLES, t / CHARGE_TEMPERATURE)
+        accumulator = DesignContext(base, VARIABLES).model(DESIGN[0] * factors).prihps.accumulator
+        for name in ("precharge_pressure", "mean_pressure"):
+            scaled = getattr(nominal_accumulator, name) * t / CHARGE_TEMPERATURE
+            assert math.isclose(getattr(accumulator, name), scaled, rel_tol=1e-12), name
+        assert math.isclose(accumulator.precharge_volume, nominal_accumulator.precharge_volume, rel_tol=1e-12)
     nominal, _ = DesignContext(BASE, VARIABLES).evaluate(DESIGN[0])
     np.testing.assert_allclose(values[1, 0], nominal, rtol=1e-12, equal_nan=True)
     acs = values[:, 1, _column(columns, "R_I")]
     np.testing.assert_allclose(acs, acs[1], rtol=1e-12)
-    # a cold accumulator is stiffer in roll: the steady roll is smaller
-    assert values[0, 0, _column(columns, "phi_static")] < values[2, 0, _column(columns, "phi_static")]
+    # a cold accumulator is softer in roll: the steady roll is larger
+    assert values[0, 0, _column(columns, "phi_static")] > values[2, 0, _column(columns, "phi_static")]
 
 
 def test_a_payload_moves_the_cg_and_adds_its_pitch_inertia_about_it():
@@ -74,16 +82,20 @@ def test_the_sample_mean_of_r_i_over_a_uniform_tyre_rate_matches_gauss_legendre_
     np.testing.assert_allclose(values[:, 0, r_i].mean(), quadrature, rtol=5e-4)
 
 
-def test_the_mean_capacity_over_a_truncated_normal_temperature_has_its_closed_form():
-    """E[C] = C_a E[T] / T_charge, with the truncated normal's mean mu + sd (phi(a) - phi(b)) / (Phi(b) - Phi(a))."""
+def test_the_mean_capacity_over_a_truncated_normal_temperature_matches_quadrature():
+    """E[C] = C_a T_charge E[1 / T] over a truncated normal temperature, E[1 / T] by adaptive quadrature of the
+    truncated normal's density (pdf / (Phi(b) - Phi(a)) on [low, high])."""
+    from scipy.integrate import quad
+
     mu, sd, low, high = 283.15, 15.0, 253.15, 303.15
     entries = [Uncertain("gas_temperature", "truncnormal", low, high, mu, sd, "K")]
     values, _, columns = evaluate_over(BASE, VARIABLES, DESIGN, entries, sample(entries, 64, 5), None, evaluate_designs)
     a, b = (low - mu) / sd, (high - mu) / sd
     pdf = lambda z: math.exp(-z * z / 2) / math.sqrt(2 * math.pi)  # noqa: E731
     cdf = lambda z: 0.5 * (1 + math.erf(z / math.sqrt(2)))  # noqa: E731
-    mean_t = mu + sd * (pdf(a) - pdf(b)) / (cdf(b) - cdf(a))
-    np.testing.assert_allclose(values[:, 0, _column(columns, "C_a")].mean(), 1.5e-10 * mean_t / CHARGE_TEMPERATURE,
+    inverse, _ = quad(lambda t: pdf((t - mu) / sd) / sd / t, low, high, epsabs=0, epsrel=1e-12)
+    inverse /= cdf(b) - cdf(a)
+    np.testing.assert_allclose(values[:, 0, _column(columns, "C_a")].mean(), 1.5e-10 * CHARGE_TEMPERATURE * inverse,
                                rtol=2e-4)  # fmt: skip
 
 

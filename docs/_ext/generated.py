@@ -42,7 +42,7 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
         "",
         '"optimisation": by the [algorithm] name\'d algorithm ("nsga2", the '
         'name of runs written before, still reads); "grid": a full-factorial sweep of one or two '
-        "variables",
+        'variables; "sensitivity": global sensitivity indices over the box, by [sensitivity]',
     ),
     ("campaign", "description"): ("", "free text, shown nowhere but in the file"),
     ("base", "suspension"): ("", "the suspension the designs change"),
@@ -90,6 +90,29 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
     ("algorithm", "ftol"): ("1", 'pymoo\'s objective-space tolerance (termination = "ftol"); in (0, 1)'),
     ("algorithm", "hvtol"): ("1", 'relative hypervolume change (termination = "hvtol"); in (0, 1)'),
     ("algorithm", "period"): ("", "generations over which ftol or hvtol must hold"),
+    ("sensitivity", "method"): ("", "Sobol' indices (Saltelli sample) or Morris screening (elementary effects)"),
+    ("sensitivity", "samples"): ("", "Sobol: base samples N, a power of 2; Morris: trajectories"),
+    ("sensitivity", "seed"): ("", "seeds the sample and the bootstrap: the run's one seed"),
+    ("sensitivity", "second_order"): ("", "Sobol: also S2 of each pair; N (2 D + 2) evaluations instead of N (D + 2)"),
+    ("sensitivity", "confidence"): ("1", "level of the bootstrap confidence intervals; in (0.5, 1)"),
+    ("sensitivity", "resamples"): ("", "bootstrap resamples of the intervals"),
+    ("sensitivity", "levels"): ("", "Morris: grid levels per variable (even)"),
+    ("sensitivity", "threshold"): (
+        "1",
+        "a variable matters if ST (Morris: mu* / the largest mu*) exceeds it; in (0, 1)",
+    ),
+    ("sensitivity", "indexes"): ("", "the outputs analysed (default: the objectives and constrained indexes)"),
+    ("[[uncertain]]", "name"): (
+        "",
+        "gas_temperature (K), payload_mass (kg), payload_position (m ahead of the CG) or a model.Vehicle field",
+    ),
+    ("[[uncertain]]", "distribution"): ("", "uniform on [low, high]; normal or truncnormal with mean and sd"),
+    ("[[uncertain]]", "low"): ("the parameter's", "physical lower bound (uniform: the range's)"),
+    ("[[uncertain]]", "high"): ("the parameter's", "physical upper bound (normal: both at least 4 sd from the mean)"),
+    ("[[uncertain]]", "mean"): ("the parameter's", "normal and truncnormal: the mean, within [low, high]"),
+    ("[[uncertain]]", "sd"): ("the parameter's", "normal and truncnormal: the standard deviation (> 0)"),
+    ("robustness", "samples"): ("", "operating points of the Latin-hypercube sample of [[uncertain]]"),
+    ("robustness", "seed"): ("", "seeds that sample"),
     ("execution", "n_jobs"): ("", 'worker processes, or "auto": the cores only where a generation pays for them'),
     ("execution", "backend"): ("", 'local processes ("loky") or a dask cluster'),
     ("execution", "scheduler"): (
@@ -217,7 +240,7 @@ def _recorded_reads():
 
 
 def _normalised(where: str, key: str, variables) -> tuple[str, str]:
-    where = re.sub(r"^(manoeuvres|scenarios|objectives|constraints)\.\d+", r"[[\1]]", where)
+    where = re.sub(r"^(manoeuvres|scenarios|objectives|constraints|uncertain)\.\d+", r"[[\1]]", where)
     where = re.sub(r"^\[\[constraints\]\]\.(upper|lower)$", "[[constraints]].<bound>", where)
     head, _, rest = where.partition(".")
     if head == "variables" and rest in variables:
@@ -244,7 +267,7 @@ def _reader_keys() -> dict[tuple[str, str], dict]:
             for w, k, ks, d, a, i in these
         ]
     for where, key, kinds, default, allowed, within in calls:
-        if where == "" and key in ("manoeuvres", "scenarios", "objectives", "constraints"):
+        if where == "" and key in ("manoeuvres", "scenarios", "objectives", "constraints", "uncertain"):
             continue  # the arrays of tables themselves
         if where == "":
             continue  # top-level tables, read as tables
@@ -344,6 +367,9 @@ TABLE_ORDER = (
     "[[constraints]]",
     "[[constraints]].<bound>",
     "algorithm",
+    "sensitivity",
+    "[[uncertain]]",
+    "robustness",
     "execution",
     "output",
 )

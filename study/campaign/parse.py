@@ -25,10 +25,12 @@ from model.suspension import ARB_CONVENTIONS
 from ..common.errors import CampaignError
 from .design import VARIABLES, BaseConfig, output_units
 from .scenarios import AGGREGATES, OVERRIDES, Scenario, aggregate_column, exposure_allowed, with_speed
+from .sensitivity import METHODS, SensitivitySpec
+from .uncertainty import DISTRIBUTIONS, SPECIAL, Uncertain, vehicle_units
 
 __all__ = ["Bound", "Campaign", "CampaignError", "Constraint", "DesignVariable", "load_campaign", "parse_campaign"]
 
-KINDS = ("optimisation", "grid")  # an optimisation by the [algorithm] name'd pymoo algorithm (NSGA-II by default)
+KINDS = ("optimisation", "grid", "sensitivity")  # an optimisation by the [algorithm] name'd pymoo algorithm
 LEGACY_KINDS = {"nsga2": "optimisation"}  # the name runs written before it was renamed keep in campaign.toml
 ALGORITHMS = ("nsga2", "nsga3", "moead", "smsemoa", "agemoea")
 TERMINATIONS = ("generations", "ftol", "hvtol")
@@ -106,6 +108,10 @@ class Campaign:
     chunk_timeout: float | None = None
     output: Path = field(default_factory=lambda: Path("reports/runs"))
     cache: Path | None = field(default_factory=lambda: Path("reports/cache"))
+    sensitivity: SensitivitySpec | None = None  # kind "sensitivity": the [sensitivity] table
+    uncertain: tuple[Uncertain, ...] = ()  # [[uncertain]]: operating parameters the selected designs meet
+    robustness_samples: int = 200  # [robustness] samples: the size of their sample
+    robustness_seed: int = 1  # [robustness] seed
 
     @property
     def variable_names(self) -> tuple[str, ...]:
@@ -523,6 +529,107 @@ def _bound(r: _Reader, key: str) -> Bound | None:
     return Bound(relative_to=ref, factor=factor)
 
 
+def _sensitivity(
+    r: _Reader, kind: str, objectives: list[str], constraints: list[Constraint], named: _Outputs
+) -> SensitivitySpec | None:
+    """The ``[sensitivity]`` table of a ``kind = "sensitivity"`` campaign (:mod:`study.campaign.sensitivity`)."""
+    if kind != "sensitivity":
+        if r.table:
+            raise r.fail(next(iter(r.table)), f"belongs to kind = 'sensitivity' studies; this campaign is {kind!r}")
+        return None
+    method = r.get("method", str, "sobol", allowed=METHODS)
+    samples = r.get("samples", int, 1024, within=(2, 2**20))
+    seed = r.get("seed", int, 1, within=(0, 2**32 - 1))
+    second = r.get("second_order", bool, True)
+    confidence = r.get("confidence", float, 0.95)
+    resamples = r.get("resamples", int, 500, within=(10, 100000))
+    levels = r.get("levels", int, 4, within=(2, 64))
+    threshold = r.get("threshold", float, 0.05)
+    default = list(dict.fromkeys([*objectives, *(c.index for c in constraints)]))
+    indexes = r.get("indexes", list, default)
+    r.done()
+    if method == "sobol" and samples & (samples - 1):
+        raise r.fail(
+            "samples",
+            f"= {samples} is not allowed for method = 'sobol'; expected a power of 2 (a Sobol' sequence is balanced "
+            f"only at powers of 2), e.g. {1 << (samples.bit_length() - 1)} or {1 << samples.bit_length()}",
+        )
+    if method == "morris" and levels % 2:
+        raise r.fail("levels", f"= {levels} is not allowed; expected an even number of grid levels (Morris)")
+    if not 0.5 < confidence < 1.0:
+        raise r.fail("confidence", f"= {confidence!r} is not allowed; expected a level in (0.5, 1)")
+    if not 0.0 < threshold < 1.0:
+        raise r.fail("threshold", f"= {threshold!r} is not allowed; expected a share in (0, 1)")
+    if not indexes:
+        raise r.fail(
+            "indexes",
+            f"lists no output (and the campaign has no objectives or constraints); allowed: {', '.join(named.names)}",
+        )
+    for index in indexes:
+        if not isinstance(index, str) or index not in named.names:
+            raise r.fail("indexes", f"= {index!r} is not allowed; expected outputs among {', '.join(named.names)}")
+    if len(set(indexes)) != len(indexes):
+        raise r.fail("indexes", "lists an output twice")
+    return SensitivitySpec(method, samples, seed, second, confidence, resamples, levels, threshold, tuple(indexes))
+
+
+def _uncertain(path: Path, items: list, kind: str, base: BaseConfig) -> tuple[Uncertain, ...]:
+    """The ``[[uncertain]]`` entries (:mod:`study.campaign.uncertainty`)."""
+    units = {**SPECIAL, **vehicle_units()}
+    out: list[Uncertain] = []
+    for i, item in enumerate(items):
+        where = f"uncertain.{i + 1}"
+        if not isinstance(item, dict):
+            raise CampaignError(f"{path}: [{where}] must be a table with keys name, distribution, low, high")
+        if kind != "optimisation":
+            raise CampaignError(f"{path}: [{where}] applies to kind = 'optimisation' (its selected designs)")
+        r = _Reader(path, item, where)
+        name = r.get("name", str)
+        if name not in units:
+            raise r.fail("name", f"= {name!r} is not allowed; expected one of {', '.join(units)}")
+        if any(u.name == name for u in out):
+            raise r.fail("name", f"= {name!r} is declared twice")
+        dist = r.get("distribution", str, "uniform", allowed=DISTRIBUTIONS)
+        low, high = r.get("low", float), r.get("high", float)
+        mean = r.get("mean", float) if dist != "uniform" else math.nan
+        sd = r.get("sd", float) if dist != "uniform" else math.nan
+        r.done()
+        unit = units[name]
+        if not low < high:
+            raise r.fail("low", f"= {low:g} must be below high = {high:g} {unit}")
+        if name == "gas_temperature" and low <= 0:
+            raise r.fail("low", f"= {low:g} K is not allowed; expected an absolute temperature > 0 K")
+        if name == "payload_mass" and low < 0:
+            raise r.fail("low", f"= {low:g} kg is not allowed; expected a mass >= 0 kg")
+        if dist != "uniform":
+            if not sd > 0:
+                raise r.fail("sd", f"= {sd:g} {unit} is not allowed; expected > 0")
+            if not low <= mean <= high:
+                raise r.fail(
+                    "mean", f"= {mean:g} {unit} is not allowed; expected within [low, high] = [{low:g}, {high:g}]"
+                )
+            if dist == "normal" and min(mean - low, high - mean) < 4 * sd:
+                raise r.fail(
+                    "distribution",
+                    f"= 'normal' needs low and high at least 4 sd from the mean (got {min(mean - low, high - mean):g}"
+                    f" {unit} against 4 sd = {4 * sd:g} {unit}); use 'truncnormal' to truncate it",
+                )
+        out.append(Uncertain(name, dist, low, high, mean, sd, unit))
+    if "payload_position" in {u.name for u in out} and "payload_mass" not in {u.name for u in out}:
+        raise CampaignError(f"{path}: [uncertain] payload_position needs a payload_mass entry")
+    vehicle = base.vehicle_parameters()
+    for u in out:
+        if u.name in vehicle_units():
+            from model import ParameterError
+
+            for value in (u.low, u.high):
+                try:
+                    vehicle.replace(**{u.name: value})
+                except ParameterError as error:
+                    raise CampaignError(f"{path}: [uncertain] {u.name}: {error}") from None
+    return tuple(out)
+
+
 def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Campaign:
     """Validate a campaign from its TOML text.
 
@@ -594,11 +701,16 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
             constraints += [Constraint(columns[0], upper, None), Constraint(columns[1], None, lower)]
         else:
             constraints += [Constraint(index, upper, lower) for index in columns]
+    if kind == "sensitivity" and "algorithm" in data:
+        raise top.fail("algorithm", "does not apply to a kind = 'sensitivity' study; [sensitivity] sets its sample")
+    sensitivity = _sensitivity(top.table_at("sensitivity"), kind, objectives, constraints, named)
     alg = top.table_at("algorithm")
     algorithm = alg.get("name", str, "nsga2", allowed=ALGORITHMS)
     population = alg.get("population", int, 40, within=(4, 100000))
     generations = alg.get("generations", int, 20, within=(1, 100000))
     seed = alg.get("seed", int, 1, within=(0, 2**32 - 1))
+    if sensitivity is not None:  # the run's one seed: the sample's and the bootstrap's
+        seed = sensitivity.seed
     termination = alg.get("termination", str, "generations", allowed=TERMINATIONS)
     ftol = alg.get("ftol", float, 0.0025)
     hvtol = alg.get("hvtol", float, 0.001)
@@ -619,6 +731,13 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         )
     if algorithm in ("nsga3", "moead") and len(objectives) < 2:
         raise alg.fail("name", f"= {algorithm!r} needs at least two objectives (reference directions)")
+    uncertain = _uncertain(path, top.get("uncertain", list, []), kind, base)
+    rob = top.table_at("robustness")
+    robustness_samples = rob.get("samples", int, 200, within=(2, 100000))
+    robustness_seed = rob.get("seed", int, 1, within=(0, 2**32 - 1))
+    rob.done()
+    if rob.table and not uncertain:
+        raise rob.fail(next(iter(rob.table)), "needs [[uncertain]] entries: it sets the size of their sample")
     ex = top.table_at("execution")
     n_jobs = ex.get("n_jobs", (int, str), "auto")
     if not (n_jobs == "auto" or (isinstance(n_jobs, int) and 1 <= n_jobs <= 1024)):
@@ -669,6 +788,10 @@ def parse_campaign(text: str, path: str | os.PathLike[str] = "<campaign>") -> Ca
         chunk_timeout=chunk_timeout,
         output=Path(directory),
         cache=Path(cache) if cache else None,
+        sensitivity=sensitivity,
+        uncertain=uncertain,
+        robustness_samples=robustness_samples,
+        robustness_seed=robustness_seed,
     )
 
 

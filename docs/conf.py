@@ -26,7 +26,9 @@ myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 
 autosummary_generate = True
-autodoc_default_options = {"members": True}
+# a module documents the members it defines; a package's re-exports (study.run, study.CampaignError, ...) stand
+# once, where they are defined (with __all__, a clean build described them twice: a warning, so an error)
+autodoc_default_options = {"members": True, "ignore-module-all": True}
 autodoc_typehints = "none"
 numpydoc_show_class_members = False
 numpydoc_validation_checks: set[str] = set()

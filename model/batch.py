@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .constants import N_DOF
-from .hydraulics import CIRCUITS, PRIHPS, Accumulator, polytropic_pressure
+from .hydraulics import CHARGE_TEMPERATURE, CIRCUITS, PRIHPS, Accumulator, polytropic_pressure
 from .statics import body_loads
 from .suspension import arb_twist_vectors, tyre_input_matrix
 from .vehicle import Vehicle, corner_deflection_matrix, wheel_selector
@@ -108,6 +108,16 @@ class AccumulatorStack:
         """``-dP/dV`` of :meth:`gas_pressure`, Pa/m^3, shape of ``volume_drawn`` (:meth:`Accumulator.gas_stiffness`)."""
         shape = (-1,) + (1,) * (np.ndim(volume_drawn) - 1)
         return index * self.gas_pressure(volume_drawn, index) / (self.mean_gas_volume.reshape(shape) + volume_drawn)
+
+    def at_gas_temperature(self, temperature: float, charged_at: float = CHARGE_TEMPERATURE) -> AccumulatorStack:
+        """The stack at gas ``temperature`` (K) of closed circuits charged at ``charged_at`` (K)
+        (:meth:`Accumulator.at_gas_temperature`: both pressures scale with the ratio, the volumes stay)."""
+        ratio = temperature / charged_at
+        if ratio == 1.0:
+            return self
+        return dataclasses.replace(
+            self, precharge_pressure=self.precharge_pressure * ratio, mean_pressure=self.mean_pressure * ratio
+        )
 
     def rows(self, rows: np.ndarray) -> AccumulatorStack:
         """The accumulators of the designs ``rows``."""

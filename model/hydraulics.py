@@ -37,6 +37,7 @@ from .vehicle import Vehicle, corner_deflection_matrix
 
 __all__ = [
     "CHAMBERS",
+    "CHARGE_TEMPERATURE",
     "CIRCUITS",
     "PRIHPS",
     "Accumulator",
@@ -55,6 +56,9 @@ __all__ = [
 ]
 
 CHAMBERS = ("flT", "flB", "frT", "frB", "rlT", "rlB", "rrT", "rrB")
+
+# K: the gas temperature at which an accumulator's pre-charge and its circuit's mean pressure are stated (20 C)
+CHARGE_TEMPERATURE = 293.15
 """Chamber order of eqs. 2, 8 and 10."""
 
 CIRCUITS = ((0, 7), (1, 6), (2, 5), (3, 4))
@@ -249,6 +253,27 @@ class Accumulator(ParameterSet):
         if not (np.isfinite(capacity) and capacity > 0):
             raise ParameterError(f"accumulator capacity = {capacity!r} m^3/Pa is not allowed; expected > 0")
         return self.replace(precharge_volume=capacity * self.mean_pressure**2 / self.precharge_pressure)  # type: ignore[return-value]
+
+    def at_gas_temperature(self, temperature: float, charged_at: float = CHARGE_TEMPERATURE) -> Accumulator:
+        """The accumulator of a closed circuit charged at ``charged_at`` and working at gas ``temperature``
+        (both K, > 0).
+
+        The circuit is passive (no pump) and its fluid incompressible, of fixed volume (its thermal expansion
+        neglected): the gas masses and volumes stay as charged, and by the ideal gas law at constant volume
+        both the pre-charge ``P_p`` and the mean pressure ``Pbar`` scale with ``temperature / charged_at``.
+        ``V_p`` stays, so :attr:`capacity` ``P_p V_p / Pbar^2`` scales with ``charged_at / temperature``: a
+        cold accumulator is softer. The ratio ``Pbar / P_p``, and with it how far the gas can give before the
+        diaphragm bottoms out, stays.
+        """
+        for name, value in (("temperature", temperature), ("charged_at", charged_at)):
+            if not (np.isfinite(value) and value > 0):
+                raise ParameterError(f"gas {name} = {value!r} K is not allowed; expected an absolute temperature > 0 K")
+        ratio = temperature / charged_at
+        if ratio == 1.0:
+            return self
+        return self.replace(  # type: ignore[return-value]
+            precharge_pressure=self.precharge_pressure * ratio, mean_pressure=self.mean_pressure * ratio
+        )
 
     def gas_pressure(self, volume_drawn: np.ndarray, index: float) -> np.ndarray:
         """Gas pressure after ``volume_drawn`` m^3 of fluid left the accumulator, Pa:

@@ -58,6 +58,11 @@ KEY_DESCRIPTIONS: dict[tuple[str, str], tuple[str, str]] = {  # (table, key): (u
     ("base", "grid"): ("", "analysis band and grid: the table below"),
     ("base", "lateral_acceleration"): ("m/s^2", "for phi_static and phi_static_suspension; in (0, 20]"),
     ("base", "limit_roll_angle"): ("rad", "for M_roll_limit; in (0, 0.5)"),
+    ("base", "gas_temperature"): (
+        "K",
+        "the accumulators' gas temperature; their pressures are stated at 293.15 K (20 C), closed circuits "
+        "scale both with it; in [213.15, 373.15]",
+    ),
     ("base", "vehicle"): ("", "overrides of model.Vehicle fields: the table below"),
     ("variables.<variable>", "low"): ("the variable's", "lower bound, inside the variable's physical range"),
     ("variables.<variable>", "high"): ("the variable's", "upper bound, inside the variable's physical range"),

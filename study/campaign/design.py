@@ -13,7 +13,7 @@ import numpy as np
 
 from model import ComfortPoint, Evaluator, FrequencyGrid, ParameterError, RoadInput, Vehicle
 from model.errors import ModelError
-from model.hydraulics import cylinder_from_areas
+from model.hydraulics import CHARGE_TEMPERATURE, cylinder_from_areas
 from model.indexes import INDEX_UNITS
 from model.manoeuvres import Manoeuvre, manoeuvre_from_dict
 from model.paper import configuration
@@ -114,6 +114,7 @@ class BaseConfig:
     grid: dict[str, Any] = field(default_factory=dict)
     lateral_acceleration: float = 5.0
     limit_roll_angle: float = 0.0436
+    gas_temperature: float = CHARGE_TEMPERATURE  # K; the accumulators' pressures are stated (charged) at 20 C
     fixed: dict[str, float] = field(default_factory=dict)
     manoeuvres: tuple[dict[str, Any], ...] = ()
     vehicle: dict[str, float] = field(default_factory=dict)
@@ -125,13 +126,28 @@ class BaseConfig:
         return Vehicle(**self.vehicle)
 
     def paper_model(self, name: str) -> LinearModel:
-        """One of the paper's configurations on this base's vehicle and conventions."""
+        """One of the paper's configurations on this base's vehicle and conventions, at its gas temperature
+        (:meth:`at_gas_temperature`)."""
+        return self.at_gas_temperature(self.charged_model(name))
+
+    def charged_model(self, name: str) -> LinearModel:
+        """One of the paper's configurations on this base's vehicle and conventions, its accumulators as
+        charged (at :data:`model.hydraulics.CHARGE_TEMPERATURE`): what design variables are stated against."""
         return configuration(
             name,
             vehicle=self.vehicle_parameters(),
             arb_convention=self.arb_convention,
             original_reading=self.original_reading,
         )
+
+    def at_gas_temperature(self, model: LinearModel) -> LinearModel:
+        """``model`` (its accumulators as charged) at this base's ``gas_temperature``: closed circuits, whose
+        pressures scale with the absolute temperature (:meth:`model.Accumulator.at_gas_temperature`); an ACS,
+        or the charge temperature, unchanged."""
+        if model.prihps is None or self.gas_temperature == CHARGE_TEMPERATURE:
+            return model
+        accumulator = model.prihps.accumulator.at_gas_temperature(self.gas_temperature)
+        return interconnected_model(model.vehicle, model.prihps.replace(accumulator=accumulator))
 
     def manoeuvre_objects(self) -> list[tuple[str, str, Manoeuvre]]:
         """``(name, solver, manoeuvre)`` of each ``[[manoeuvres]]`` entry; a bump whose entry gives no
@@ -167,8 +183,8 @@ class BaseConfig:
         return FrequencyGrid(**self.grid)
 
     def start_model(self) -> LinearModel:
-        """The paper configuration the designs start from."""
-        return self.paper_model(self.start)
+        """The paper configuration the designs start from, as charged (:meth:`charged_model`)."""
+        return self.charged_model(self.start)
 
 
 class DesignContext:
@@ -278,6 +294,7 @@ class DesignContext:
             "lateral_acceleration": b.lateral_acceleration,
             "limit_roll_angle": b.limit_roll_angle,
             "fixed": dict(b.fixed),
+            **({"gas_temperature": b.gas_temperature} if b.gas_temperature != CHARGE_TEMPERATURE else {}),
             "manoeuvres": [(name, solver, m) for name, solver, m in self.manoeuvres],
             "transient_comfort": self.transient_comfort,
         }
@@ -316,7 +333,7 @@ class DesignContext:
             s_rt = p.rear.t_area
             changes["front"] = cylinder_from_areas(mu * s_rt, eta_f * mu * s_rt)
             changes["rear"] = cylinder_from_areas(s_rt, eta_r * s_rt)
-        return interconnected_model(vehicle, p.replace(**changes))
+        return self.base.at_gas_temperature(interconnected_model(vehicle, p.replace(**changes)))
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, str]:
         """All outputs of design ``x`` in :attr:`columns` order, and an error message ("" if none).
@@ -351,7 +368,7 @@ class DesignContext:
         values["C_a"] = model.prihps.accumulator.capacity if model.prihps is not None else float("nan")
         transients = {} if transients is None else transients
         for name, solver, manoeuvre in self.manoeuvres:
-            key = (self.start_vehicle, manoeuvre, solver, self.transient_comfort)
+            key = (self.start_vehicle, self.base.gas_temperature, manoeuvre, solver, self.transient_comfort)
             if key not in transients:
                 transients[key] = transient_metrics(simulate(model, manoeuvre, self.transient_comfort, solver=solver))
             values |= {f"{name}.{k}": v for k, v in transients[key].items()}

@@ -217,6 +217,7 @@ def _base(r: _Reader) -> BaseConfig:
         grid=r.get("grid", dict, {}),
         lateral_acceleration=r.get("lateral_acceleration", float, defaults.lateral_acceleration),
         limit_roll_angle=r.get("limit_roll_angle", float, defaults.limit_roll_angle),
+        gas_temperature=r.get("gas_temperature", float, defaults.gas_temperature),
         vehicle=r.get("vehicle", dict, {}),
     )
     r.done()
@@ -229,6 +230,8 @@ def _base(r: _Reader) -> BaseConfig:
         raise r.fail("start", f"= {base.start!r} is not an ACS; an 'acs' study starts from 'acs'")
     return _checked(r, base)
 
+
+GAS_TEMPERATURES = (213.15, 373.15)  # K: the accumulators' gas temperatures a campaign may state
 
 # RoadInput's fields and the campaign keys that set them
 _ROAD_KEYS = {"speed": "speed_kmh", "roughness": "roughness", "waviness": "waviness", "coherence": "coherence"}
@@ -258,6 +261,12 @@ def _checked(r: _Reader, base: BaseConfig) -> BaseConfig:
     if not 0.0 < base.limit_roll_angle < 0.5:
         raise r.fail(
             "limit_roll_angle", f"= {base.limit_roll_angle!r} rad is not allowed; expected a value in (0, 0.5)"
+        )
+    if not GAS_TEMPERATURES[0] <= base.gas_temperature <= GAS_TEMPERATURES[1]:
+        raise r.fail(
+            "gas_temperature",
+            f"= {base.gas_temperature!r} K is not allowed; expected an absolute temperature in "
+            f"[{GAS_TEMPERATURES[0]:g}, {GAS_TEMPERATURES[1]:g}] K (-60 C to +100 C)",
         )
     if not 0.0 < base.lateral_acceleration <= 20.0:
         # positive: the handling checks compare roll angles and moments with the ACS's by their signed values

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from .design import FAILURES, BaseConfig, DesignContext
-from .uncertainty import Uncertain, operating_point, pressure_ratio
+from .uncertainty import Uncertain, gas_temperature, operating_point
 
 __all__ = ["GAS_LIMIT_ERRORS", "Evaluate", "evaluate_over", "per_design", "summarise"]
 
@@ -37,26 +37,6 @@ def per_design(ctx: DesignContext, xs: np.ndarray) -> tuple[np.ndarray, list[str
 
 
 GAS_LIMIT_ERRORS = ("GasFullyCompressed", "AccumulatorBottomedOut")
-
-
-def _scaled_base(base: BaseConfig, variables: tuple[str, ...], ratio: float) -> tuple[BaseConfig, np.ndarray]:
-    """The base with its gas pressures scaled by ``ratio`` = ``T / T_charge`` and the capacity by its inverse
-    (designed, fixed, or the start's pressures when neither designs nor fixes them; the volumes stay), and the
-    factor of each design variable (:mod:`study.campaign.uncertainty`: a closed circuit)."""
-    factors = np.ones(len(variables))
-    if base.suspension != "apr_ihps" or ratio == 1.0:
-        return base, factors
-    fixed = dict(base.fixed)
-    accumulator = base.start_model().prihps.accumulator
-    start = {"P_p": accumulator.precharge_pressure, "P_bar": accumulator.mean_pressure}
-    for name, factor in (("P_p", ratio), ("P_bar", ratio), ("C_a", 1.0 / ratio)):
-        if name in variables:
-            factors[variables.index(name)] = factor
-        elif name in fixed:
-            fixed[name] = fixed[name] * factor
-        elif name in start:
-            fixed[name] = start[name] * factor
-    return replace(base, fixed=fixed), factors
 
 
 def evaluate_over(
@@ -91,13 +71,16 @@ def evaluate_over(
     n_rows = len(designs) + (reference is not None)
     values, errors, columns = None, np.full((len(points), n_rows), "", dtype=object), ()
     for j, point in enumerate(np.asarray(points, dtype=float)):
-        at = replace(base, vehicle=dict(base.vehicle) | operating_point(vehicle, entries, point))
-        at, factors = _scaled_base(at, variables, pressure_ratio(entries, point))
+        at = replace(
+            base,
+            vehicle=dict(base.vehicle) | operating_point(vehicle, entries, point),
+            gas_temperature=gas_temperature(entries, point, base.gas_temperature),
+        )
         ctx = DesignContext(at, variables)
         if values is None:
             columns = ctx.columns
             values = np.full((len(points), n_rows, len(columns)), np.nan)
-        got, errs = evaluate(ctx, designs * factors)
+        got, errs = evaluate(ctx, designs)
         values[j, : len(designs)] = got
         errors[j, : len(designs)] = errs
         if reference is not None:

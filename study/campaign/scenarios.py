@@ -63,6 +63,7 @@ OVERRIDES = (
     "vehicle",
     "lateral_acceleration",
     "limit_roll_angle",
+    "gas_temperature",
 )
 # outputs a road's roughness does not change (model and statics); the rest scale (module docstring)
 _ROAD_FREE = ("M_roll_limit", "phi_static", "phi_static_suspension", "C_a")

@@ -15,7 +15,8 @@ The parameters and their physics:
   ``Vbar = P_p V_p / Pbar`` stays, and the mean pressure scales like the pre-charge, ``Pbar(T) = Pbar T /
   T_charge``. The capacity ``C_a = P_p V_p / Pbar^2 = Vbar / Pbar`` then scales by ``T_charge / T``: a cold
   accumulator is softer (less roll and pitch stiffness), a hot one stiffer; the pressures' ratio, and with it
-  how far the gas can give before a diaphragm bottoms out, stays.
+  how far the gas can give before a diaphragm bottoms out, stays
+  (:meth:`model.Accumulator.at_gas_temperature`; a sample point sets the base's ``gas_temperature``).
   A conventional suspension (ACS) has no gas: the temperature changes nothing there.
 * ``payload_mass`` (kg) at ``payload_position`` (m ahead of the body's CG, on the centre line; 0 when not
   declared): a point mass added to the body. The sprung mass grows by it, the CG moves by
@@ -38,6 +39,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from model import Vehicle
+from model.hydraulics import CHARGE_TEMPERATURE  # K: the accumulators' pressures are stated at 20 C
 
 __all__ = [
     "CHARGE_TEMPERATURE",
@@ -45,13 +47,13 @@ __all__ = [
     "SPECIAL",
     "Uncertain",
     "distribution",
+    "gas_temperature",
     "operating_point",
-    "pressure_ratio",
     "sample",
     "vehicle_units",
 ]
 
-CHARGE_TEMPERATURE = 293.15  # K: the temperature at which the accumulators' pre-charge is stated (20 C)
+
 DISTRIBUTIONS = ("uniform", "normal", "truncnormal")
 SPECIAL = {"gas_temperature": "K", "payload_mass": "kg", "payload_position": "m"}  # name -> unit
 
@@ -104,13 +106,13 @@ def sample(entries: Sequence[Uncertain], n: int, seed: int) -> np.ndarray:
     return np.column_stack(columns) if columns else np.empty((n, 0))
 
 
-def pressure_ratio(entries: Sequence[Uncertain], point: np.ndarray) -> float:
-    """``T / T_charge`` at one sample point (1 without ``gas_temperature``): the factor of the gas pressures
-    (and the inverse one of the capacity)."""
+def gas_temperature(entries: Sequence[Uncertain], point: np.ndarray, nominal: float) -> float:
+    """The accumulators' gas temperature at one sample point, K (``nominal``, the base's, without a
+    ``gas_temperature`` entry); :attr:`study.campaign.design.BaseConfig.gas_temperature` carries it."""
     for e, value in zip(entries, point, strict=True):
         if e.name == "gas_temperature":
-            return float(value) / CHARGE_TEMPERATURE
-    return 1.0
+            return float(value)
+    return nominal
 
 
 def operating_point(vehicle: Vehicle, entries: Sequence[Uncertain], point: np.ndarray) -> dict[str, float]:

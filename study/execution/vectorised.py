@@ -125,6 +125,7 @@ def _stack(
         s_rt = p.rear.t_area
         areas = {"front_t": mu * s_rt, "front_b": eta_f * mu * s_rt, "rear_t": np.full(n, s_rt), "rear_b": eta_r * s_rt}
         valid &= _cylinders_ok(areas["front_t"], areas["front_b"]) & _cylinders_ok(areas["rear_t"], areas["rear_b"])
+    acc = acc.at_gas_temperature(ctx.base.gas_temperature)  # closed circuits: the pressures follow the gas
     valid &= _finite(acc)
     safe = _sanitised(acc, valid)
     stack = interconnected_stack(vehicle, p, changes, n, valves=valves, accumulator=safe, areas=areas)
@@ -213,7 +214,7 @@ def _point_outputs(
     solved = statics.converged & np.isfinite(statics.roll_moment_limit)
     transients = {} if transients is None else transients
     for name, solver, manoeuvre in ctx.manoeuvres:
-        key = (ctx.start_vehicle, manoeuvre, solver, ctx.transient_comfort)
+        key = (ctx.start_vehicle, ctx.base.gas_temperature, manoeuvre, solver, ctx.transient_comfort)
         if key not in transients:
             try:
                 transients[key] = linear_metrics_stack(
@@ -260,8 +261,12 @@ def _scenario_designs(
     its own statics; a roughness-scaled point is not evaluated (:meth:`DesignContext.combine`)."""
     n = len(xs)
     groups: dict[int, list[int]] = {}  # first point of each distinct model -> the points that share it
+
+    def model_of(point: DesignContext) -> tuple:  # what, besides the design, builds a point's matrices
+        return point.resolved()["vehicle"], point.base.gas_temperature
+
     for j, point in enumerate(ctx.points):
-        lead = next((g for g in groups if ctx.points[g].resolved()["vehicle"] == point.resolved()["vehicle"]), j)
+        lead = next((g for g in groups if model_of(ctx.points[g]) == model_of(point)), j)
         groups.setdefault(lead, []).append(j)
     stacks, valid = {}, np.ones(n, dtype=bool)
     for g in groups:

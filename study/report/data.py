@@ -456,6 +456,7 @@ def _scenario_summary(campaign: Campaign) -> str:
         "vehicle": lambda v: f"vehicle: {', '.join(v)}",
         "lateral_acceleration": lambda v: f"{v:g} m/s^2 turn",
         "limit_roll_angle": lambda v: f"limit {np.degrees(v):.2f} deg",
+        "gas_temperature": lambda v: f"gas at {v - 273.15:+.0f} C",
     }
     parts = []
     for s in campaign.base.scenarios:

@@ -2,13 +2,14 @@
 transfer-matrix model."""
 
 import itertools
+import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from model import PRIHPS, Accumulator, Pipe, Vehicle
+from model import PRIHPS, Accumulator, ParameterError, Pipe, Vehicle
 from model.hydraulics import (
     added_dynamic_stiffness,
     chamber_volume_vectors,
@@ -331,3 +332,29 @@ def test_corner_forces_add_up_to_the_added_generalised_force():
     s = 2j * np.pi * f[:, None, None]
     expected = -(np.einsum("ij,fjs->fis", k, x) + s * np.einsum("ij,fjs->fis", c, x))
     np.testing.assert_allclose(generalised, expected, atol=1e-12 * np.abs(expected).max())
+
+
+@pytest.mark.parametrize("temperature", [213.15, 253.15, 293.15, 313.15, 373.15])
+def test_a_closed_circuit_at_another_gas_temperature_follows_the_ideal_gas_at_constant_volume(temperature):
+    """P V = n R T at the charged volumes: both pressures scale with T / T_charge, V_p and the mean gas volume
+    stay, C_a = P_p V_p / Pbar^2 scales with T_charge / T, and the pressure ratio (how far the gas can give)
+    stays."""
+    from model.hydraulics import CHARGE_TEMPERATURE
+
+    charged = Accumulator(precharge_pressure=0.5e6, precharge_volume=6.3e-4, mean_pressure=1.8e6)
+    hot = charged.at_gas_temperature(temperature)
+    ratio = temperature / CHARGE_TEMPERATURE
+    assert math.isclose(hot.precharge_pressure, 0.5e6 * ratio, rel_tol=1e-14)
+    assert math.isclose(hot.mean_pressure, 1.8e6 * ratio, rel_tol=1e-14)
+    assert math.isclose(hot.precharge_volume, 6.3e-4, rel_tol=1e-14)
+    assert math.isclose(hot.mean_gas_volume, charged.mean_gas_volume, rel_tol=1e-14)
+    assert math.isclose(hot.capacity, charged.capacity / ratio, rel_tol=1e-14)
+    assert math.isclose(hot.mean_pressure / hot.precharge_pressure, 3.6, rel_tol=1e-14)
+    assert math.isclose(hot.at_gas_temperature(CHARGE_TEMPERATURE, charged_at=temperature).capacity, charged.capacity,
+                        rel_tol=1e-14)  # fmt: skip
+
+
+@pytest.mark.parametrize("temperature", [0.0, -20.0, float("nan")])
+def test_a_gas_temperature_must_be_absolute(temperature):
+    with pytest.raises(ParameterError, match="absolute temperature"):
+        Accumulator().at_gas_temperature(temperature)

@@ -80,6 +80,10 @@ BAD = [
         GOOD.replace("[base]", "[base]\nlateral_acceleration = -5.0"),
         ["[base.lateral_acceleration]", "-5.0 m/s^2", "(0, 20]"],
     ),
+    (
+        GOOD.replace("[base]", "[base]\ngas_temperature = -20.0"),
+        ["[base.gas_temperature]", "-20.0 K", "absolute temperature in [213.15, 373.15] K"],
+    ),
     (GOOD.replace("[base]", "[base]\ngrid = { f_min = 10.0, f_max = 1.0 }"), ["[base.grid]", "f_max"]),
     (GOOD.replace("[base]", "[base]\ngrid = { points = 10 }"), ["[base.grid]", "points"]),
     (

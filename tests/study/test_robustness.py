@@ -2,6 +2,7 @@
 against Gauss quadrature of the same model, the statistics, the campaign's validation and the robustness page."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -9,7 +10,7 @@ import pytest
 
 from study import CampaignError, parse_campaign
 from study.campaign.design import BaseConfig, DesignContext
-from study.campaign.robustness import _scaled_base, evaluate_over, per_design, summarise
+from study.campaign.robustness import evaluate_over, per_design, summarise
 from study.campaign.uncertainty import CHARGE_TEMPERATURE, Uncertain, operating_point, sample
 from study.execution.vectorised import evaluate_designs
 
@@ -33,8 +34,8 @@ def test_gas_temperature_scales_the_pressures_and_keeps_the_charged_gas_volume()
     np.testing.assert_allclose(capacity, 1.5e-10 * CHARGE_TEMPERATURE / points[:, 0], rtol=1e-12)
     nominal_accumulator = DesignContext(BASE, VARIABLES).model(DESIGN[0]).prihps.accumulator
     for t in points[:, 0]:
-        base, factors = _scaled_base(BASE, VARIABLES, t / CHARGE_TEMPERATURE)
-        accumulator = DesignContext(base, VARIABLES).model(DESIGN[0] * factors).prihps.accumulator
+        base = replace(BASE, gas_temperature=float(t))
+        accumulator = DesignContext(base, VARIABLES).model(DESIGN[0]).prihps.accumulator
         for name in ("precharge_pressure", "mean_pressure"):
             scaled = getattr(nominal_accumulator, name) * t / CHARGE_TEMPERATURE
             assert math.isclose(getattr(accumulator, name), scaled, rel_tol=1e-12), name

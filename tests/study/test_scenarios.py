@@ -275,6 +275,11 @@ BAD = [
         OBJECTIVES.replace('over = "scenarios"\naggregate = "exposure"', 'aggregate = "exposure"'),
         ["[objectives.1.over]", "is required"],
     ),
+    (
+        SCENARIOS.replace("share = 3.0", "share = 3.0\ngas_temperature = 500.0"),
+        OBJECTIVES,
+        ["[scenarios.1.gas_temperature]", "500.0 K", "[213.15, 373.15]"],
+    ),
 ]
 
 

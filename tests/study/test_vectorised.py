@@ -217,3 +217,31 @@ def test_failures_agree_over_the_whole_accumulator_range():
     log = lambda lo, hi: 10 ** rng.uniform(np.log10(lo), np.log10(hi), 40)  # noqa: E731
     xs = np.column_stack([log(6.5e-11, 1e-7), log(1e7, 2e9), log(1e5, 2e9), log(1e5, 2e9)])
     assert_same(ctx, xs)
+
+
+def test_a_gas_temperature_is_applied_alike_on_both_paths_and_in_scenarios(apr_context):
+    """A cold base and a scenario campaign whose points differ in gas temperature only (one stack a
+    temperature): the stacked outputs equal the per-design ones, and the cold point's capacity is the charged
+    one times T_charge / T."""
+    from dataclasses import replace
+
+    from model.hydraulics import CHARGE_TEMPERATURE
+    from study.campaign.scenarios import Scenario
+
+    xs = _apr_designs(np.random.default_rng(8), 12)
+    cold = DesignContext(replace(apr_context.base, gas_temperature=253.15), apr_context.variables)
+    values, errors = assert_same(cold, xs)
+    charged, _ = evaluate_designs(apr_context, xs)
+    ok = [i for i, e in enumerate(errors) if not e]
+    assert len(ok) >= 4
+    c_a = cold.columns.index("C_a")
+    np.testing.assert_allclose(values[ok, c_a], charged[ok, c_a] * CHARGE_TEMPERATURE / 253.15, rtol=1e-12)
+    scenarios = (Scenario("cold", 1.0, {"gas_temperature": 253.15}), Scenario("hot", 1.0, {"gas_temperature": 313.15}))
+    both = DesignContext(
+        replace(apr_context.base, scenarios=scenarios, aggregates=(("max", "phi_static", ()),)), apr_context.variables
+    )
+    values, errors = assert_same(both, xs)
+    cold_c_a = both.columns.index("cold.C_a")
+    np.testing.assert_allclose(values[ok, cold_c_a], charged[ok, c_a] * CHARGE_TEMPERATURE / 253.15, rtol=1e-12)
+    worst = both.columns.index("max(phi_static)")
+    np.testing.assert_array_equal(values[ok, worst], values[ok, both.columns.index("cold.phi_static")])

@@ -107,7 +107,7 @@ def test_a_batch_keeps_one_progress_line_per_run_on_a_terminal():
             {
                 "total_steps": 2,
                 "started": time.perf_counter(),
-                "campaign": type("C", (), {"name": name}),
+                "campaign": type("C", (), {"name": name, "kind": "optimisation"}),
                 "directory": f"runs/{name}",
             },
         )

@@ -17,7 +17,7 @@ import pandas as pd
 
 from model.hydraulics import corner_forces
 from model.indexes import Evaluator
-from model.iso2631 import weighting
+from model.iso2631 import weighting_power
 from model.modal import MODE_LABELS
 from model.response import direct_response
 from model.statics import arb_roll_moment, prihps_roll_moment
@@ -106,7 +106,8 @@ def _spectra(ctx: DesignContext, models: dict[str, LinearModel]) -> tuple[pd.Dat
                 "bounce_acc_psd": sp.body_acceleration[:, 0],
                 "pitch_acc_psd": sp.body_acceleration[:, 1],
                 "roll_acc_psd": sp.body_acceleration[:, 2],
-                "wk": np.abs(weighting("Wk", sp.frequency)),
+                # |Wk| from the squared magnitude in real arithmetic: weighting() would import scipy.signal (0.5 s)
+                "wk": np.sqrt(weighting_power("Wk", sp.frequency)),
             }
         )
         for j, label in enumerate(MODE_LABELS):

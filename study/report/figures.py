@@ -197,10 +197,25 @@ def _plain(value: float, _position=None) -> str:
 
 def _decades(axis) -> None:
     """Major ticks at the decades of a log axis, no minor ticks (log-scaled PSD axes span 5 decades)."""
-    from matplotlib.ticker import LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     axis.set_major_locator(LogLocator(base=10, numticks=8))
+    axis.set_major_formatter(FuncFormatter(_power_of_ten))
     axis.set_minor_locator(NullLocator())
+
+
+_SUPERSCRIPTS = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_of_ten(value: float, _position=None) -> str:
+    """A decade as 10 with a Unicode superscript exponent ("10⁻³"): the look of matplotlib's default log labels
+    without its mathtext, whose parser costs a report a few tenths of a second to set up."""
+    if value <= 0 or not np.isfinite(value):
+        return ""
+    exponent = round(float(np.log10(value)))
+    if not np.isclose(value, 10.0**exponent, rtol=1e-9):
+        return _plain(value)
+    return "10" + str(exponent).translate(_SUPERSCRIPTS)
 
 
 def _comfort_bands(ax, axis: str = "y") -> None:

@@ -375,57 +375,66 @@ def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
     return [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
 
 
-def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
-    """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
-    from .data import compute_report_data
+def _drawing_processes(n_jobs: int, n_pages: int) -> int:
+    """How many processes draw ``n_pages`` pages when ``n_jobs`` are allowed: never more than the pages, and one
+    where the platform cannot fork (fresh worker interpreters cost more than a report's drawing saves) or where
+    joblib would not start a process pool (in a daemon process or off the main thread: it would draw in one
+    process, and the progress line would be wrong)."""
+    import threading
 
-    data = compute_report_data(run_directory)
-    pages = report_pages(data)
-    footer = f"{data.campaign.name} ({run_directory.name})"
-    return render_pages(pages, list(range(share, len(pages), n_jobs)), run_directory / "report", footer)
+    if (
+        "fork" not in multiprocessing.get_all_start_methods()
+        or multiprocessing.current_process().daemon
+        or threading.current_thread() is not threading.main_thread()
+    ):
+        return 1
+    return max(1, min(n_jobs, n_pages))
 
 
-_FORKED: tuple | None = None  # (pages, target, footer), inherited by forked drawing processes
+_FORKED: tuple | None = None  # (pages, target, footer), inherited by the forked drawing processes
 
 
-def _render_forked(share: int, n_jobs: int) -> dict[int, bytes]:
-    """A forked process's share of the pages it inherited in :data:`_FORKED`."""
+def _render_forked(k: int) -> bytes:
+    """Page ``k`` of the pages a forked drawing process inherited in :data:`_FORKED`, as a one-page PDF."""
     pages, target, footer = _FORKED
-    return render_pages(pages, list(range(share, len(pages), n_jobs)), target, footer)
+    return render_pages(pages, [k], target, footer)[k]
 
 
-def _render_in_parallel(pages: list[Page], target: Path, footer: str, run_directory: Path, n_jobs: int):
-    """Draw every ``n_jobs``-th page here and the others in ``n_jobs - 1`` processes; the one-page PDFs by index.
+def _render_sent(pages: list[Page], k: int, target: Path, footer: str) -> bytes:
+    """Page ``k`` of ``pages`` (sent to the worker, tables and all), as a one-page PDF."""
+    return render_pages(pages, [k], target, footer)[k]
 
-    Where the platform can fork, the drawing processes are forked: they inherit the tables, the imports and the
-    font caches, so they start in milliseconds (a fresh loky worker spends about a second importing and
-    recomputing the tables, a third of the whole job). Elsewhere loky workers recompute the tables themselves.
+
+def _render_in_parallel(
+    pages: list[Page], target: Path, footer: str, n_jobs: int, backend: str = "multiprocessing"
+) -> dict[int, bytes]:
+    """Draw ``pages`` in ``n_jobs`` processes (here when 1; :func:`_drawing_processes`); the one-page PDFs by page
+    index.
+
+    The processes are joblib's ``multiprocessing`` workers, forked: they inherit the tables, the imports and the
+    font caches, so that they start in milliseconds, and each takes the next page as soon as it is free. loky's
+    workers are fresh interpreters, which spend longer importing and receiving the tables than a small report
+    takes to draw, and threads hold the GIL while they draw (``backend``: benchmarks/report.py compares them).
     """
     global _FORKED
     if n_jobs <= 1:
         return render_pages(pages, list(range(len(pages))), target, footer)
-    if "fork" in multiprocessing.get_all_start_methods():
-        _FORKED = (pages, target, footer)
-        pool = multiprocessing.get_context("fork").Pool(n_jobs - 1)
-        try:
-            results = [pool.apply_async(_render_forked, (j, n_jobs)) for j in range(1, n_jobs)]
-            pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-            for result in results:
-                pdfs |= result.get(timeout=600)
-            pool.close()
-        finally:
-            pool.terminate()
-            pool.join()
-            _FORKED = None
-        return pdfs
-    from joblib.externals.loky import get_reusable_executor
+    # matplotlib's PDF backend and pdfium are imported here, before the fork, so that no drawing process imports them
+    import matplotlib.backends.backend_pdf  # noqa: F401
+    import pypdfium2  # noqa: F401
+    from joblib import Parallel, delayed
 
-    executor = get_reusable_executor(max_workers=n_jobs - 1)
-    futures = [executor.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
-    pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-    for future in futures:
-        pdfs |= future.result()
-    return pdfs
+    options = {"n_jobs": n_jobs, "backend": backend, "batch_size": 1, "pre_dispatch": "all", "timeout": 600}
+    if backend != "multiprocessing":
+        tasks = (delayed(_render_sent)(pages, k, target, footer) for k in range(len(pages)))
+        return dict(enumerate(Parallel(**options)(tasks)))
+    _FORKED = (pages, target, footer)
+    try:
+        parallel = Parallel(**options, context=multiprocessing.get_context("fork"))
+        pdfs = parallel(delayed(_render_forked)(k) for k in range(len(pages)))
+    finally:
+        _FORKED = None
+    return dict(enumerate(pdfs))
 
 
 def _stderr_line(text: str) -> None:
@@ -444,8 +453,8 @@ def build_report(
     ``evaluate``: how the robustness page's sample is evaluated (:func:`study.report.data.compute_report_data`).
 
     ``progress`` receives one line when the report starts and one when it is written (None: silent).
-    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
-    (:func:`_render_in_parallel`).
+    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each taking the next page when
+    it is free (:func:`_render_in_parallel`).
     """
     from .data import compute_report_data
 
@@ -458,11 +467,12 @@ def build_report(
     (target / "data").mkdir(parents=True, exist_ok=True)
     data.save(target / "data")
     pages = report_pages(data)
+    n_jobs = _drawing_processes(n_jobs, len(pages))
     if progress is not None:
         processes = f"{n_jobs} process" + ("es" if n_jobs > 1 else "")
         progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({processes}) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
-    pdfs = _render_in_parallel(pages, target, footer, run_directory, n_jobs)
+    pdfs = _render_in_parallel(pages, target, footer, n_jobs)
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
     paths = [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
     for stale in set(target.glob("*.png")) - set(paths):  # pages of an earlier build that no longer exist

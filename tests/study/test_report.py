@@ -266,13 +266,15 @@ def test_a_body_mode_that_is_not_one_is_flagged():
     assert verdict.mode_warnings(front.iloc[[0, 2]]) == []
 
 
-def test_one_drawing_process_gives_the_same_report_and_a_progress_line(nsga2_run):
+@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: joblib's forked workers draw the pages
+def test_one_or_two_drawing_processes_give_the_same_report_and_a_true_progress_line(nsga2_run, n_jobs):
     from study.report.pages import build_report
 
     report = nsga2_run / "report"
     before = sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]
     lines = []
-    paths = build_report(nsga2_run, progress=lines.append, n_jobs=1)
+    paths = build_report(nsga2_run, progress=lines.append, n_jobs=n_jobs)
     assert paths[-1] == report / "report.pdf"
     assert (sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]) == before
-    assert len(lines) == 2 and "drawing" in lines[0] and f"{len(before[0])} pages in" in lines[1]
+    assert len(lines) == 2 and f"{len(before[0])} pages in" in lines[1]
+    assert f"drawing {len(before[0])} pages ({n_jobs} process{'es' if n_jobs > 1 else ''})" in lines[0]

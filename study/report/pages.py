@@ -20,6 +20,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from datetime import UTC
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -391,12 +392,15 @@ def _drawing_processes(n_jobs: int, n_pages: int) -> int:
     return max(1, min(n_jobs, n_pages))
 
 
-_FORKED: tuple | None = None  # (pages, target, footer), inherited by the forked drawing processes
+_FORKED: tuple | None = None  # (pages, target, footer, also), inherited by the forked drawing processes
 
 
-def _render_forked(k: int) -> bytes:
-    """Page ``k`` of the pages a forked drawing process inherited in :data:`_FORKED`, as a one-page PDF."""
-    pages, target, footer = _FORKED
+def _render_forked(k: int) -> bytes | None:
+    """Page ``k`` of the pages a forked drawing process inherited in :data:`_FORKED`, as a one-page PDF; ``k = -1``:
+    the inherited ``also`` task instead (None)."""
+    pages, target, footer, also = _FORKED
+    if k < 0:
+        return also()
     return render_pages(pages, [k], target, footer)[k]
 
 
@@ -406,10 +410,15 @@ def _render_sent(pages: list[Page], k: int, target: Path, footer: str) -> bytes:
 
 
 def _render_in_parallel(
-    pages: list[Page], target: Path, footer: str, n_jobs: int, backend: str = "multiprocessing"
+    pages: list[Page],
+    target: Path,
+    footer: str,
+    n_jobs: int,
+    backend: str = "multiprocessing",
+    also: Callable[[], None] | None = None,
 ) -> dict[int, bytes]:
     """Draw ``pages`` in ``n_jobs`` processes (here when 1; :func:`_drawing_processes`); the one-page PDFs by page
-    index.
+    index. ``also``: one more task for the same processes (writing the tables), run first.
 
     The processes are joblib's ``multiprocessing`` workers, forked: they inherit the tables, the imports and the
     font caches, so that they start in milliseconds, and each takes the next page as soon as it is free. loky's
@@ -418,6 +427,8 @@ def _render_in_parallel(
     """
     global _FORKED
     if n_jobs <= 1:
+        if also is not None:
+            also()
         return render_pages(pages, list(range(len(pages))), target, footer)
     # matplotlib's PDF backend and pdfium are imported here, before the fork, so that no drawing process imports them
     import matplotlib.backends.backend_pdf  # noqa: F401
@@ -425,16 +436,19 @@ def _render_in_parallel(
     from joblib import Parallel, delayed
 
     options = {"n_jobs": n_jobs, "backend": backend, "batch_size": 1, "pre_dispatch": "all", "timeout": 600}
+    first = [] if also is None else [-1]
     if backend != "multiprocessing":
-        tasks = (delayed(_render_sent)(pages, k, target, footer) for k in range(len(pages)))
-        return dict(enumerate(Parallel(**options)(tasks)))
-    _FORKED = (pages, target, footer)
+        tasks = [delayed(also)() for _ in first] + [
+            delayed(_render_sent)(pages, k, target, footer) for k in range(len(pages))
+        ]
+        return dict(enumerate(Parallel(**options)(tasks)[len(first) :]))
+    _FORKED = (pages, target, footer, also)
     try:
         parallel = Parallel(**options, context=multiprocessing.get_context("fork"))
-        pdfs = parallel(delayed(_render_forked)(k) for k in range(len(pages)))
+        pdfs = parallel(delayed(_render_forked)(k) for k in first + list(range(len(pages))))
     finally:
         _FORKED = None
-    return dict(enumerate(pdfs))
+    return dict(enumerate(pdfs[len(first) :]))
 
 
 def _stderr_line(text: str) -> None:
@@ -465,14 +479,14 @@ def build_report(
     data = compute_report_data(run_directory, evaluate)
     target = run_directory / "report"
     (target / "data").mkdir(parents=True, exist_ok=True)
-    data.save(target / "data")
     pages = report_pages(data)
     n_jobs = _drawing_processes(n_jobs, len(pages))
     if progress is not None:
         processes = f"{n_jobs} process" + ("es" if n_jobs > 1 else "")
         progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({processes}) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
-    pdfs = _render_in_parallel(pages, target, footer, n_jobs)
+    # the tables are written by a drawing process too: a few tenths of a second fewer before the pages start
+    pdfs = _render_in_parallel(pages, target, footer, n_jobs, also=partial(data.save, target / "data"))
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
     paths = [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
     for stale in set(target.glob("*.png")) - set(paths):  # pages of an earlier build that no longer exist

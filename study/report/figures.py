@@ -1345,9 +1345,11 @@ def contour_figure(
     figure: str,
     paper_values: pd.DataFrame | None = None,
     workable: np.ndarray | None = None,
+    scales: dict[str, str] | None = None,
 ) -> Figure:
     """Figs. 12 and 13: contour maps over two swept variables, with the ACS level, the workable region (hatched
-    where not workable) and the paper's designs marked."""
+    where not workable) and the paper's designs marked; an axis is logarithmic where ``scales`` (variable name to
+    ``"linear"`` or ``"log"``, the sweep's spacing) says ``"log"``."""
     fig = _page()
     frame = evaluations[[x, y, *indexes]].assign(_workable=workable if workable is not None else True)
     failed = frame[indexes].isna().all(axis=1).to_numpy()  # a failed design has NaN outputs (its error is kept)
@@ -1403,6 +1405,10 @@ def contour_figure(
         )
         ax.set_xlabel(f"{x} [{units.get(x, '')}]", fontsize=7)
         ax.set_ylabel(f"{y} [{units.get(y, '')}]", fontsize=7)
+        for name, axis, set_scale in ((x, ax.xaxis, ax.set_xscale), (y, ax.yaxis, ax.set_yscale)):
+            if (scales or {}).get(name) == "log":  # a log-spaced sweep on a log axis: its points evenly spread
+                set_scale("log")
+                _decades(axis)
         ax.tick_params(labelsize=6)
         if k == 0 and paper_values is not None:
             ax.legend(fontsize=6, loc="upper right")
@@ -1524,11 +1530,13 @@ def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Fig
     changes = tables["changes"]
     for row in changes.to_dict("records"):
         index = row["index"]
+        factor, unit = _in_unit(1.0, _unit_of(str(index).split(".", 1)[-1]))  # angles in degrees, as in the tables
+        unit = "" if unit == "1" else f" {unit}"
         values = {label: row[label] for label in labels}
         better = max if index.startswith("M_roll") else min
         winner = better(values, key=values.get)
-        others = [f"{label} {values[label]:.4g}" for label in labels if label != winner]
-        verdict.append(f"{index}: {winner} best ({values[winner]:.4g}; {', '.join(others)})")
+        others = [f"{label} {factor * values[label]:.4g}{unit}" for label in labels if label != winner]
+        verdict.append(f"{index}: {winner} best ({factor * values[winner]:.4g}{unit}; {', '.join(others)})")
     _text_block(fig, y, "Compromise against compromise", verdict, width=125, size=7)
     return fig
 

@@ -203,6 +203,7 @@ def _grid_pages(data) -> list[Page]:
             )
     elif len(names) == 2:
         x, y = names
+        scales = {v.name: v.scale for v in campaign.variables}
         for stem, title, indexes, fig_no in (
             (
                 "contours-comfort",
@@ -222,7 +223,7 @@ def _grid_pages(data) -> list[Page]:
                     stem,
                     title,
                     lambda indexes=indexes, fig_no=fig_no: figures.contour_figure(
-                        ev, x, y, units, indexes, acs, fig_no, t["paper_values"], workable
+                        ev, x, y, units, indexes, acs, fig_no, t["paper_values"], workable, scales
                     ),
                 )
             )

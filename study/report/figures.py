@@ -1623,7 +1623,8 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
 
     A tyre load at or below zero means a wheel has lifted: the load is drawn at zero and the span shaded (the
     linear solver's tyres would pull there, and its histories are not physical after the first lift). A
-    configuration whose history is numerical noise in a panel (below :data:`NOISE_FLOOR`) is not drawn.
+    configuration whose history is numerical noise in a panel (below :data:`NOISE_FLOOR`) is not drawn; a panel
+    that no drawn configuration excites says so in words, without axes.
     """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
@@ -1640,10 +1641,10 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
             None,
         ),
     ]
-    lifted_any = False
+    lifted_any, legend_drawn = False, False
     for k, (column, label, transform) in enumerate(panels):
         ax = fig.add_subplot(3, 2, k + 1)
-        quiet = []
+        quiet, drawn = [], 0
         for i, (config, g) in enumerate(data.groupby("configuration", sort=False)):
             y = g[column].to_numpy(float)
             t = g.time_s.to_numpy(float)
@@ -1659,18 +1660,36 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
                 lifted_any |= bool(lifted.any())
                 y = np.maximum(y, 0.0)
             ax.plot(t, transform(y) if transform else y, color=colour, label=name)
+            drawn += 1
+        if not drawn:  # nothing to draw: an empty 0-1 frame would read as a flat zero history
+            ax.set_axis_off()
+            quantity = label.split(" [")[0]
+            ax.text(
+                0.5,
+                0.5,
+                f"{quantity}: not excited by this manoeuvre\n({', '.join(quiet) or 'no design'}: below {NOISE_FLOOR:g} "
+                "of its scale)",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="#555555",
+            )
+            continue
         if quiet:
             ax.text(0.02, 0.95, "not excited: " + ", ".join(quiet), transform=ax.transAxes, fontsize=7, va="top")
         if column == "tyre_load_min_n":
             ax.axhline(0.0, color="k", lw=0.8, ls=":")
             if lifted_any:
                 ax.legend(fontsize=6, loc="lower right")
+                legend_drawn = True
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if k >= 4:
             ax.set_xlabel("time [s]", fontsize=8)
-        if k == 0:
+        if not legend_drawn:  # the configurations' legend, on the first panel that draws them
             ax.legend(fontsize=7)
+            legend_drawn = True
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     _caption(
         fig,

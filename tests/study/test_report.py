@@ -278,3 +278,33 @@ def test_one_or_two_drawing_processes_give_the_same_report_and_a_true_progress_l
     assert (sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]) == before
     assert len(lines) == 2 and f"{len(before[0])} pages in" in lines[1]
     assert f"drawing {len(before[0])} pages ({n_jobs} process{'es' if n_jobs > 1 else ''})" in lines[0]
+
+
+def test_a_manoeuvre_panel_that_nothing_excites_says_so_without_axes():
+    from study.report import figures
+
+    t = np.linspace(0.0, 2.0, 50)
+    rows = []
+    for config in ("acs", "compromise"):
+        rows.append(
+            pd.DataFrame(
+                {
+                    "manoeuvre": "dlc",
+                    "kind": "double_lane_change",
+                    "configuration": config,
+                    "time_s": t,
+                    "pitch_rad": 1e-17 * np.sin(t),  # a symmetric vehicle in a steer: rounding noise
+                    "roll_rad": 0.05 * np.sin(3 * t),
+                    "tyre_load_min_n": 7000.0 + 500.0 * np.cos(t),
+                    "pelvis_vertical_m_s2": 0.3 * np.sin(5 * t),
+                    "head_vertical_m_s2": 0.3 * np.sin(5 * t),
+                    "lateral_m_s2": 4.0 * np.sin(t),
+                }
+            )
+        )
+    fig = figures.manoeuvre_figure(pd.concat(rows, ignore_index=True), "dlc")
+    pitch, roll = fig.axes[0], fig.axes[1]
+    assert not pitch.axison and not pitch.get_lines()
+    assert any("not excited by this manoeuvre" in x.get_text() for x in pitch.texts)
+    assert roll.axison and len(roll.get_lines()) == 2 and roll.get_legend() is not None  # the legend moved here
+    assert not figures.layout_problems(fig)

@@ -197,10 +197,25 @@ def _plain(value: float, _position=None) -> str:
 
 def _decades(axis) -> None:
     """Major ticks at the decades of a log axis, no minor ticks (log-scaled PSD axes span 5 decades)."""
-    from matplotlib.ticker import LogLocator, NullLocator
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
 
     axis.set_major_locator(LogLocator(base=10, numticks=8))
+    axis.set_major_formatter(FuncFormatter(_power_of_ten))
     axis.set_minor_locator(NullLocator())
+
+
+_SUPERSCRIPTS = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def _power_of_ten(value: float, _position=None) -> str:
+    """A decade as 10 with a Unicode superscript exponent ("10⁻³"): the look of matplotlib's default log labels
+    without its mathtext, whose parser costs a report a few tenths of a second to set up."""
+    if value <= 0 or not np.isfinite(value):
+        return ""
+    exponent = round(float(np.log10(value)))
+    if not np.isclose(value, 10.0**exponent, rtol=1e-9):
+        return _plain(value)
+    return "10" + str(exponent).translate(_SUPERSCRIPTS)
 
 
 def _comfort_bands(ax, axis: str = "y") -> None:
@@ -1330,9 +1345,11 @@ def contour_figure(
     figure: str,
     paper_values: pd.DataFrame | None = None,
     workable: np.ndarray | None = None,
+    scales: dict[str, str] | None = None,
 ) -> Figure:
     """Figs. 12 and 13: contour maps over two swept variables, with the ACS level, the workable region (hatched
-    where not workable) and the paper's designs marked."""
+    where not workable) and the paper's designs marked; an axis is logarithmic where ``scales`` (variable name to
+    ``"linear"`` or ``"log"``, the sweep's spacing) says ``"log"``."""
     fig = _page()
     frame = evaluations[[x, y, *indexes]].assign(_workable=workable if workable is not None else True)
     failed = frame[indexes].isna().all(axis=1).to_numpy()  # a failed design has NaN outputs (its error is kept)
@@ -1388,6 +1405,10 @@ def contour_figure(
         )
         ax.set_xlabel(f"{x} [{units.get(x, '')}]", fontsize=7)
         ax.set_ylabel(f"{y} [{units.get(y, '')}]", fontsize=7)
+        for name, axis, set_scale in ((x, ax.xaxis, ax.set_xscale), (y, ax.yaxis, ax.set_yscale)):
+            if (scales or {}).get(name) == "log":  # a log-spaced sweep on a log axis: its points evenly spread
+                set_scale("log")
+                _decades(axis)
         ax.tick_params(labelsize=6)
         if k == 0 and paper_values is not None:
             ax.legend(fontsize=6, loc="upper right")
@@ -1509,11 +1530,13 @@ def comparison_figure(tables: dict[str, pd.DataFrame], labels: list[str]) -> Fig
     changes = tables["changes"]
     for row in changes.to_dict("records"):
         index = row["index"]
+        factor, unit = _in_unit(1.0, _unit_of(str(index).split(".", 1)[-1]))  # angles in degrees, as in the tables
+        unit = "" if unit == "1" else f" {unit}"
         values = {label: row[label] for label in labels}
         better = max if index.startswith("M_roll") else min
         winner = better(values, key=values.get)
-        others = [f"{label} {values[label]:.4g}" for label in labels if label != winner]
-        verdict.append(f"{index}: {winner} best ({values[winner]:.4g}; {', '.join(others)})")
+        others = [f"{label} {factor * values[label]:.4g}{unit}" for label in labels if label != winner]
+        verdict.append(f"{index}: {winner} best ({factor * values[winner]:.4g}{unit}; {', '.join(others)})")
     _text_block(fig, y, "Compromise against compromise", verdict, width=125, size=7)
     return fig
 
@@ -1600,7 +1623,8 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
 
     A tyre load at or below zero means a wheel has lifted: the load is drawn at zero and the span shaded (the
     linear solver's tyres would pull there, and its histories are not physical after the first lift). A
-    configuration whose history is numerical noise in a panel (below :data:`NOISE_FLOOR`) is not drawn.
+    configuration whose history is numerical noise in a panel (below :data:`NOISE_FLOOR`) is not drawn; a panel
+    that no drawn configuration excites says so in words, without axes.
     """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
@@ -1617,10 +1641,10 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
             None,
         ),
     ]
-    lifted_any = False
+    lifted_any, legend_drawn = False, False
     for k, (column, label, transform) in enumerate(panels):
         ax = fig.add_subplot(3, 2, k + 1)
-        quiet = []
+        quiet, drawn = [], 0
         for i, (config, g) in enumerate(data.groupby("configuration", sort=False)):
             y = g[column].to_numpy(float)
             t = g.time_s.to_numpy(float)
@@ -1636,18 +1660,36 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
                 lifted_any |= bool(lifted.any())
                 y = np.maximum(y, 0.0)
             ax.plot(t, transform(y) if transform else y, color=colour, label=name)
+            drawn += 1
+        if not drawn:  # nothing to draw: an empty 0-1 frame would read as a flat zero history
+            ax.set_axis_off()
+            quantity = label.split(" [")[0]
+            ax.text(
+                0.5,
+                0.5,
+                f"{quantity}: not excited by this manoeuvre\n({', '.join(quiet) or 'no design'}: below {NOISE_FLOOR:g} "
+                "of its scale)",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=8,
+                color="#555555",
+            )
+            continue
         if quiet:
             ax.text(0.02, 0.95, "not excited: " + ", ".join(quiet), transform=ax.transAxes, fontsize=7, va="top")
         if column == "tyre_load_min_n":
             ax.axhline(0.0, color="k", lw=0.8, ls=":")
             if lifted_any:
                 ax.legend(fontsize=6, loc="lower right")
+                legend_drawn = True
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
         if k >= 4:
             ax.set_xlabel("time [s]", fontsize=8)
-        if k == 0:
+        if not legend_drawn:  # the configurations' legend, on the first panel that draws them
             ax.legend(fontsize=7)
+            legend_drawn = True
     fig.tight_layout(rect=(0, 0.04, 1, 1))
     _caption(
         fig,

@@ -4,12 +4,15 @@
 page from them (:mod:`study.report.figures`) and writes the files atomically. ``python -m study report RUN_DIR``
 rebuilds it; every finished run writes it.
 
-The PDF is written by matplotlib's ``PdfPages``; its outline (bookmarks) is added with pypdf, because
-matplotlib's PDF backend cannot write one and pypdf is a small, pure-Python, well-kept library for exactly that.
+Each page is drawn once, by matplotlib's PDF backend; its PNG is that PDF page rasterised by pdfium (pypdfium2), in
+a tenth of the time a second draw by matplotlib's Agg would take, and showing exactly the PDF's layout. The pages'
+PDFs are joined, with an outline (bookmarks), by pypdf, because matplotlib's PDF backend cannot write one and pypdf
+is a small, pure-Python, well-kept library for exactly that.
 """
 
 from __future__ import annotations
 
+import gc
 import io
 import multiprocessing
 import os
@@ -18,6 +21,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from datetime import UTC
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -200,6 +204,7 @@ def _grid_pages(data) -> list[Page]:
             )
     elif len(names) == 2:
         x, y = names
+        scales = {v.name: v.scale for v in campaign.variables}
         for stem, title, indexes, fig_no in (
             (
                 "contours-comfort",
@@ -219,7 +224,7 @@ def _grid_pages(data) -> list[Page]:
                     stem,
                     title,
                     lambda indexes=indexes, fig_no=fig_no: figures.contour_figure(
-                        ev, x, y, units, indexes, acs, fig_no, t["paper_values"], workable
+                        ev, x, y, units, indexes, acs, fig_no, t["paper_values"], workable, scales
                     ),
                 )
             )
@@ -314,11 +319,24 @@ PNG_DPI = 100
 PNG_OPTIONS = {"compress_level": 1}  # zlib level 1: about 4x faster to encode than the default 6, files ~30 % larger
 
 
+def _png_of_pdf(pdf: bytes):
+    """The one-page PDF ``pdf`` rasterised at :data:`PNG_DPI` (a PIL image): each page is drawn once, as the
+    PDF, and pdfium renders its PNG from it, in a tenth of the time a second draw by matplotlib's Agg takes."""
+    import pypdfium2
+
+    document = pypdfium2.PdfDocument(pdf)
+    try:
+        return document[0].render(scale=PNG_DPI / 72).to_pil()
+    finally:
+        document.close()
+
+
 def render_pages(pages: list[Page], indices: list[int], target: Path, footer: str) -> dict[int, bytes]:
     """Build pages ``indices`` of ``pages``, number them (``footer``, page k of n), write each one's PNG into
-    ``target`` and return each as a one-page PDF (bytes), by page index."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    ``target`` and return each as a one-page PDF (bytes), by page index.
 
+    Each page is drawn once, into its PDF; the PNG is that PDF rasterised (:func:`_png_of_pdf`), so that the
+    two show the same layout."""
     n = len(pages)
     target.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -328,14 +346,11 @@ def render_pages(pages: list[Page], indices: list[int], target: Path, footer: st
         if tuple(np.round(fig.get_size_inches(), 2)) != figures.PAGE:
             fig.set_size_inches(*figures.PAGE)  # a figure drawn elsewhere: one page size throughout the PDF
         fig.text(0.97, 0.004, f"{footer}   page {k + 1} of {n}", ha="right", va="bottom", fontsize=6.5, color="#555555")
-        FigureCanvasAgg(fig)
-        _atomic_save(
-            target / f"{stem}.png",
-            lambda tmp, fig=fig: fig.savefig(tmp, dpi=PNG_DPI, format="png", pil_kwargs=PNG_OPTIONS),
-        )
         buffer = io.BytesIO()
         fig.savefig(buffer, format="pdf")
         out[k] = buffer.getvalue()
+        image = _png_of_pdf(out[k])
+        _atomic_save(target / f"{stem}.png", lambda tmp, image=image: image.save(tmp, format="png", **PNG_OPTIONS))
     return out
 
 
@@ -363,57 +378,83 @@ def write_pages(pages: list[Page], target: Path, footer: str) -> list[Path]:
     return [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
 
 
-def _render_share(run_directory: Path, share: int, n_jobs: int) -> dict[int, bytes]:
-    """A worker's share of a run's report: every page ``k`` with ``k % n_jobs == share``."""
-    from .data import compute_report_data
+def _drawing_processes(n_jobs: int, n_pages: int) -> int:
+    """How many processes draw ``n_pages`` pages when ``n_jobs`` are allowed: never more than the pages, and one
+    where the platform cannot fork (fresh worker interpreters cost more than a report's drawing saves) or where
+    joblib would not start a process pool (in a daemon process or off the main thread: it would draw in one
+    process, and the progress line would be wrong)."""
+    import threading
 
-    data = compute_report_data(run_directory)
-    pages = report_pages(data)
-    footer = f"{data.campaign.name} ({run_directory.name})"
-    return render_pages(pages, list(range(share, len(pages), n_jobs)), run_directory / "report", footer)
-
-
-_FORKED: tuple | None = None  # (pages, target, footer), inherited by forked drawing processes
-
-
-def _render_forked(share: int, n_jobs: int) -> dict[int, bytes]:
-    """A forked process's share of the pages it inherited in :data:`_FORKED`."""
-    pages, target, footer = _FORKED
-    return render_pages(pages, list(range(share, len(pages), n_jobs)), target, footer)
+    if (
+        "fork" not in multiprocessing.get_all_start_methods()
+        or multiprocessing.current_process().daemon
+        or threading.current_thread() is not threading.main_thread()
+    ):
+        return 1
+    return max(1, min(n_jobs, n_pages))
 
 
-def _render_in_parallel(pages: list[Page], target: Path, footer: str, run_directory: Path, n_jobs: int):
-    """Draw every ``n_jobs``-th page here and the others in ``n_jobs - 1`` processes; the one-page PDFs by index.
+_FORKED: tuple | None = None  # (pages, target, footer, also), inherited by the forked drawing processes
 
-    Where the platform can fork, the drawing processes are forked: they inherit the tables, the imports and the
-    font caches, so they start in milliseconds (a fresh loky worker spends about a second importing and
-    recomputing the tables, a third of the whole job). Elsewhere loky workers recompute the tables themselves.
+
+def _render_forked(k: int) -> bytes | None:
+    """Page ``k`` of the pages a forked drawing process inherited in :data:`_FORKED`, as a one-page PDF; ``k = -1``:
+    the inherited ``also`` task instead (None)."""
+    pages, target, footer, also = _FORKED
+    if k < 0:
+        return also()
+    return render_pages(pages, [k], target, footer)[k]
+
+
+def _render_sent(pages: list[Page], k: int, target: Path, footer: str) -> bytes:
+    """Page ``k`` of ``pages`` (sent to the worker, tables and all), as a one-page PDF."""
+    return render_pages(pages, [k], target, footer)[k]
+
+
+def _render_in_parallel(
+    pages: list[Page],
+    target: Path,
+    footer: str,
+    n_jobs: int,
+    backend: str = "multiprocessing",
+    also: Callable[[], None] | None = None,
+) -> dict[int, bytes]:
+    """Draw ``pages`` in ``n_jobs`` processes (here when 1; :func:`_drawing_processes`); the one-page PDFs by page
+    index. ``also``: one more task for the same processes (writing the tables), run first.
+
+    The processes are joblib's ``multiprocessing`` workers, forked: they inherit the tables, the imports and the
+    font caches, so that they start in milliseconds, and each takes the next page as soon as it is free. loky's
+    workers are fresh interpreters, which spend longer importing and receiving the tables than a small report
+    takes to draw, and threads hold the GIL while they draw (``backend``: benchmarks/report.py compares them).
     """
     global _FORKED
     if n_jobs <= 1:
+        if also is not None:
+            also()
         return render_pages(pages, list(range(len(pages))), target, footer)
-    if "fork" in multiprocessing.get_all_start_methods():
-        _FORKED = (pages, target, footer)
-        pool = multiprocessing.get_context("fork").Pool(n_jobs - 1)
-        try:
-            results = [pool.apply_async(_render_forked, (j, n_jobs)) for j in range(1, n_jobs)]
-            pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-            for result in results:
-                pdfs |= result.get(timeout=600)
-            pool.close()
-        finally:
-            pool.terminate()
-            pool.join()
-            _FORKED = None
-        return pdfs
-    from joblib.externals.loky import get_reusable_executor
+    # matplotlib's PDF backend and pdfium are imported here, before the fork, so that no drawing process imports them
+    import matplotlib.backends.backend_pdf  # noqa: F401
+    import pypdfium2  # noqa: F401
+    from joblib import Parallel, delayed
 
-    executor = get_reusable_executor(max_workers=n_jobs - 1)
-    futures = [executor.submit(_render_share, run_directory, j, n_jobs) for j in range(1, n_jobs)]
-    pdfs = render_pages(pages, list(range(0, len(pages), n_jobs)), target, footer)
-    for future in futures:
-        pdfs |= future.result()
-    return pdfs
+    options = {"n_jobs": n_jobs, "backend": backend, "batch_size": 1, "pre_dispatch": "all", "timeout": 600}
+    first = [] if also is None else [-1]
+    if backend != "multiprocessing":
+        tasks = [delayed(also)() for _ in first] + [
+            delayed(_render_sent)(pages, k, target, footer) for k in range(len(pages))
+        ]
+        return dict(enumerate(Parallel(**options)(tasks)[len(first) :]))
+    _FORKED = (pages, target, footer, also)
+    # joblib collects garbage before it forks: with this process's objects frozen (out of the collector's sight,
+    # and untouched in the children, which then copy fewer pages) the pool starts in 0.04 s instead of 0.2-0.4 s
+    gc.freeze()
+    try:
+        parallel = Parallel(**options, context=multiprocessing.get_context("fork"))
+        pdfs = parallel(delayed(_render_forked)(k) for k in first + list(range(len(pages))))
+    finally:
+        gc.unfreeze()
+        _FORKED = None
+    return dict(enumerate(pdfs[len(first) :]))
 
 
 def _stderr_line(text: str) -> None:
@@ -432,8 +473,8 @@ def build_report(
     ``evaluate``: how the robustness page's sample is evaluated (:func:`study.report.data.compute_report_data`).
 
     ``progress`` receives one line when the report starts and one when it is written (None: silent).
-    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each every ``n_jobs``-th page
-    (:func:`_render_in_parallel`).
+    ``n_jobs`` processes draw the pages (default: 2, or 1 on a one-core machine), each taking the next page when
+    it is free (:func:`_render_in_parallel`).
     """
     from .data import compute_report_data
 
@@ -444,13 +485,14 @@ def build_report(
     data = compute_report_data(run_directory, evaluate)
     target = run_directory / "report"
     (target / "data").mkdir(parents=True, exist_ok=True)
-    data.save(target / "data")
     pages = report_pages(data)
+    n_jobs = _drawing_processes(n_jobs, len(pages))
     if progress is not None:
         processes = f"{n_jobs} process" + ("es" if n_jobs > 1 else "")
         progress(f"report {data.campaign.name}: drawing {len(pages)} pages ({processes}) ...")
     footer = f"{data.campaign.name} ({run_directory.name})"
-    pdfs = _render_in_parallel(pages, target, footer, run_directory, n_jobs)
+    # the tables are written by a drawing process too: a few tenths of a second fewer before the pages start
+    pdfs = _render_in_parallel(pages, target, footer, n_jobs, also=partial(data.save, target / "data"))
     write_pdf(target / "report.pdf", [title for _, title, _ in pages], [pdfs[k] for k in range(len(pages))])
     paths = [target / f"{stem}.png" for stem, _, _ in pages] + [target / "report.pdf"]
     for stale in set(target.glob("*.png")) - set(paths):  # pages of an earlier build that no longer exist

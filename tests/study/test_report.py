@@ -266,13 +266,45 @@ def test_a_body_mode_that_is_not_one_is_flagged():
     assert verdict.mode_warnings(front.iloc[[0, 2]]) == []
 
 
-def test_one_drawing_process_gives_the_same_report_and_a_progress_line(nsga2_run):
+@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: joblib's forked workers draw the pages
+def test_one_or_two_drawing_processes_give_the_same_report_and_a_true_progress_line(nsga2_run, n_jobs):
     from study.report.pages import build_report
 
     report = nsga2_run / "report"
     before = sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]
     lines = []
-    paths = build_report(nsga2_run, progress=lines.append, n_jobs=1)
+    paths = build_report(nsga2_run, progress=lines.append, n_jobs=n_jobs)
     assert paths[-1] == report / "report.pdf"
     assert (sorted(p.name for p in report.glob("*.png")), pdf_outline(report / "report.pdf")[1]) == before
-    assert len(lines) == 2 and "drawing" in lines[0] and f"{len(before[0])} pages in" in lines[1]
+    assert len(lines) == 2 and f"{len(before[0])} pages in" in lines[1]
+    assert f"drawing {len(before[0])} pages ({n_jobs} process{'es' if n_jobs > 1 else ''})" in lines[0]
+
+
+def test_a_manoeuvre_panel_that_nothing_excites_says_so_without_axes():
+    from study.report import figures
+
+    t = np.linspace(0.0, 2.0, 50)
+    rows = []
+    for config in ("acs", "compromise"):
+        rows.append(
+            pd.DataFrame(
+                {
+                    "manoeuvre": "dlc",
+                    "kind": "double_lane_change",
+                    "configuration": config,
+                    "time_s": t,
+                    "pitch_rad": 1e-17 * np.sin(t),  # a symmetric vehicle in a steer: rounding noise
+                    "roll_rad": 0.05 * np.sin(3 * t),
+                    "tyre_load_min_n": 7000.0 + 500.0 * np.cos(t),
+                    "pelvis_vertical_m_s2": 0.3 * np.sin(5 * t),
+                    "head_vertical_m_s2": 0.3 * np.sin(5 * t),
+                    "lateral_m_s2": 4.0 * np.sin(t),
+                }
+            )
+        )
+    fig = figures.manoeuvre_figure(pd.concat(rows, ignore_index=True), "dlc")
+    pitch, roll = fig.axes[0], fig.axes[1]
+    assert not pitch.axison and not pitch.get_lines()
+    assert any("not excited by this manoeuvre" in x.get_text() for x in pitch.texts)
+    assert roll.axison and len(roll.get_lines()) == 2 and roll.get_legend() is not None  # the legend moved here
+    assert not figures.layout_problems(fig)

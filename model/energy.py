@@ -1,11 +1,12 @@
 """Modal energies that stay bounded where modes coalesce (definitions: ``docs/model-energy.md``).
 
 The paper's per-mode energy ``D_j`` is the diagonal term ``int x_j^H W x_j`` of the response's energy, ``x_j``
-mode ``j``'s share of the state response and ``W = 1/2 blockdiag(K, M)`` the energy form. Where two modes
-coalesce their eigenvectors turn parallel: ``x_j`` and ``x_k`` grow like one over the separation while their
-sum, the response in the pair's invariant subspace, stays finite. This module decides, from the eigenvalues and
-eigenvectors alone, which pairs of modes are treated as one cluster and how much (a weight that rises
-continuously from 0 to 1 as the pair comes close), and splits a cluster's energy among its two labels.
+mode ``j``'s share of the state response and ``W = 1/2 blockdiag(K, M)`` the energy form. Where modes
+coalesce their eigenvectors turn parallel: the ``x_j`` of the coalescing modes grow while their sum, the
+response in their joint invariant subspace, stays finite. This module decides, from the eigenvalues and
+eigenvectors alone, how strongly each pair of modes belongs together (a weight that rises continuously from 0
+to 1 as their responses become inseparable), and turns each mode's weighted neighbourhood energy into its
+reported energy.
 
 Frequency-free and per design: every function acts on stacks of designs, each design alone.
 """
@@ -18,24 +19,18 @@ from .constants import N_DOF
 from .modal import REAL_ROOT_TOL
 
 __all__ = [
-    "CLUSTER_ALIGNMENT",
-    "CLUSTER_SEPARATION",
+    "CLUSTER_CORRELATION",
     "coalescence_weights",
-    "coalescing_pairs",
     "energy_rows",
+    "neighbourhoods",
+    "pair_correlations",
     "split_energies",
 ]
 
-CLUSTER_SEPARATION = (0.05, 0.2)
-"""Separation of two modes, ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` for their nearest roots
-(dimensionless: the distance of the poles over the sum of their half-power widths): at or below the first
-value the pair is fully one cluster, at or above the second not at all (weight 0), in between a smooth step."""
-
-CLUSTER_ALIGNMENT = (0.5, 0.8)
-"""Alignment of two modes: the cosine of the smallest principal angle between their real invariant planes in
-the energy norm (dimensionless, 0 orthogonal, 1 parallel; :func:`coalescence_weights`): at or below the first
-value no cluster, at or above the second a full one, in between a smooth step. The cluster weight is the
-product of both steps."""
+CLUSTER_CORRELATION = (0.6, 0.85)
+"""Correlation of two modes' responses (:func:`pair_correlations`, dimensionless, 0 to 1): at or below the first
+value the pair's weight is 0 (the modes are told apart, the paper's diagonal terms are kept), at or above the
+second it is 1 (one cluster), in between a smooth step."""
 
 
 def _smooth_step(t: np.ndarray) -> np.ndarray:
@@ -61,14 +56,26 @@ def energy_rows(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
     return rows
 
 
-def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Cluster weight of every pair of modes: the product of the smooth steps of :data:`CLUSTER_SEPARATION`
-    and :data:`CLUSTER_ALIGNMENT`.
+def _largest_singular_value_2x2(m: np.ndarray) -> np.ndarray:
+    """Largest singular value of 2 x 2 matrices ``m`` (..., 2, 2), in closed form: the square root of the larger
+    eigenvalue of ``m^T m``."""
+    a, b, c, d = m[..., 0, 0], m[..., 0, 1], m[..., 1, 0], m[..., 1, 1]
+    frobenius = a * a + b * b + c * c + d * d
+    det = a * d - b * c
+    return np.sqrt(0.5 * (frobenius + np.sqrt(np.maximum(frobenius * frobenius - 4.0 * det * det, 0.0))))
 
-    A mode's subspace is the real plane its two roots span (``Re v, Im v`` of a complex pair, the two real
-    eigenvectors of an overdamped mode); the alignment of two modes is the cosine of the smallest principal
-    angle between their planes in energy coordinates, their separation the smallest of
-    ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` over their roots.
+
+def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """How inseparable the responses of every pair of modes are: the product of their shapes' alignment and
+    their roots' spectral correlation.
+
+    * Alignment: the cosine of the smallest principal angle between the two modes' real invariant planes
+      (``Re v, Im v`` of a complex pair, the two real eigenvectors of an overdamped mode) in energy
+      coordinates ``E s``; 0 orthogonal, 1 parallel.
+    * Spectral correlation of two roots ``a, b``: ``2 sqrt(Re a Re b) / |conj(a) + b|``, the correlation of
+      ``1 / (j w - a)`` and ``1 / (j w - b)`` over all frequencies (1 for equal roots; for two lightly damped
+      roots of equal width ``1 / sqrt(1 + s^2)`` with ``s`` their distance over the sum of their half-power
+      widths; near 1 for any two real roots of similar size), the largest over the modes' roots.
 
     Parameters
     ----------
@@ -79,7 +86,7 @@ def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) ->
 
     Returns
     -------
-    numpy.ndarray, shape (n, 7, 7); symmetric, zero diagonal, in [0, 1]
+    numpy.ndarray, shape (n, 7, 7); symmetric, in [0, 1], ones on the diagonal
     """
     n = lam.shape[0]
     first = lam[:, 0::2]
@@ -95,21 +102,35 @@ def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) ->
     )  # (n, 14, 7 modes, 2)
     basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2), orthonormal
     overlap = np.einsum("njsa,nksb->njkab", basis, basis)
-    alignment = np.linalg.svd(overlap, compute_uv=False)[..., 0]  # (n, 7, 7)
+    alignment = np.minimum(_largest_singular_value_2x2(overlap), 1.0)  # (n, 7, 7)
     roots = lam.reshape(n, N_DOF, 2)
     a, b = roots[:, :, None, :, None], roots[:, None, :, None, :]
     tiny = np.finfo(float).tiny
-    separation = (np.abs(a - b) / np.maximum(np.abs(a.real) + np.abs(b.real), tiny)).min(axis=(3, 4))
-    lo, hi = CLUSTER_SEPARATION
-    a_lo, a_hi = CLUSTER_ALIGNMENT
-    weight = _smooth_step((hi - separation) / (hi - lo)) * _smooth_step((alignment - a_lo) / (a_hi - a_lo))
+    spectral = 2.0 * np.sqrt(a.real * b.real) / np.maximum(np.abs(np.conj(a) + b), tiny)
+    return alignment * np.minimum(spectral.max(axis=(3, 4)), 1.0)
+
+
+def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Cluster weight of every pair of modes: the smooth step of :data:`CLUSTER_CORRELATION` in their
+    :func:`pair_correlations`.
+
+    Parameters
+    ----------
+    lam, right, rows : as :func:`pair_correlations`
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7, 7); symmetric, zero diagonal, in [0, 1]
+    """
+    lo, hi = CLUSTER_CORRELATION
+    weight = _smooth_step((pair_correlations(lam, right, rows) - lo) / (hi - lo))
     weight[:, np.arange(N_DOF), np.arange(N_DOF)] = 0.0
     return weight
 
 
-def coalescing_pairs(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Disjoint pairs of modes to treat as clusters: the pair of largest weight first, then the largest among
-    the modes left, and so on while a weight is positive.
+def neighbourhoods(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The modes whose reported energy is not their diagonal term, and their neighbourhoods: every mode with a
+    positive cluster weight to another, with its row of weights (1 for the mode itself).
 
     Parameters
     ----------
@@ -117,43 +138,35 @@ def coalescing_pairs(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    pairs : numpy.ndarray, shape (n, 3, 2), int; mode indices of up to three pairs per design
-    weight : numpy.ndarray, shape (n, 3); each pair's weight, 0 for an unused slot
+    entries : numpy.ndarray, shape (k, 2), int; design and mode of each
+    vectors : numpy.ndarray, shape (k, 7); the weights ``w_jk`` of mode ``j``'s neighbourhood, ``w_jj = 1``
     """
-    n = weights.shape[0]
-    w = np.array(weights, dtype=float)
-    pairs = np.zeros((n, N_DOF // 2, 2), dtype=int)
-    chosen = np.zeros((n, N_DOF // 2))
-    rows = np.arange(n)
-    for slot in range(N_DOF // 2):
-        flat = np.argmax(w.reshape(n, -1), axis=1)
-        j, k = np.divmod(flat, N_DOF)
-        chosen[:, slot] = w[rows, j, k]
-        pairs[:, slot, 0], pairs[:, slot, 1] = np.minimum(j, k), np.maximum(j, k)
-        for mode in (j, k):
-            w[rows, mode, :] = 0.0
-            w[rows, :, mode] = 0.0
-    return pairs, chosen
+    design, mode = np.nonzero((weights > 0.0).any(axis=2))
+    vectors = np.array(weights[design, mode])
+    vectors[np.arange(design.size), mode] = 1.0
+    return np.column_stack([design, mode]).astype(int).reshape(-1, 2), vectors.reshape(-1, N_DOF)
 
 
-def split_energies(diagonal: np.ndarray, weight: np.ndarray, cluster: np.ndarray) -> np.ndarray:
-    """The reported energies of a pair of modes from their diagonal terms and their cluster's energy.
+def split_energies(diagonal: np.ndarray, vectors: np.ndarray, mode: np.ndarray, energy: np.ndarray) -> np.ndarray:
+    """Reported energies of modes in a neighbourhood: ``D_j = N_j d_j / sum_k w_jk d_k``.
 
-    ``D_j = (1 - w) d_j + w E_C d_j / (d_j + d_k)``: the paper's diagonal term where the weight ``w`` is 0, the
-    cluster's energy ``E_C`` split in proportion to the diagonal terms where it is 1.
+    ``N_j = int e(sum_k w_jk x_k) df`` is the energy of the response of mode ``j``'s neighbourhood (the modes
+    weighted by their cluster weights), ``d_k`` the paper's diagonal terms. Where every weight is 0 this is
+    ``d_j``; where a set of modes are fully one cluster (weights 1 within, 0 to the others) their ``D_j``
+    share the cluster's energy in proportion to their diagonal terms.
 
     Parameters
     ----------
-    diagonal : numpy.ndarray, shape (m, 2); the two modes' diagonal terms ``d_j, d_k``, J
-    weight : numpy.ndarray, shape (m,); the pair's cluster weight
-    cluster : numpy.ndarray, shape (m,); the cluster's energy ``E_C``, J
+    diagonal : numpy.ndarray, shape (k, 7); the diagonal terms of each entry's design's modes, J
+    vectors : numpy.ndarray, shape (k, 7); :func:`neighbourhoods`
+    mode : numpy.ndarray, shape (k,), int; each entry's mode
+    energy : numpy.ndarray, shape (k,); the neighbourhood energies ``N_j``, J
 
     Returns
     -------
-    numpy.ndarray, shape (m, 2), J
+    numpy.ndarray, shape (k,), J
     """
-    total = diagonal.sum(axis=1)
+    weighted = (vectors * diagonal).sum(axis=1)
+    own = diagonal[np.arange(mode.size), mode]
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(total > 0.0, cluster / total, 1.0)
-    factor = 1.0 - weight + weight * ratio
-    return diagonal * factor[:, None]
+        return np.where(weighted > 0.0, energy * own / weighted, own)

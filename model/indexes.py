@@ -43,7 +43,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .energy import coalescence_weights, coalescing_pairs, energy_rows, split_energies
+from .energy import coalescence_weights, energy_rows, neighbourhoods, split_energies
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
@@ -173,8 +173,8 @@ class _Group:
     power: np.ndarray  # (m, 2, R, C); per source and output: |F|^2 + |R|^2
     cross: np.ndarray  # (m, 2, 2, R, C); per source: the real and imaginary parts of F conj(R) per output
     products: np.ndarray  # (m, 7, 4, C); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
-    clusters: np.ndarray  # (k,), the places in StackResponses.clusters of the group's coalescing pairs
-    cluster_power: np.ndarray  # (k, 2, C); per source: the pair's response energy |E x_F|^2 + |E x_R|^2
+    clusters: np.ndarray  # (k,), the places in StackResponses.clusters of the group's neighbourhoods
+    cluster_power: np.ndarray  # (k, 2, C); per source: the neighbourhood's response energy |E x_F|^2 + |E x_R|^2
     cluster_cross: np.ndarray  # (k, 2, 2, C); per source: Re and Im of (E x_F)^H (E x_R)
 
     def view(self, flat: np.ndarray) -> np.ndarray:
@@ -198,9 +198,9 @@ class StackResponses:
     nodes, weights : numpy.ndarray, shape (N,), Hz; the nodes and quadrature weights (zero on padding)
     forms : numpy.ndarray, shape (n, 7, 2, 2, 2, 2); per mode and source the plain and cross energy forms
     reliable : numpy.ndarray, shape (n,), bool; False: the modes' energies are not defined (NaN)
-    clusters : numpy.ndarray, shape (k, 3), int; design and the two modes of each coalescing pair
-        (:func:`model.energy.coalescing_pairs`)
-    cluster_weights : numpy.ndarray, shape (k,); their weights, in (0, 1]
+    clusters : numpy.ndarray, shape (k, 2), int; design and mode of each mode with a neighbourhood
+        (:func:`model.energy.neighbourhoods`)
+    cluster_weights : numpy.ndarray, shape (k, 7); their neighbourhoods' weights, in [0, 1]
     """
 
     basis: tuple
@@ -510,12 +510,12 @@ class Evaluator:
         start = np.empty(n, dtype=int)
         start[sequence] = np.cumsum(counts[sequence]) - counts[sequence]
         rows_e = energy_rows(stiffness, mass)
-        pairs, pair_weight = coalescing_pairs(
+        clusters, cluster_weights = neighbourhoods(
             np.where(reliable[:, None, None], coalescence_weights(lam, right, rows_e), 0.0)
         )
-        design, slot = np.nonzero(pair_weight > 0.0)
-        clusters = np.column_stack([design, pairs[design, slot]]).astype(int).reshape(-1, 3)
-        res, forms, cluster_res = self._coefficients(stiffness, mass, b, lam, right, left, reliable, rows_e, clusters)
+        res, forms, cluster_res = self._coefficients(
+            stiffness, mass, b, lam, right, left, reliable, rows_e, clusters, cluster_weights
+        )
         gain = self._comfort_gain(nodes)
         groups = []
         for count in np.unique(counts):
@@ -550,7 +550,7 @@ class Evaluator:
             forms,
             reliable,
             clusters,
-            pair_weight[design, slot],
+            cluster_weights,
         )
 
     def evaluate_stack(
@@ -607,12 +607,9 @@ class Evaluator:
             out[f"sigma_TDF_{axle}"] = tdf
             out[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
         clusters = responses.clusters
-        if clusters.size:  # a coalescing pair's energy split between its labels (model.energy)
-            d, j, k = clusters.T
-            pair = split_energies(
-                np.stack([energies[d, j], energies[d, k]], axis=1), responses.cluster_weights, cluster_energy
-            )
-            energies[d, j], energies[d, k] = pair[:, 0], pair[:, 1]
+        if clusters.size:  # modes in a neighbourhood of coalescing modes (model.energy)
+            d, j = clusters.T
+            energies[d, j] = split_energies(energies[d], responses.cluster_weights, j, cluster_energy)
         for j, label in enumerate(MODE_LABELS):
             out[f"D_{label}"] = energies[:, j]
         for short, label in BODY_MODES.items():
@@ -637,7 +634,7 @@ class Evaluator:
 
     def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Variances of the outputs (n, 10 + n_ch), then the whole response's energy (the last column, J), the
-        modes' energies (n, 7; the paper's diagonal terms) and the coalescing pairs' energies (k,) on this
+        modes' energies (n, 7; the paper's diagonal terms) and the neighbourhoods' energies (k,) on this
         evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
         source PSD times the quadrature weights and ``W`` the weights of the rear delay's ``exp(2 pi j f tau)``
@@ -667,7 +664,7 @@ class Evaluator:
                     cross = grp.cross[:, s, 0] @ weights[:, 2 + 2 * s] - grp.cross[:, s, 1] @ weights[:, 3 + 2 * s]
                     var += 2.0 * cross
             variances[grp.rows] = var[..., 0]
-            if grp.clusters.size:  # the same sums of the coalescing pairs' energies, on their designs' weights
+            if grp.clusters.size:  # the same sums of the neighbourhoods' energies, on their designs' weights
                 place = {int(d): i for i, d in enumerate(grp.rows)}
                 mine = weights[[place[int(d)] for d in r.clusters[grp.clusters, 0]]]  # (k, n_columns, C, 1)
                 e = np.einsum("ksc,ksc->k", grp.cluster_power, mine[:, 0:2, :, 0])
@@ -706,6 +703,7 @@ class Evaluator:
         reliable: np.ndarray,
         rows_e: np.ndarray,
         clusters: np.ndarray,
+        cluster_weights: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The frequency-free part of the responses (:meth:`_group_responses`), for a whole stack at once (every
         operation acts on each design alone, so a design's numbers do not depend on the stack): the outputs' real
@@ -715,8 +713,9 @@ class Evaluator:
         eigenvectors ``right`` and ``left`` (n, 14, 14) in mode order; ``forms`` are zero where not ``reliable``.
         After the R outputs ``res`` holds 14 energy rows, ``rows_e`` (n, 14, 14) times the state
         (:func:`model.energy.energy_rows`): the squares of the whole response's summed give its energy. The
-        same rows of each coalescing pair's response (``clusters`` (k, 3): design, two modes) are
-        ``cluster_res`` (k, 4 columns x 14 rows, 15), on the pair's basis functions alone.
+        same rows of each neighbourhood's response (``clusters`` (k, 2): design and mode, ``cluster_weights``
+        (k, 7): the modes' weights in it) are ``cluster_res`` (k, 4 columns x 14 rows, 15): each mode's
+        coefficients times its weight.
 
         A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
         complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
@@ -751,9 +750,8 @@ class Evaluator:
         res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
         res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
         cluster_res = np.zeros((clusters.shape[0], 4, n_e, 2 * n_modes + 1))
-        for c, (d, j, k) in enumerate(clusters):
-            for mode in (j, k):
-                cluster_res[c, :, :, 2 * mode : 2 * mode + 2] = res[d, :, n_out:, 2 * mode : 2 * mode + 2]
+        root_weights = np.repeat(cluster_weights, 2, axis=1)[:, None, None]  # each mode's two basis functions
+        cluster_res[..., :-1] = res[clusters[:, 0], :, n_out:, :-1] * root_weights
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((n, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -801,7 +799,7 @@ class Evaluator:
         - for the modes' energies (whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`):
           ``products`` (m, 7, 4, C), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
           ``conj(B_0) B_1``;
-        - of the coalescing pairs of ``clusters`` (k, 3) whose designs are in the group: their places in
+        - of the neighbourhoods of ``clusters`` (k, 2) whose designs are in the group: their places in
           ``clusters``, and the power (k, 2, C) and cross products (k, 2, 2, C) of their responses' energy
           (coefficients ``cluster_res``, :meth:`_coefficients`).
 
@@ -887,7 +885,7 @@ class Evaluator:
         y_re[:, :, 10:n_out] *= weighting  # the weighted acceleration
         y_im[:, :, 10:n_out] *= weighting
         power, cross = _power_and_cross(y_re, y_im, n_out)
-        # the coalescing pairs of the group's designs: their responses' energy rows, on their basis functions
+        # the neighbourhoods of the group's designs: their responses' energy rows, on their basis functions
         place = {int(d): i for i, d in enumerate(rows)}
         mine = np.flatnonzero(np.isin(clusters[:, 0], rows))
         k = mine.size
@@ -911,7 +909,7 @@ class Evaluator:
         state: np.ndarray,
     ) -> tuple[dict[str, float], np.ndarray | None]:
         """Every index from the responses at the nodes; also the modes' energy densities (or None), those of a
-        coalescing pair scaled as its energies are (:func:`model.energy.split_energies`)."""
+        mode in a neighbourhood scaled as its energy is (:func:`model.energy.split_energies`)."""
         x_abs2 = x.real**2 + x.imag**2
         v_abs2 = v.real**2 + v.imag**2
         x_var = x_abs2 @ nodes.gw
@@ -954,21 +952,20 @@ class Evaluator:
     def _split(
         self, model: LinearModel, modal: ModalDecomposition, nodes: _Nodes, q: np.ndarray, diagonal: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, with each
-        coalescing pair's energy split between its labels (:mod:`model.energy`), and the factor (7,) each
-        mode's energy was scaled by (1 outside a pair)."""
+        """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, each mode
+        in a neighbourhood of coalescing modes given its share (:mod:`model.energy`), and the factor (7,) each
+        mode's energy was scaled by (1 outside a neighbourhood)."""
         order = modal.groups.ravel()
         rows_e = energy_rows(model.stiffness[None], model.mass[None])
         weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)
-        pairs, pair_weight = coalescing_pairs(weights)
+        entries, vectors = neighbourhoods(weights)
         energies = np.array(diagonal, dtype=float)
-        for (j, k), w in zip(pairs[0], pair_weight[0], strict=True):
-            if w <= 0.0:
-                continue
-            idx = np.concatenate([modal.groups[j], modal.groups[k]])
-            y = rows_e[0] @ (modal.right[:, idx] @ q[idx])  # the pair's response in energy rows
+        for (_, j), vector in zip(entries, vectors, strict=True):
+            idx = modal.groups.ravel()
+            roots = np.repeat(vector, 2)  # each mode's two roots weighted by the mode's weight
+            y = rows_e[0] @ (modal.right[:, idx] @ (roots[:, None] * q[idx]))  # the neighbourhood's response
             cluster = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
-            energies[[j, k]] = split_energies(energies[None, [j, k]], np.array([w]), np.array([cluster]))[0]
+            energies[j] = split_energies(diagonal[None], vector[None], np.array([j]), np.array([cluster]))[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = np.where(diagonal != 0.0, energies / diagonal, 1.0)
         return energies, factor

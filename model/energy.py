@@ -24,6 +24,7 @@ __all__ = [
     "energy_rows",
     "neighbourhoods",
     "pair_correlations",
+    "root_unity",
     "split_energies",
 ]
 
@@ -66,16 +67,22 @@ def _largest_singular_value_2x2(m: np.ndarray) -> np.ndarray:
 
 
 def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """How inseparable the responses of every pair of modes are: the product of their shapes' alignment and
-    their roots' spectral correlation.
+    """How inseparable the response of every mode is from that of every root: the product of their shapes'
+    alignment and their spectral correlation.
 
-    * Alignment: the cosine of the smallest principal angle between the two modes' real invariant planes
-      (``Re v, Im v`` of a complex pair, the two real eigenvectors of an overdamped mode) in energy
+    A root stands for its mode's real plane if it is one of a complex pair (``Re v, Im v``), for its own line if
+    it is real: each real root of an overdamped mode has its own spectral projector, so a mode is compared with
+    each of another overdamped mode's roots on its own, and the result does not depend on how real roots are
+    paired into modes.
+
+    * Alignment: the cosine of the smallest principal angle between the mode's real plane (``Re v, Im v`` of a
+      complex pair, the two real eigenvectors of an overdamped mode) and the root's plane or line, in energy
       coordinates ``E s``; 0 orthogonal, 1 parallel.
     * Spectral correlation of two roots ``a, b``: ``2 sqrt(Re a Re b) / |conj(a) + b|``, the correlation of
       ``1 / (j w - a)`` and ``1 / (j w - b)`` over all frequencies (1 for equal roots; for two lightly damped
       roots of equal width ``1 / sqrt(1 + s^2)`` with ``s`` their distance over the sum of their half-power
-      widths; near 1 for any two real roots of similar size), the largest over the modes' roots.
+      widths; near 1 for any two real roots of similar size); the largest over the mode's roots and, of a
+      complex pair, the pair's two roots.
 
     Parameters
     ----------
@@ -86,33 +93,44 @@ def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> n
 
     Returns
     -------
-    numpy.ndarray, shape (n, 7, 7); symmetric, in [0, 1], ones on the diagonal
+    numpy.ndarray, shape (n, 7 modes, 14 roots); in [0, 1], 1 at each mode's own roots
     """
     n = lam.shape[0]
     first = lam[:, 0::2]
-    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)
+    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)  # (n, 7)
     u = rows @ right  # (n, 14 states, 14 roots) in energy coordinates
     first_u, second_u = u[:, :, 0::2], u[:, :, 1::2]
-    planes = np.stack(
-        [
-            first_u.real,
-            np.where(oscillating[:, None, :], first_u.imag, second_u.real),
-        ],
-        axis=-1,
-    )  # (n, 14, 7 modes, 2)
-    basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2), orthonormal
-    overlap = np.einsum("njsa,nksb->njkab", basis, basis)
-    alignment = np.minimum(_largest_singular_value_2x2(overlap), 1.0)  # (n, 7, 7)
+    planes = np.stack([first_u.real, np.where(oscillating[:, None, :], first_u.imag, second_u.real)], axis=-1)
+    basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2): each mode's plane, orthonormal
+    line = u.real / np.linalg.norm(u.real, axis=1, keepdims=True)  # (n, 14, 14 roots): a real root's line
+    complex_root = np.repeat(oscillating, 2, axis=1)  # (n, 14)
+    units = np.where(
+        complex_root[:, :, None, None],
+        np.repeat(basis, 2, axis=1),
+        np.stack([line.transpose(0, 2, 1), np.zeros_like(line.transpose(0, 2, 1))], axis=-1),
+    )  # (n, 14 roots, 14, 2): the root's plane, or its line and a zero column
+    overlap = np.einsum("njsa,nrsb->njrab", basis, units)
+    alignment = np.minimum(_largest_singular_value_2x2(overlap), 1.0)  # (n, 7, 14)
     roots = lam.reshape(n, N_DOF, 2)
-    a, b = roots[:, :, None, :, None], roots[:, None, :, None, :]
+    a, b = roots[:, :, :, None], lam[:, None, None, :]  # (n, 7, 2, 1) against (n, 1, 1, 14)
     tiny = np.finfo(float).tiny
-    spectral = 2.0 * np.sqrt(a.real * b.real) / np.maximum(np.abs(np.conj(a) + b), tiny)
-    return alignment * np.minimum(spectral.max(axis=(3, 4)), 1.0)
+    spectral = np.minimum(
+        (2.0 * np.sqrt(a.real * b.real) / np.maximum(np.abs(np.conj(a) + b), tiny)).max(axis=2), 1.0
+    )  # (n, 7, 14)
+    by_root = alignment * spectral
+    # the same of each mode's plane against the other mode's plane and all its roots: a complex pair's always,
+    # and an overdamped mode's as far as its two roots are one (root_unity), continuous through critical damping
+    plane_alignment = np.minimum(_largest_singular_value_2x2(np.einsum("njsa,nksb->njkab", basis, basis)), 1.0)
+    by_mode = plane_alignment * spectral.reshape(n, N_DOF, N_DOF, 2).max(axis=3)  # (n, 7, 7)
+    unity = np.repeat(root_unity(lam, right, rows), 2, axis=1)[:, None, :]  # (n, 1, 14)
+    return unity * np.repeat(by_mode, 2, axis=2) + (1.0 - unity) * by_root
 
 
-def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Cluster weight of every pair of modes: the smooth step of :data:`CLUSTER_CORRELATION` in their
-    :func:`pair_correlations`.
+def root_unity(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """How far each mode's two roots act as one: 1 for a complex pair; for an overdamped mode the smooth step of
+    :data:`CLUSTER_CORRELATION` in its two roots' correlation (the alignment of their eigenvectors in energy
+    coordinates times ``2 sqrt(a b) / (a + b)``), which tends to 1 at critical damping, where the two roots
+    meet and their eigenvectors turn parallel.
 
     Parameters
     ----------
@@ -120,45 +138,75 @@ def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) ->
 
     Returns
     -------
-    numpy.ndarray, shape (n, 7, 7); symmetric, zero diagonal, in [0, 1]
+    numpy.ndarray, shape (n, 7); in [0, 1]
+    """
+    first = lam[:, 0::2]
+    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)
+    u = (rows @ right).real  # the real roots' eigenvectors in energy coordinates (n, 14 states, 14 roots)
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    alignment = np.minimum(np.abs(np.einsum("nsm,nsm->nm", u[:, :, 0::2], u[:, :, 1::2])), 1.0)
+    a, b = np.abs(lam[:, 0::2].real), np.abs(lam[:, 1::2].real)
+    spectral = 2.0 * np.sqrt(a * b) / np.maximum(a + b, np.finfo(float).tiny)
+    lo, hi = CLUSTER_CORRELATION
+    return np.where(oscillating, 1.0, _smooth_step((alignment * spectral - lo) / (hi - lo)))
+
+
+def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Cluster weight of every mode with every root of the other modes: the smooth step of
+    :data:`CLUSTER_CORRELATION` in their :func:`pair_correlations`.
+
+    Parameters
+    ----------
+    lam, right, rows : as :func:`pair_correlations`
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7 modes, 14 roots); in [0, 1], zero at each mode's own roots and equal at the two
+    roots of a complex pair
     """
     lo, hi = CLUSTER_CORRELATION
     weight = _smooth_step((pair_correlations(lam, right, rows) - lo) / (hi - lo))
-    weight[:, np.arange(N_DOF), np.arange(N_DOF)] = 0.0
+    own = np.repeat(np.eye(N_DOF, dtype=bool), 2, axis=1)  # (7, 14)
+    weight[:, own] = 0.0
     return weight
 
 
 def neighbourhoods(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The modes whose reported energy is not their diagonal term, and their neighbourhoods: every mode with a
-    positive cluster weight to another, with its row of weights (1 for the mode itself).
+    positive cluster weight to a root of another mode, with its row of root weights (1 at its own roots).
 
     Parameters
     ----------
-    weights : numpy.ndarray, shape (n, 7, 7); :func:`coalescence_weights`
+    weights : numpy.ndarray, shape (n, 7, 14); :func:`coalescence_weights`
 
     Returns
     -------
     entries : numpy.ndarray, shape (k, 2), int; design and mode of each
-    vectors : numpy.ndarray, shape (k, 7); the weights ``w_jk`` of mode ``j``'s neighbourhood, ``w_jj = 1``
+    vectors : numpy.ndarray, shape (k, 14); the weights ``w_jr`` of mode ``j``'s neighbourhood, 1 at its roots
     """
     design, mode = np.nonzero((weights > 0.0).any(axis=2))
-    vectors = np.array(weights[design, mode])
-    vectors[np.arange(design.size), mode] = 1.0
-    return np.column_stack([design, mode]).astype(int).reshape(-1, 2), vectors.reshape(-1, N_DOF)
+    vectors = np.array(weights[design, mode]).reshape(-1, 2 * N_DOF)
+    vectors[np.arange(design.size)[:, None], 2 * mode[:, None] + np.arange(2)] = 1.0
+    return np.column_stack([design, mode]).astype(int).reshape(-1, 2), vectors
 
 
-def split_energies(diagonal: np.ndarray, vectors: np.ndarray, mode: np.ndarray, energy: np.ndarray) -> np.ndarray:
-    """Reported energies of modes in a neighbourhood: ``D_j = N_j d_j / sum_k w_jk d_k``.
+def split_energies(
+    own: np.ndarray, roots: np.ndarray, vectors: np.ndarray, mode: np.ndarray, energy: np.ndarray
+) -> np.ndarray:
+    """Reported energies of modes in a neighbourhood: ``D_j = N_j d_j / (d_j + sum_r w_jr e_r)``.
 
-    ``N_j = int e(sum_k w_jk x_k) df`` is the energy of the response of mode ``j``'s neighbourhood (the modes
-    weighted by their cluster weights), ``d_k`` the paper's diagonal terms. Where every weight is 0 this is
-    ``d_j``; where a set of modes are fully one cluster (weights 1 within, 0 to the others) their ``D_j``
-    share the cluster's energy in proportion to their diagonal terms.
+    ``N_j = int e(sum_r w_jr x_r) df`` is the energy of the response of mode ``j``'s neighbourhood (its own
+    roots' response and the other roots' weighted by their cluster weights), ``d_j`` the paper's diagonal term,
+    ``e_r`` the other roots' own diagonal terms (a complex pair's shared between its two roots) and the sum over
+    the roots of the other modes. Where every weight is 0 this is ``d_j``; where a set of modes and roots are
+    fully one cluster (weights 1 within, 0 to the others) its modes share the cluster's energy in proportion to
+    their diagonal terms.
 
     Parameters
     ----------
-    diagonal : numpy.ndarray, shape (k, 7); the diagonal terms of each entry's design's modes, J
-    vectors : numpy.ndarray, shape (k, 7); :func:`neighbourhoods`
+    own : numpy.ndarray, shape (k,); each entry's mode's diagonal term ``d_j``, J
+    roots : numpy.ndarray, shape (k, 14); the diagonal terms ``e_r`` of each entry's design's roots, J
+    vectors : numpy.ndarray, shape (k, 14); :func:`neighbourhoods`
     mode : numpy.ndarray, shape (k,), int; each entry's mode
     energy : numpy.ndarray, shape (k,); the neighbourhood energies ``N_j``, J
 
@@ -166,7 +214,8 @@ def split_energies(diagonal: np.ndarray, vectors: np.ndarray, mode: np.ndarray, 
     -------
     numpy.ndarray, shape (k,), J
     """
-    weighted = (vectors * diagonal).sum(axis=1)
-    own = diagonal[np.arange(mode.size), mode]
+    others = np.array(vectors, dtype=float)
+    others[np.arange(mode.size)[:, None], 2 * mode[:, None] + np.arange(2)] = 0.0
+    weighted = own + (others * roots).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(weighted > 0.0, energy * own / weighted, own)

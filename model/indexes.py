@@ -43,7 +43,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .energy import coalescence_weights, energy_rows, neighbourhoods, split_energies
+from .energy import coalescence_weights, energy_rows, neighbourhoods, root_unity, split_energies
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
@@ -200,7 +200,8 @@ class StackResponses:
     reliable : numpy.ndarray, shape (n,), bool; False: the modes' energies are not defined (NaN)
     clusters : numpy.ndarray, shape (k, 2), int; design and mode of each mode with a neighbourhood
         (:func:`model.energy.neighbourhoods`)
-    cluster_weights : numpy.ndarray, shape (k, 7); their neighbourhoods' weights, in [0, 1]
+    cluster_weights : numpy.ndarray, shape (k, 14); their neighbourhoods' root weights, in [0, 1]
+    unity : numpy.ndarray, shape (n, 7); how far each mode's two roots act as one (:func:`model.energy.root_unity`)
     """
 
     basis: tuple
@@ -214,6 +215,7 @@ class StackResponses:
     reliable: np.ndarray
     clusters: np.ndarray
     cluster_weights: np.ndarray
+    unity: np.ndarray
 
 
 EVALUATION_METHODS = ("grid", "adaptive")
@@ -551,6 +553,7 @@ class Evaluator:
             reliable,
             clusters,
             cluster_weights,
+            root_unity(lam, right, rows_e),
         )
 
     def evaluate_stack(
@@ -591,7 +594,7 @@ class Evaluator:
             responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
         elif responses.basis != self.response_basis:
             raise ValueError("the responses were computed for another band, method or comfort point")
-        variances, energies, cluster_energy = self._road_variances(responses)
+        variances, energies, root_energies, cluster_energy = self._road_variances(responses)
         x_var, comfort_var = variances[:, :10], variances[:, 10:-1]
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
@@ -609,7 +612,9 @@ class Evaluator:
         clusters = responses.clusters
         if clusters.size:  # modes in a neighbourhood of coalescing modes (model.energy)
             d, j = clusters.T
-            energies[d, j] = split_energies(energies[d], responses.cluster_weights, j, cluster_energy)
+            energies[d, j] = split_energies(
+                energies[d, j], root_energies[d], responses.cluster_weights, j, cluster_energy
+            )
         for j, label in enumerate(MODE_LABELS):
             out[f"D_{label}"] = energies[:, j]
         for short, label in BODY_MODES.items():
@@ -632,9 +637,10 @@ class Evaluator:
             return _complex(responses.weights * np.cos(phase), responses.weights * np.sin(phase))
         return oscillatory_weights(responses.nodes, responses.weights, tau)
 
-    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Variances of the outputs (n, 10 + n_ch), then the whole response's energy (the last column, J), the
-        modes' energies (n, 7; the paper's diagonal terms) and the neighbourhoods' energies (k,) on this
+        modes' energies (n, 7; the paper's diagonal terms), the roots' (n, 14; a real root's own diagonal term, a
+        complex pair's mode's shared between its two roots) and the neighbourhoods' energies (k,) on this
         evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
         source PSD times the quadrature weights and ``W`` the weights of the rear delay's ``exp(2 pi j f tau)``
@@ -679,18 +685,26 @@ class Evaluator:
         # then combined with each mode's quadratic forms
         sums = sums.reshape(r.n, n_modes, 4, columns.shape[0])  # (n, 7, |B0|^2 |B1|^2 Re Im c01, weight)
         energies = np.zeros((r.n, n_modes))
+        roots = np.zeros((r.n, n_modes, 2))  # the basis functions' own terms: a real root's diagonal term
         for s in range(2):
             p0, p1, cr = sums[:, :, 0, s], sums[:, :, 1, s], sums[:, :, 2, s]
             form = r.forms[:, :, s, 0]
+            roots[..., 0] += form[..., 0, 0] * p0
+            roots[..., 1] += form[..., 1, 1] * p1
             energies += form[..., 0, 0] * p0 + form[..., 1, 1] * p1 + 2.0 * form[..., 0, 1] * cr
             if delayed is not None:  # Re sum W (h00 |B0|^2 + h11 |B1|^2 + h01 c01 + h10 conj(c01))
                 k = 2 + 2 * s
                 p0, p1 = sums[:, :, 0, k], sums[:, :, 1, k]
                 a, b = sums[:, :, 2, k], sums[:, :, 3, k + 1]  # sum Re W Re c01, sum Im W Im c01
                 h = r.forms[:, :, s, 1]
+                roots[..., 0] += 2.0 * h[..., 0, 0] * p0
+                roots[..., 1] += 2.0 * h[..., 1, 1] * p1
                 energies += 2.0 * (h[..., 0, 0] * p0 + h[..., 1, 1] * p1)
                 energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
-        return variances, np.where(r.reliable[:, None], energies, np.nan), cluster_energy
+        unity = r.unity[..., None]  # a mode whose roots are one shares its diagonal term between them
+        roots = (unity * 0.5 * energies[..., None] + (1.0 - unity) * roots).reshape(r.n, 2 * n_modes)
+        reliable = r.reliable[:, None]
+        return variances, np.where(reliable, energies, np.nan), np.where(reliable, roots, np.nan), cluster_energy
 
     def _coefficients(
         self,
@@ -714,8 +728,8 @@ class Evaluator:
         After the R outputs ``res`` holds 14 energy rows, ``rows_e`` (n, 14, 14) times the state
         (:func:`model.energy.energy_rows`): the squares of the whole response's summed give its energy. The
         same rows of each neighbourhood's response (``clusters`` (k, 2): design and mode, ``cluster_weights``
-        (k, 7): the modes' weights in it) are ``cluster_res`` (k, 4 columns x 14 rows, 15): each mode's
-        coefficients times its weight.
+        (k, 14): the roots' weights in it) are ``cluster_res`` (k, 4 columns x 14 rows, 15): each basis
+        function's coefficients times its root's weight.
 
         A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
         complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
@@ -750,8 +764,8 @@ class Evaluator:
         res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
         res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
         cluster_res = np.zeros((clusters.shape[0], 4, n_e, 2 * n_modes + 1))
-        root_weights = np.repeat(cluster_weights, 2, axis=1)[:, None, None]  # each mode's two basis functions
-        cluster_res[..., :-1] = res[clusters[:, 0], :, n_out:, :-1] * root_weights
+        # a real root's basis function is its own 1 / (j w - lambda); a complex pair's two have one weight
+        cluster_res[..., :-1] = res[clusters[:, 0], :, n_out:, :-1] * cluster_weights[:, None, None]
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((n, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -960,12 +974,17 @@ class Evaluator:
         weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)
         entries, vectors = neighbourhoods(weights)
         energies = np.array(diagonal, dtype=float)
+        if entries.size:  # the roots' own terms: a real root's diagonal term, a complex pair's shared by its roots
+            y = rows_e[0] @ (modal.right[:, order, None] * q[order][None])  # (14 rows, 14 roots, nodes)
+            unity = np.repeat(root_unity(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)[0], 2)
+            own = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
+            roots = unity * 0.5 * np.repeat(diagonal, 2) + (1.0 - unity) * np.where(unity < 1.0, own, 0.0)
         for (_, j), vector in zip(entries, vectors, strict=True):
-            idx = modal.groups.ravel()
-            roots = np.repeat(vector, 2)  # each mode's two roots weighted by the mode's weight
-            y = rows_e[0] @ (modal.right[:, idx] @ (roots[:, None] * q[idx]))  # the neighbourhood's response
+            y = rows_e[0] @ (modal.right[:, order] @ (vector[:, None] * q[order]))  # the neighbourhood's response
             cluster = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
-            energies[j] = split_energies(diagonal[None], vector[None], np.array([j]), np.array([cluster]))[0]
+            energies[j] = split_energies(
+                diagonal[None, j], roots[None], vector[None], np.array([j]), np.array([cluster])
+            )[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = np.where(diagonal != 0.0, energies / diagonal, 1.0)
         return energies, factor

@@ -1,16 +1,19 @@
 """Modal energies where modes coalesce, the true total, and wheel labels without threshold jumps
 (docs/model-energy.md).
 
-The designs are paper-design's (C_a, Z_A, Z_H, Z_R) on its base; the coalescence point is one where the wheel
+Most designs are paper-design's (C_a, Z_A, Z_H, Z_R) on its base; the coalescence point is one where the wheel
 pitch and wheel bounce eigenvalues nearly coincide (-29.2 + 98.1j rad/s, eigenvector condition 1e4) and the
-paper's diagonal terms of those two modes reach several hundred times the response's energy."""
+paper's diagonal terms of those two modes reach several hundred times the response's energy. The bound is
+also searched over the other shipped boxes: acs-design's (the conventional suspension, where near-critical
+body modes and overdamped wheel modes coalesce on the real axis) and fair-prihps' (springs and dampers
+retuned with the circuits)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import scipy.linalg
-from scipy.optimize import minimize
+from scipy.optimize import differential_evolution, minimize
 
 from model import Evaluator
 from model.energy import coalescence_weights, energy_rows
@@ -81,7 +84,8 @@ def test_cluster_energy_is_the_spectral_projector_energy(ctx, grid):
     order = modal.groups.ravel()
     rows = energy_rows(model.stiffness[None], model.mass[None])
     weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows)[0]
-    assert weights[j, k] == pytest.approx(1.0, abs=1e-12)
+    assert weights[j, 2 * k : 2 * k + 2] == pytest.approx(1.0, abs=1e-12)
+    assert weights[k, 2 * j : 2 * j + 2] == pytest.approx(1.0, abs=1e-12)
     cluster = modal.eigenvalues[np.concatenate([modal.groups[j], modal.groups[k]])]
 
     def in_cluster(re, im):
@@ -127,7 +131,8 @@ def test_paper_values_unchanged_away_from_coalescence(ctx, grid):
 
 
 def _wheel_separation(ctx, x):
-    """Smallest separation (CLUSTER_SEPARATION's measure) of two symmetric wheel modes of design ``x``."""
+    """Smallest separation of two symmetric wheel modes of design ``x``: the distance of their poles over the
+    sum of their half-power widths."""
     model = ctx.model(np.exp(x))
     modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=True)
     lam = modal.eigenvalues[modal.groups[[3, 4], 0]]
@@ -229,3 +234,165 @@ def test_a_campaign_can_use_the_sum_ratio_and_it_does_not_scale_with_roughness(c
     assert rough["D_sum_ratio"] == pytest.approx(smooth["D_sum_ratio"], rel=1e-12)
     assert rough["D_total"] == pytest.approx(4 * smooth["D_total"], rel=1e-12)
     assert scaled_outputs(smooth, 4.0)["D_sum_ratio"] == pytest.approx(smooth["D_sum_ratio"], rel=1e-15)
+
+
+# acs-design's box: a near-critical body pitch mode and an overdamped wheel bounce mode with nearly parallel
+# shapes, their nearest roots 0.16 apart (relative to their size); the same with the wheel pitch mode as a third;
+# the paper's diagonal terms there are 47 and 110 times the response's energy
+ACS_COALESCENCE = np.array([50403.56, 59420.93, 10306.81, 8679.84, 137977.0, 34875.98])  # N/m, N s/m, N m/rad
+ACS_TRIPLE = np.array([67819.96, 41335.11, 10769.94, 11199.47, 34107.99, 90229.57])
+ACS_NEAR_CRITICAL = np.array([46397.17, 128860.62, 10115.97, 5127.06, 52823.86, 88191.54])
+
+
+def _box(path):
+    """A shipped campaign's context and a map from the unit cube to its box (log or linear per variable)."""
+    campaign = load_campaign(path)
+    context = DesignContext(campaign.base, tuple(v.name for v in campaign.variables))
+    lo = np.array([v.low for v in campaign.variables])
+    hi = np.array([v.high for v in campaign.variables])
+    log = np.array([v.scale == "log" for v in campaign.variables])
+    safe_lo, safe_hi = np.where(log, lo, 1.0), np.where(log, hi, 1.0)
+
+    def design(u):
+        u = np.clip(u, 0.0, 1.0)
+        return np.where(log, safe_lo * (safe_hi / safe_lo) ** u, lo + u * (hi - lo))
+
+    return context, design
+
+
+def _worst_share(context, xs):
+    """Each design's largest D_j over its D_total (1), and its table."""
+    table = _table(context, xs)
+    energies = np.column_stack([table[k] for k in D_LABELS])
+    assert np.all(np.isfinite(energies)) and np.all(table["D_total"] > 0)
+    return energies.max(axis=1) / table["D_total"], table
+
+
+def _search_bound(path, n_random, generations, seed):
+    """The largest D_j / D_total over ``n_random`` random designs of a shipped box, then a differential
+    evolution towards the largest share from the worst of them (each generation one batched evaluation);
+    returns the worst share found, the random designs' table, and the search's gain over the random worst."""
+    context, design = _box(path)
+    rng = np.random.default_rng(seed)
+    u = rng.random((n_random, len(context.variables)))
+    share, table = _worst_share(context, design(u))
+    start = u[np.argsort(-share)[: 5 * u.shape[1]]]
+    found = differential_evolution(
+        lambda v: -_worst_share(context, design(v.T))[0],
+        [(0.0, 1.0)] * u.shape[1],
+        init=start,
+        maxiter=generations,
+        vectorized=True,
+        updating="deferred",
+        polish=False,
+        tol=0.0,
+        seed=seed,
+    )
+    return max(share.max(), -found.fun), table, -found.fun - share.max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", ["campaigns/acs-design.toml", "campaigns/fair-prihps.toml"])
+def test_every_mode_energy_is_bounded_over_the_other_boxes(path):
+    """2000 random designs of the box, then 15 generations of a search towards the largest D_j / D_total from the
+    30-40 worst: no D_j above 1.05 times the total. The random designs include overdamped modes (real roots)."""
+    worst, table, _ = _search_bound(path, 2000, 15, 2019)
+    assert worst <= 1.05
+    assert max(table[f"zeta_{label}"].max() for label in MODE_LABELS) > 1.0  # real roots are in the sample
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize(
+    "path",
+    [
+        "campaigns/acs-design.toml",
+        "campaigns/fair-prihps.toml",
+        "campaigns/paper-design.toml",
+        "campaigns/quick.toml",
+        "campaigns/sweep-zh-zr.toml",
+    ],
+)
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_every_mode_energy_is_bounded_in_a_long_search(path, seed):
+    """The bound over 20000 random designs of every shipped box the batched evaluator runs without scenarios,
+    and 80 generations of the search, from three seeds."""
+    worst, _, _ = _search_bound(path, 20000, 80, seed)
+    assert worst <= 1.05
+
+
+@pytest.mark.parametrize(
+    ("x", "cluster"),
+    [(ACS_COALESCENCE, ("body_pitch", "wheel_bounce")), (ACS_TRIPLE, ("body_pitch", "wheel_pitch", "wheel_bounce"))],
+)
+def test_coalescing_modes_of_the_conventional_suspension_share_their_energy(x, cluster):
+    """At the acs-design points where body pitch and wheel bounce coalesce on the real axis, alone or with wheel
+    pitch (the paper's diagonal terms above 40 times the total), the modes are one neighbourhood (each has weight
+    1 to a root of each other) and every D_j is within the total."""
+    context, _ = _box("campaigns/acs-design.toml")
+    model = context.model(x)
+    modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=False)
+    order = modal.groups.ravel()
+    rows = energy_rows(model.stiffness[None], model.mass[None])
+    weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows)[0]
+    trio = [MODE_LABELS.index(label) for label in cluster]
+    to_mode = weights.reshape(7, 7, 2).max(axis=2)  # a mode's largest weight to a root of another mode
+    assert np.min(to_mode[np.ix_(trio, trio)] + np.eye(len(trio))) == pytest.approx(1.0, abs=1e-12)
+    _, flat, nodes = _state_energy(model, context.evaluator)
+    state = np.concatenate([flat, nodes.jw[None, :] * flat])
+    diagonal = []
+    for j in trio:
+        x_j = rows[0] @ ((modal.right[:, modal.groups[j]] @ modal.left[modal.groups[j], :]) @ state)
+        diagonal.append((x_j.real**2 + x_j.imag**2).sum(axis=0) @ nodes.gw)
+    share, table = _worst_share(context, x[None])
+    assert max(diagonal) > 40 * table["D_total"][0]  # the paper's diagonal terms: far above the total
+    assert share[0] <= 1.0
+
+
+def _same_modes(table):
+    """Whether each pair of neighbouring sweep points has the same modes under the same labels: every f_ and
+    zeta_ within 2 % (a label that changes hands moves its frequency by tens of per cent)."""
+    same = np.ones(len(table["D_total"]) - 1, dtype=bool)
+    for label in MODE_LABELS:
+        for name in (f"f_{label}", f"zeta_{label}"):
+            same &= np.abs(np.diff(table[name])) <= 0.02 * np.abs(table[name][:-1])
+    return same
+
+
+def test_energies_continuous_through_critical_damping():
+    """2000 points along c_s_front of acs-design's box: body pitch passes through critical damping (a complex
+    pair turning into two real roots) while the overdamped wheel bounce mode shares its slow root's energy with
+    it; no label changes hands, no D_j steps by more than 1 % of the total between neighbours, none exceeds
+    the total."""
+    context, _ = _box("campaigns/acs-design.toml")
+    xs = np.repeat(ACS_NEAR_CRITICAL[None], 2000, axis=0)
+    xs[:, 2] = np.geomspace(7e3, 1.2e4, 2000)
+    share, table = _worst_share(context, xs)
+    assert table["zeta_body_pitch"].min() < 1.0 < table["zeta_body_pitch"].max()  # it does cross critical damping
+    assert table["zeta_wheel_bounce"].max() > 1.0
+    assert _same_modes(table).all()
+    total = table["D_total"]
+    for name in [*D_LABELS, "D_total"]:
+        steps = np.abs(np.diff(table[name])) / total[:-1]
+        assert steps.max() <= 0.01, (name, steps.max(), xs[np.argmax(steps), 2])
+    assert share.max() <= 1.0
+
+
+@pytest.mark.parametrize(
+    ("x", "axis"), [(ACS_NEAR_CRITICAL, 3), (ACS_TRIPLE, 2), (ACS_TRIPLE, 3), (ACS_COALESCENCE, 3)]
+)
+def test_energies_continuous_over_the_conventional_box_where_labels_stay(x, axis):
+    """2000 points along a damper rate of acs-design's box (1e3 to 1.2e4 N s/m) through the coalescences above:
+    between neighbours with the same modes under the same labels (:func:`_same_modes`) no D_j steps by more than
+    1 % of the total; none exceeds the total. (Where overdamped modes trade labels or real roots, the labels'
+    energies move with them.)"""
+    context, _ = _box("campaigns/acs-design.toml")
+    xs = np.repeat(x[None], 2000, axis=0)
+    xs[:, axis] = np.geomspace(1e3, 1.2e4, 2000)
+    share, table = _worst_share(context, xs)
+    same = _same_modes(table)
+    assert same.mean() > 0.99  # labels change hands at a few points only
+    total = table["D_total"]
+    for name in [*D_LABELS, "D_total"]:
+        steps = np.abs(np.diff(table[name]))[same] / total[:-1][same]
+        assert steps.max() <= 0.01, (name, steps.max())
+    assert share.max() <= 1.0

@@ -20,6 +20,8 @@ from .modal import REAL_ROOT_TOL
 
 __all__ = [
     "CLUSTER_CORRELATION",
+    "SATURATION_ONSET",
+    "bounded_by_total",
     "coalescence_weights",
     "energy_rows",
     "neighbourhoods",
@@ -32,6 +34,11 @@ CLUSTER_CORRELATION = (0.6, 0.85)
 """Correlation of two modes' responses (:func:`pair_correlations`, dimensionless, 0 to 1): at or below the first
 value the pair's weight is 0 (the modes are told apart, the paper's diagonal terms are kept), at or above the
 second it is 1 (one cluster), in between a smooth step."""
+
+
+SATURATION_ONSET = 0.9
+"""Share of the response's energy (``D_j / D_total``, dimensionless) up to which a mode's energy is reported
+unchanged; above it :func:`bounded_by_total` compresses it smoothly towards ``D_total``."""
 
 
 def _smooth_step(t: np.ndarray) -> np.ndarray:
@@ -193,14 +200,17 @@ def neighbourhoods(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def split_energies(
     own: np.ndarray, roots: np.ndarray, vectors: np.ndarray, mode: np.ndarray, energy: np.ndarray
 ) -> np.ndarray:
-    """Reported energies of modes in a neighbourhood: ``D_j = N_j d_j / (d_j + sum_r w_jr e_r)``.
+    """Reported energies of modes in a neighbourhood: ``D_j = d_j N_j / (d_j + sum_r w_jr^2 e_r)``.
 
-    ``N_j = int e(sum_r w_jr x_r) df`` is the energy of the response of mode ``j``'s neighbourhood (its own
-    roots' response and the other roots' weighted by their cluster weights), ``d_j`` the paper's diagonal term,
-    ``e_r`` the other roots' own diagonal terms (a complex pair's shared between its two roots) and the sum over
-    the roots of the other modes. Where every weight is 0 this is ``d_j``; where a set of modes and roots are
-    fully one cluster (weights 1 within, 0 to the others) its modes share the cluster's energy in proportion to
-    their diagonal terms.
+    ``N_j = int e(y_j) df`` is the energy of the response of mode ``j``'s neighbourhood,
+    ``y_j = x_j + sum_r w_jr x_r`` (its own roots' response and the other roots' weighted by their cluster
+    weights), ``d_j`` the paper's diagonal term, ``e_r`` the other roots' own diagonal terms (a complex pair's
+    shared between its two roots) and the sum over the roots of the other modes. The denominator is the sum of
+    the diagonal terms of ``y_j``'s parts, so ``D_j`` is ``d_j`` times the neighbourhood's true energy over its
+    diagonal terms: where every weight is 0 this is ``d_j``; where a set of modes and roots are fully one
+    cluster (weights 1 within, 0 to the others) its modes share the cluster's energy in proportion to their
+    diagonal terms; a small weight to a root with a large diagonal term moves ``D_j`` by at most the pair's
+    correlation times ``d_j`` (the weight enters the energy and the denominator in the same square).
 
     Parameters
     ----------
@@ -216,6 +226,30 @@ def split_energies(
     """
     others = np.array(vectors, dtype=float)
     others[np.arange(mode.size)[:, None], 2 * mode[:, None] + np.arange(2)] = 0.0
-    weighted = own + (others * roots).sum(axis=1)
+    weighted = own + (others * others * roots).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(weighted > 0.0, energy * own / weighted, own)
+
+
+def bounded_by_total(energies: np.ndarray, total: np.ndarray) -> np.ndarray:
+    """Modes' energies no larger than the response's: ``D_j`` where ``D_j <= a D_total``, above it
+    ``D_total (1 - (1 - a) exp(-(D_j / D_total - a) / (1 - a)))``, ``a`` :data:`SATURATION_ONSET`.
+
+    Continuous with its slope at ``a D_total``, increasing, below ``D_total`` and never steeper than the
+    identity, so it keeps the order of designs and adds no step. It acts where heavily damped modes overlap
+    without coalescing and their cross terms cancel more than the total (``D_sum_ratio`` well above 1).
+
+    Parameters
+    ----------
+    energies : numpy.ndarray, shape (n, 7); the modes' energies, J (NaN passes through)
+    total : numpy.ndarray, shape (n, 1); the response's energy ``D_total``, J, positive
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7), J
+    """
+    onset = SATURATION_ONSET
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = energies / total
+        saturated = total * (1.0 - (1.0 - onset) * np.exp(-(share - onset) / (1.0 - onset)))
+    return np.where(share > onset, saturated, energies)

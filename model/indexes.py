@@ -43,7 +43,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .energy import coalescence_weights, energy_rows, neighbourhoods, root_unity, split_energies
+from .energy import bounded_by_total, coalescence_weights, energy_rows, neighbourhoods, root_unity, split_energies
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
@@ -442,7 +442,9 @@ class Evaluator:
                 density = None
                 if q is not None:
                     density = mode_energy_density(modal, model, q)
-                    _, factor = self._split(model, modal, self._grid, q, density @ self._grid.gw)
+                    e_state = energy_rows(model.stiffness[None], model.mass[None])[0] @ state
+                    total = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ self._grid.gw)
+                    _, factor = self._split(model, modal, self._grid, q, density @ self._grid.gw, total)
                     density = density * factor[:, None]
             out = self._spectra(v, density)
         return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
@@ -615,6 +617,7 @@ class Evaluator:
             energies[d, j] = split_energies(
                 energies[d, j], root_energies[d], responses.cluster_weights, j, cluster_energy
             )
+        energies = bounded_by_total(energies, variances[:, -1:])
         for j, label in enumerate(MODE_LABELS):
             out[f"D_{label}"] = energies[:, j]
         for short, label in BODY_MODES.items():
@@ -943,9 +946,12 @@ class Evaluator:
             idx[f"gamma_SWS_{axle}"] = sws / float(self._d0[c].mean())
             idx[f"sigma_TDF_{axle}"] = tdf
             idx[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
+        rows_e = energy_rows(model.stiffness[None], model.mass[None])[0]
+        e_state = rows_e @ state
+        idx["D_total"] = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ nodes.gw)
         if q is not None:
             density = mode_energy_density(modal, model, q)  # (7, n_f * n_src)
-            energies, factor = self._split(model, modal, nodes, q, density @ nodes.gw)
+            energies, factor = self._split(model, modal, nodes, q, density @ nodes.gw, idx["D_total"])
             density = density * factor[:, None]
         else:
             density = None
@@ -954,9 +960,6 @@ class Evaluator:
             idx[f"D_{label}"] = float(energy)
         for short, label in BODY_MODES.items():
             idx[f"D_{short}"] = idx[f"D_{label}"]
-        rows_e = energy_rows(model.stiffness[None], model.mass[None])[0]
-        e_state = rows_e @ state
-        idx["D_total"] = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ nodes.gw)
         idx["D_sum_ratio"] = float(np.sum(energies)) / idx["D_total"]
         for mode in modal.modes:
             idx[f"f_{mode.label}"] = mode.frequency_hz
@@ -964,11 +967,18 @@ class Evaluator:
         return idx, density
 
     def _split(
-        self, model: LinearModel, modal: ModalDecomposition, nodes: _Nodes, q: np.ndarray, diagonal: np.ndarray
+        self,
+        model: LinearModel,
+        modal: ModalDecomposition,
+        nodes: _Nodes,
+        q: np.ndarray,
+        diagonal: np.ndarray,
+        total: float,
     ) -> tuple[np.ndarray, np.ndarray]:
         """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, each mode
-        in a neighbourhood of coalescing modes given its share (:mod:`model.energy`), and the factor (7,) each
-        mode's energy was scaled by (1 outside a neighbourhood)."""
+        in a neighbourhood of coalescing modes given its share and every one bounded by the response's energy
+        ``total`` (:mod:`model.energy`), and the factor (7,) each mode's energy was scaled by (1 where neither
+        acts)."""
         order = modal.groups.ravel()
         rows_e = energy_rows(model.stiffness[None], model.mass[None])
         weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)
@@ -985,6 +995,7 @@ class Evaluator:
             energies[j] = split_energies(
                 diagonal[None, j], roots[None], vector[None], np.array([j]), np.array([cluster])
             )[0]
+        energies = bounded_by_total(energies[None], np.array([[total]]))[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = np.where(diagonal != 0.0, energies / diagonal, 1.0)
         return energies, factor

@@ -13,10 +13,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy.optimize import differential_evolution, minimize
 
 from model import Evaluator
-from model.energy import coalescence_weights, energy_rows
+from model.energy import SATURATION_ONSET, bounded_by_total, coalescence_weights, energy_rows
 from model.modal import MODE_LABELS, _mass_sqrt, modal_decomposition
 from model.response import direct_response
 from study.campaign.design import DesignContext
@@ -242,6 +244,9 @@ def test_a_campaign_can_use_the_sum_ratio_and_it_does_not_scale_with_roughness(c
 ACS_COALESCENCE = np.array([50403.56, 59420.93, 10306.81, 8679.84, 137977.0, 34875.98])  # N/m, N s/m, N m/rad
 ACS_TRIPLE = np.array([67819.96, 41335.11, 10769.94, 11199.47, 34107.99, 90229.57])
 ACS_NEAR_CRITICAL = np.array([46397.17, 128860.62, 10115.97, 5127.06, 52823.86, 88191.54])
+# the largest D_j / D_total a search found in acs-design's box before the bound (1.16, D_wheel_bounce): heavily
+# damped modes that overlap without coalescing (wheel bounce overdamped, body pitch near critical, D_sum_ratio 3)
+ACS_OVERLAP = np.array([45347.36, 47010.08, 9738.52, 11769.09, 0.0, 70905.65])
 
 
 def _box(path):
@@ -361,15 +366,15 @@ def _same_modes(table):
 def test_energies_continuous_through_critical_damping():
     """2000 points along c_s_front of acs-design's box: body pitch passes through critical damping (a complex
     pair turning into two real roots) while the overdamped wheel bounce mode shares its slow root's energy with
-    it; no label changes hands, no D_j steps by more than 1 % of the total between neighbours, none exceeds
-    the total."""
+    it; no D_j steps by more than 1 % of the total between any two neighbours (also where, past critical
+    damping, the four real roots of the two modes change partners and labels), none exceeds the total."""
     context, _ = _box("campaigns/acs-design.toml")
     xs = np.repeat(ACS_NEAR_CRITICAL[None], 2000, axis=0)
     xs[:, 2] = np.geomspace(7e3, 1.2e4, 2000)
     share, table = _worst_share(context, xs)
     assert table["zeta_body_pitch"].min() < 1.0 < table["zeta_body_pitch"].max()  # it does cross critical damping
     assert table["zeta_wheel_bounce"].max() > 1.0
-    assert _same_modes(table).all()
+    assert _same_modes(table).mean() > 0.99  # the four real roots change partners at one point only
     total = table["D_total"]
     for name in [*D_LABELS, "D_total"]:
         steps = np.abs(np.diff(table[name])) / total[:-1]
@@ -378,21 +383,69 @@ def test_energies_continuous_through_critical_damping():
 
 
 @pytest.mark.parametrize(
-    ("x", "axis"), [(ACS_NEAR_CRITICAL, 3), (ACS_TRIPLE, 2), (ACS_TRIPLE, 3), (ACS_COALESCENCE, 3)]
+    ("x", "axis", "low", "high", "step"),
+    [
+        (ACS_NEAR_CRITICAL, 3, 1e3, 1.2e4, 0.01),
+        (ACS_COALESCENCE, 3, 1e3, 1.2e4, 0.01),
+        (ACS_OVERLAP, 0, 4e4, 2.5e5, 0.01),
+        (ACS_OVERLAP, 4, 0.0, 1.5e5, 0.01),
+        (ACS_TRIPLE, 2, 1e3, 1.2e4, 0.06),
+        (ACS_TRIPLE, 3, 1e3, 1.2e4, 0.06),
+    ],
 )
-def test_energies_continuous_over_the_conventional_box_where_labels_stay(x, axis):
-    """2000 points along a damper rate of acs-design's box (1e3 to 1.2e4 N s/m) through the coalescences above:
-    between neighbours with the same modes under the same labels (:func:`_same_modes`) no D_j steps by more than
-    1 % of the total; none exceeds the total. (Where overdamped modes trade labels or real roots, the labels'
-    energies move with them.)"""
+def test_energies_continuous_over_the_conventional_box_where_labels_stay(x, axis, low, high, step):
+    """2000 points along a variable of acs-design's box through the coalescences and the overlap above: between
+    neighbours with the same modes under the same labels (:func:`_same_modes`) no D_j steps by more than
+    ``step`` of the total; none exceeds the total. (Where overdamped modes trade labels or real roots, the
+    labels' energies move with them.) Near the triple coalescence the shares follow the three modes' rapidly
+    changing diagonal terms: continuous, but up to 5 % of the total between neighbours there."""
     context, _ = _box("campaigns/acs-design.toml")
     xs = np.repeat(x[None], 2000, axis=0)
-    xs[:, axis] = np.geomspace(1e3, 1.2e4, 2000)
+    xs[:, axis] = np.geomspace(low, high, 2000) if low > 0 else np.linspace(low, high, 2000)
     share, table = _worst_share(context, xs)
     same = _same_modes(table)
     assert same.mean() > 0.99  # labels change hands at a few points only
     total = table["D_total"]
     for name in [*D_LABELS, "D_total"]:
         steps = np.abs(np.diff(table[name]))[same] / total[:-1][same]
-        assert steps.max() <= 0.01, (name, steps.max())
+        assert steps.max() <= step, (name, steps.max())
     assert share.max() <= 1.0
+
+
+def test_overlapping_modes_are_bounded_by_the_total():
+    """At ACS_OVERLAP no pair of modes coalesces, yet the paper's diagonal term of wheel bounce exceeds the
+    response's energy (the modes' cross terms cancel: D_sum_ratio near 3); the reported energy is compressed
+    below the total (:func:`model.energy.bounded_by_total`), on the batched and the per-design path alike."""
+    context, _ = _box("campaigns/acs-design.toml")
+    model = context.model(ACS_OVERLAP)
+    modal = modal_decomposition(model.state_space()[0], model.mass, interconnected=False)
+    rows = energy_rows(model.stiffness[None], model.mass[None])
+    _, flat, nodes = _state_energy(model, context.evaluator)
+    state = np.concatenate([flat, nodes.jw[None, :] * flat])
+    g = modal.groups[MODE_LABELS.index("wheel_bounce")]
+    x_j = rows[0] @ ((modal.right[:, g] @ modal.left[g, :]) @ state)
+    share, table = _worst_share(context, ACS_OVERLAP[None])
+    assert (x_j.real**2 + x_j.imag**2).sum(axis=0) @ nodes.gw > 1.1 * table["D_total"][0]
+    assert SATURATION_ONSET < share[0] < 1.0
+    single = context.evaluator(model).indexes
+    for name in D_LABELS:
+        assert single[name] == pytest.approx(table[name][0], rel=1e-9), name
+
+
+@given(
+    share=st.floats(min_value=0.0, max_value=1e6, allow_nan=False),
+    total=st.floats(min_value=1e-6, max_value=1e6, allow_nan=False),
+)
+def test_bounded_by_total_is_the_identity_below_its_onset_and_below_the_total_above(share, total):
+    """``bounded_by_total`` keeps energies up to the onset share, stays below the total, increases and is never
+    steeper than the identity (so it adds no step to a sweep); its value and slope are continuous at the
+    onset (1e-12)."""
+    energy = np.array([[share * total, 1.001 * share * total]])
+    out = bounded_by_total(energy, np.array([[total]]))
+    if share <= SATURATION_ONSET:
+        assert out[0, 0] == pytest.approx(energy[0, 0], rel=1e-15)
+    assert out[0, 0] <= total and out[0, 1] <= total
+    assert 0.0 <= out[0, 1] - out[0, 0] <= 0.001 * share * total * (1 + 1e-9)
+    onset = SATURATION_ONSET * total
+    near = bounded_by_total(np.array([[onset * (1 - 1e-9), onset * (1 + 1e-9)]]), np.array([[total]]))
+    assert (near[0, 1] - near[0, 0]) / (2e-9 * onset) == pytest.approx(1.0, abs=1e-5)

@@ -109,15 +109,14 @@ def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> n
     first_u, second_u = u[:, :, 0::2], u[:, :, 1::2]
     planes = np.stack([first_u.real, np.where(oscillating[:, None, :], first_u.imag, second_u.real)], axis=-1)
     basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2): each mode's plane, orthonormal
+    flat = basis.transpose(0, 1, 3, 2).reshape(n, 2 * N_DOF, 2 * N_DOF)  # rows (mode, plane vector), columns states
+    planes_overlap = (flat @ flat.transpose(0, 2, 1)).reshape(n, N_DOF, 2, N_DOF, 2).transpose(0, 1, 3, 2, 4)
+    plane_alignment = np.minimum(_largest_singular_value_2x2(planes_overlap), 1.0)  # (n, 7, 7)
     line = u.real / np.linalg.norm(u.real, axis=1, keepdims=True)  # (n, 14, 14 roots): a real root's line
-    complex_root = np.repeat(oscillating, 2, axis=1)  # (n, 14)
-    units = np.where(
-        complex_root[:, :, None, None],
-        np.repeat(basis, 2, axis=1),
-        np.stack([line.transpose(0, 2, 1), np.zeros_like(line.transpose(0, 2, 1))], axis=-1),
-    )  # (n, 14 roots, 14, 2): the root's plane, or its line and a zero column
-    overlap = np.einsum("njsa,nrsb->njrab", basis, units)
-    alignment = np.minimum(_largest_singular_value_2x2(overlap), 1.0)  # (n, 7, 14)
+    line_alignment = np.linalg.norm((flat @ line).reshape(n, N_DOF, 2, 2 * N_DOF), axis=2)  # (n, 7, 14)
+    complex_root = np.repeat(oscillating, 2, axis=1)[:, None, :]  # (n, 1, 14)
+    # a complex root stands for its mode's plane, a real root for its line
+    alignment = np.where(complex_root, np.repeat(plane_alignment, 2, axis=2), np.minimum(line_alignment, 1.0))
     roots = lam.reshape(n, N_DOF, 2)
     a, b = roots[:, :, :, None], lam[:, None, None, :]  # (n, 7, 2, 1) against (n, 1, 1, 14)
     tiny = np.finfo(float).tiny
@@ -127,7 +126,6 @@ def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> n
     by_root = alignment * spectral
     # the same of each mode's plane against the other mode's plane and all its roots: a complex pair's always,
     # and an overdamped mode's as far as its two roots are one (root_unity), continuous through critical damping
-    plane_alignment = np.minimum(_largest_singular_value_2x2(np.einsum("njsa,nksb->njkab", basis, basis)), 1.0)
     by_mode = plane_alignment * spectral.reshape(n, N_DOF, N_DOF, 2).max(axis=3)  # (n, 7, 7)
     unity = np.repeat(root_unity(lam, right, rows), 2, axis=1)[:, None, :]  # (n, 1, 14)
     return unity * np.repeat(by_mode, 2, axis=2) + (1.0 - unity) * by_root

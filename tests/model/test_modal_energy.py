@@ -432,6 +432,22 @@ def test_overlapping_modes_are_bounded_by_the_total():
         assert single[name] == pytest.approx(table[name][0], rel=1e-9), name
 
 
+@pytest.mark.parametrize("x", [ACS_COALESCENCE, ACS_TRIPLE, ACS_NEAR_CRITICAL, ACS_OVERLAP])
+def test_grid_path_splits_the_energies_as_the_batched_path(x):
+    """The grid path (per design, the plotted spectra's) and the batched adaptive path compute the
+    neighbourhoods, the real roots' own terms and the bound separately; at these heavily damped acs-design points
+    both quadratures are converged, so every D_j agrees to 1e-6 of the total (a wrong contraction of the real
+    roots' own terms on the grid path once put them 0.57 of the total apart)."""
+    context, _ = _box("campaigns/acs-design.toml")
+    e = context.evaluator
+    grid = Evaluator(e.road, e.grid, e.comfort, e.vehicle)
+    model = context.model(x)
+    batched, single = e(model).indexes, grid(model).indexes
+    assert single["D_total"] == pytest.approx(batched["D_total"], rel=1e-6)
+    for name in D_LABELS:
+        assert single[name] == pytest.approx(batched[name], abs=1e-6 * batched["D_total"]), name
+
+
 @given(
     share=st.floats(min_value=0.0, max_value=1e6, allow_nan=False),
     total=st.floats(min_value=1e-6, max_value=1e6, allow_nan=False),

@@ -985,7 +985,7 @@ class Evaluator:
         entries, vectors = neighbourhoods(weights)
         energies = np.array(diagonal, dtype=float)
         if entries.size:  # the roots' own terms: a real root's diagonal term, a complex pair's shared by its roots
-            y = np.einsum("es,sr,rn->ern", rows_e[0], modal.right[:, order], q[order])  # (14 rows, 14 roots, nodes)
+            y = (rows_e[0] @ modal.right[:, order])[:, :, None] * q[order][None]  # (14 rows, 14 roots, nodes)
             unity = np.repeat(root_unity(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)[0], 2)
             own = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
             roots = unity * 0.5 * np.repeat(diagonal, 2) + (1.0 - unity) * np.where(unity < 1.0, own, 0.0)

@@ -18,8 +18,8 @@ or the design-adapted quadrature of :mod:`model.quadrature`) of one-sided PSDs o
                         ``sigma_TDF / F_0``, with ``F_0`` the static tyre load (sprung share + unsprung weight)
 ``D_<mode>``
                         motion-mode energy (MESD integral) of each of the seven modes, J;
-                        ``D_bounce, D_pitch, D_roll`` are those of the body modes; where two modes coalesce
-                        they share their cluster's energy (:mod:`model.energy`)
+                        ``D_bounce, D_pitch, D_roll`` are those of the body modes; where modes coalesce
+                        they share their cluster's energy, and none exceeds ``D_total`` (:mod:`model.energy`)
 ``D_total``
                         energy of the whole response, ``int x^H W x`` of the full state, J (not the sum of the
                         ``D_<mode>``: those are diagonal terms and miss the cross terms)

@@ -296,8 +296,9 @@ def _search_bound(path, n_random, generations, seed):
     return max(share.max(), -found.fun), table, -found.fun - share.max()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("path", ["campaigns/acs-design.toml", "campaigns/fair-prihps.toml"])
+@pytest.mark.parametrize(
+    "path", ["campaigns/acs-design.toml", pytest.param("campaigns/fair-prihps.toml", marks=pytest.mark.slow)]
+)
 def test_every_mode_energy_is_bounded_over_the_other_boxes(path):
     """2000 random designs of the box, then 15 generations of a search towards the largest D_j / D_total from the
     30-40 worst: no D_j above 1.05 times the total. The random designs include overdamped modes (real roots)."""
@@ -388,11 +389,11 @@ def test_energies_continuous_through_critical_damping():
         (ACS_NEAR_CRITICAL, 3, 1e3, 1.2e4, 0.01),
         (ACS_COALESCENCE, 3, 1e3, 1.2e4, 0.01),
         (ACS_OVERLAP, 0, 4e4, 2.5e5, 0.01),
-        (ACS_OVERLAP, 1, 4e4, 2.5e5, 0.01),
+        pytest.param(ACS_OVERLAP, 1, 4e4, 2.5e5, 0.01, marks=pytest.mark.slow),
         (ACS_OVERLAP, 4, 0.0, 1.5e5, 0.01),
-        (ACS_OVERLAP, 5, 0.0, 1.5e5, 0.01),
-        (ACS_TRIPLE, 2, 1e3, 1.2e4, 0.06),
-        (ACS_TRIPLE, 3, 1e3, 1.2e4, 0.06),
+        pytest.param(ACS_OVERLAP, 5, 0.0, 1.5e5, 0.01, marks=pytest.mark.slow),
+        pytest.param(ACS_TRIPLE, 2, 1e3, 1.2e4, 0.06, marks=pytest.mark.slow),
+        pytest.param(ACS_TRIPLE, 3, 1e3, 1.2e4, 0.06, marks=pytest.mark.slow),
     ],
 )
 def test_energies_continuous_over_the_conventional_box_where_labels_stay(x, axis, low, high, step):

@@ -1,11 +1,12 @@
 """Modal energies that stay bounded where modes coalesce (definitions: ``docs/model-energy.md``).
 
 The paper's per-mode energy ``D_j`` is the diagonal term ``int x_j^H W x_j`` of the response's energy, ``x_j``
-mode ``j``'s share of the state response and ``W = 1/2 blockdiag(K, M)`` the energy form. Where two modes
-coalesce their eigenvectors turn parallel: ``x_j`` and ``x_k`` grow like one over the separation while their
-sum, the response in the pair's invariant subspace, stays finite. This module decides, from the eigenvalues and
-eigenvectors alone, which pairs of modes are treated as one cluster and how much (a weight that rises
-continuously from 0 to 1 as the pair comes close), and splits a cluster's energy among its two labels.
+mode ``j``'s share of the state response and ``W = 1/2 blockdiag(K, M)`` the energy form. Where modes
+coalesce their eigenvectors turn parallel: the ``x_j`` of the coalescing modes grow while their sum, the
+response in their joint invariant subspace, stays finite. This module decides, from the eigenvalues and
+eigenvectors alone, how strongly each pair of modes belongs together (a weight that rises continuously from 0
+to 1 as their responses become inseparable), and turns each mode's weighted neighbourhood energy into its
+reported energy.
 
 Frequency-free and per design: every function acts on stacks of designs, each design alone.
 """
@@ -18,24 +19,26 @@ from .constants import N_DOF
 from .modal import REAL_ROOT_TOL
 
 __all__ = [
-    "CLUSTER_ALIGNMENT",
-    "CLUSTER_SEPARATION",
+    "CLUSTER_CORRELATION",
+    "SATURATION_ONSET",
+    "bounded_by_total",
     "coalescence_weights",
-    "coalescing_pairs",
     "energy_rows",
+    "neighbourhoods",
+    "pair_correlations",
+    "root_unity",
     "split_energies",
 ]
 
-CLUSTER_SEPARATION = (0.05, 0.2)
-"""Separation of two modes, ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` for their nearest roots
-(dimensionless: the distance of the poles over the sum of their half-power widths): at or below the first
-value the pair is fully one cluster, at or above the second not at all (weight 0), in between a smooth step."""
+CLUSTER_CORRELATION = (0.6, 0.85)
+"""Correlation of two modes' responses (:func:`pair_correlations`, dimensionless, 0 to 1): at or below the first
+value the pair's weight is 0 (the modes are told apart, the paper's diagonal terms are kept), at or above the
+second it is 1 (one cluster), in between a smooth step."""
 
-CLUSTER_ALIGNMENT = (0.5, 0.8)
-"""Alignment of two modes: the cosine of the smallest principal angle between their real invariant planes in
-the energy norm (dimensionless, 0 orthogonal, 1 parallel; :func:`coalescence_weights`): at or below the first
-value no cluster, at or above the second a full one, in between a smooth step. The cluster weight is the
-product of both steps."""
+
+SATURATION_ONSET = 0.9
+"""Share of the response's energy (``D_j / D_total``, dimensionless) up to which a mode's energy is reported
+unchanged; above it :func:`bounded_by_total` compresses it smoothly towards ``D_total``."""
 
 
 def _smooth_step(t: np.ndarray) -> np.ndarray:
@@ -61,14 +64,32 @@ def energy_rows(stiffness: np.ndarray, mass: np.ndarray) -> np.ndarray:
     return rows
 
 
-def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Cluster weight of every pair of modes: the product of the smooth steps of :data:`CLUSTER_SEPARATION`
-    and :data:`CLUSTER_ALIGNMENT`.
+def _largest_singular_value_2x2(m: np.ndarray) -> np.ndarray:
+    """Largest singular value of 2 x 2 matrices ``m`` (..., 2, 2), in closed form: the square root of the larger
+    eigenvalue of ``m^T m``."""
+    a, b, c, d = m[..., 0, 0], m[..., 0, 1], m[..., 1, 0], m[..., 1, 1]
+    frobenius = a * a + b * b + c * c + d * d
+    det = a * d - b * c
+    return np.sqrt(0.5 * (frobenius + np.sqrt(np.maximum(frobenius * frobenius - 4.0 * det * det, 0.0))))
 
-    A mode's subspace is the real plane its two roots span (``Re v, Im v`` of a complex pair, the two real
-    eigenvectors of an overdamped mode); the alignment of two modes is the cosine of the smallest principal
-    angle between their planes in energy coordinates, their separation the smallest of
-    ``|lambda_a - lambda_b| / (|Re lambda_a| + |Re lambda_b|)`` over their roots.
+
+def pair_correlations(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """How inseparable the response of every mode is from that of every root: the product of their shapes'
+    alignment and their spectral correlation.
+
+    A root stands for its mode's real plane if it is one of a complex pair (``Re v, Im v``), for its own line if
+    it is real: each real root of an overdamped mode has its own spectral projector, so a mode is compared with
+    each of another overdamped mode's roots on its own, and the result does not depend on how real roots are
+    paired into modes.
+
+    * Alignment: the cosine of the smallest principal angle between the mode's real plane (``Re v, Im v`` of a
+      complex pair, the two real eigenvectors of an overdamped mode) and the root's plane or line, in energy
+      coordinates ``E s``; 0 orthogonal, 1 parallel.
+    * Spectral correlation of two roots ``a, b``: ``2 sqrt(Re a Re b) / |conj(a) + b|``, the correlation of
+      ``1 / (j w - a)`` and ``1 / (j w - b)`` over all frequencies (1 for equal roots; for two lightly damped
+      roots of equal width ``1 / sqrt(1 + s^2)`` with ``s`` their distance over the sum of their half-power
+      widths; near 1 for any two real roots of similar size); the largest over the mode's roots and, of a
+      complex pair, the pair's two roots.
 
     Parameters
     ----------
@@ -79,81 +100,154 @@ def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) ->
 
     Returns
     -------
-    numpy.ndarray, shape (n, 7, 7); symmetric, zero diagonal, in [0, 1]
+    numpy.ndarray, shape (n, 7 modes, 14 roots); in [0, 1], 1 at each mode's own roots
     """
     n = lam.shape[0]
     first = lam[:, 0::2]
-    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)
+    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)  # (n, 7)
     u = rows @ right  # (n, 14 states, 14 roots) in energy coordinates
     first_u, second_u = u[:, :, 0::2], u[:, :, 1::2]
-    planes = np.stack(
-        [
-            first_u.real,
-            np.where(oscillating[:, None, :], first_u.imag, second_u.real),
-        ],
-        axis=-1,
-    )  # (n, 14, 7 modes, 2)
-    basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2), orthonormal
-    overlap = np.einsum("njsa,nksb->njkab", basis, basis)
-    alignment = np.linalg.svd(overlap, compute_uv=False)[..., 0]  # (n, 7, 7)
+    planes = np.stack([first_u.real, np.where(oscillating[:, None, :], first_u.imag, second_u.real)], axis=-1)
+    basis, _ = np.linalg.qr(planes.transpose(0, 2, 1, 3))  # (n, 7, 14, 2): each mode's plane, orthonormal
+    flat = basis.transpose(0, 1, 3, 2).reshape(n, 2 * N_DOF, 2 * N_DOF)  # rows (mode, plane vector), columns states
+    planes_overlap = (flat @ flat.transpose(0, 2, 1)).reshape(n, N_DOF, 2, N_DOF, 2).transpose(0, 1, 3, 2, 4)
+    plane_alignment = np.minimum(_largest_singular_value_2x2(planes_overlap), 1.0)  # (n, 7, 7)
+    line = u.real / np.linalg.norm(u.real, axis=1, keepdims=True)  # (n, 14, 14 roots): a real root's line
+    line_alignment = np.linalg.norm((flat @ line).reshape(n, N_DOF, 2, 2 * N_DOF), axis=2)  # (n, 7, 14)
+    complex_root = np.repeat(oscillating, 2, axis=1)[:, None, :]  # (n, 1, 14)
+    # a complex root stands for its mode's plane, a real root for its line
+    alignment = np.where(complex_root, np.repeat(plane_alignment, 2, axis=2), np.minimum(line_alignment, 1.0))
     roots = lam.reshape(n, N_DOF, 2)
-    a, b = roots[:, :, None, :, None], roots[:, None, :, None, :]
+    a, b = roots[:, :, :, None], lam[:, None, None, :]  # (n, 7, 2, 1) against (n, 1, 1, 14)
     tiny = np.finfo(float).tiny
-    separation = (np.abs(a - b) / np.maximum(np.abs(a.real) + np.abs(b.real), tiny)).min(axis=(3, 4))
-    lo, hi = CLUSTER_SEPARATION
-    a_lo, a_hi = CLUSTER_ALIGNMENT
-    weight = _smooth_step((hi - separation) / (hi - lo)) * _smooth_step((alignment - a_lo) / (a_hi - a_lo))
-    weight[:, np.arange(N_DOF), np.arange(N_DOF)] = 0.0
+    spectral = np.minimum(
+        (2.0 * np.sqrt(a.real * b.real) / np.maximum(np.abs(np.conj(a) + b), tiny)).max(axis=2), 1.0
+    )  # (n, 7, 14)
+    by_root = alignment * spectral
+    # the same of each mode's plane against the other mode's plane and all its roots: a complex pair's always,
+    # and an overdamped mode's as far as its two roots are one (root_unity), continuous through critical damping
+    by_mode = plane_alignment * spectral.reshape(n, N_DOF, N_DOF, 2).max(axis=3)  # (n, 7, 7)
+    unity = np.repeat(root_unity(lam, right, rows), 2, axis=1)[:, None, :]  # (n, 1, 14)
+    return unity * np.repeat(by_mode, 2, axis=2) + (1.0 - unity) * by_root
+
+
+def root_unity(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """How far each mode's two roots act as one: 1 for a complex pair; for an overdamped mode the smooth step of
+    :data:`CLUSTER_CORRELATION` in its two roots' correlation (the alignment of their eigenvectors in energy
+    coordinates times ``2 sqrt(a b) / (a + b)``), which tends to 1 at critical damping, where the two roots
+    meet and their eigenvectors turn parallel.
+
+    Parameters
+    ----------
+    lam, right, rows : as :func:`pair_correlations`
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7); in [0, 1]
+    """
+    first = lam[:, 0::2]
+    oscillating = first.imag > REAL_ROOT_TOL * np.abs(first)
+    u = (rows @ right).real  # the real roots' eigenvectors in energy coordinates (n, 14 states, 14 roots)
+    u = u / np.linalg.norm(u, axis=1, keepdims=True)
+    alignment = np.minimum(np.abs(np.einsum("nsm,nsm->nm", u[:, :, 0::2], u[:, :, 1::2])), 1.0)
+    a, b = np.abs(lam[:, 0::2].real), np.abs(lam[:, 1::2].real)
+    spectral = 2.0 * np.sqrt(a * b) / np.maximum(a + b, np.finfo(float).tiny)
+    lo, hi = CLUSTER_CORRELATION
+    return np.where(oscillating, 1.0, _smooth_step((alignment * spectral - lo) / (hi - lo)))
+
+
+def coalescence_weights(lam: np.ndarray, right: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Cluster weight of every mode with every root of the other modes: the smooth step of
+    :data:`CLUSTER_CORRELATION` in their :func:`pair_correlations`.
+
+    Parameters
+    ----------
+    lam, right, rows : as :func:`pair_correlations`
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7 modes, 14 roots); in [0, 1], zero at each mode's own roots and equal at the two
+    roots of a complex pair
+    """
+    lo, hi = CLUSTER_CORRELATION
+    weight = _smooth_step((pair_correlations(lam, right, rows) - lo) / (hi - lo))
+    own = np.repeat(np.eye(N_DOF, dtype=bool), 2, axis=1)  # (7, 14)
+    weight[:, own] = 0.0
     return weight
 
 
-def coalescing_pairs(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Disjoint pairs of modes to treat as clusters: the pair of largest weight first, then the largest among
-    the modes left, and so on while a weight is positive.
+def neighbourhoods(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The modes whose reported energy is not their diagonal term, and their neighbourhoods: every mode with a
+    positive cluster weight to a root of another mode, with its row of root weights (1 at its own roots).
 
     Parameters
     ----------
-    weights : numpy.ndarray, shape (n, 7, 7); :func:`coalescence_weights`
+    weights : numpy.ndarray, shape (n, 7, 14); :func:`coalescence_weights`
 
     Returns
     -------
-    pairs : numpy.ndarray, shape (n, 3, 2), int; mode indices of up to three pairs per design
-    weight : numpy.ndarray, shape (n, 3); each pair's weight, 0 for an unused slot
+    entries : numpy.ndarray, shape (k, 2), int; design and mode of each
+    vectors : numpy.ndarray, shape (k, 14); the weights ``w_jr`` of mode ``j``'s neighbourhood, 1 at its roots
     """
-    n = weights.shape[0]
-    w = np.array(weights, dtype=float)
-    pairs = np.zeros((n, N_DOF // 2, 2), dtype=int)
-    chosen = np.zeros((n, N_DOF // 2))
-    rows = np.arange(n)
-    for slot in range(N_DOF // 2):
-        flat = np.argmax(w.reshape(n, -1), axis=1)
-        j, k = np.divmod(flat, N_DOF)
-        chosen[:, slot] = w[rows, j, k]
-        pairs[:, slot, 0], pairs[:, slot, 1] = np.minimum(j, k), np.maximum(j, k)
-        for mode in (j, k):
-            w[rows, mode, :] = 0.0
-            w[rows, :, mode] = 0.0
-    return pairs, chosen
+    design, mode = np.nonzero((weights > 0.0).any(axis=2))
+    vectors = np.array(weights[design, mode]).reshape(-1, 2 * N_DOF)
+    vectors[np.arange(design.size)[:, None], 2 * mode[:, None] + np.arange(2)] = 1.0
+    return np.column_stack([design, mode]).astype(int).reshape(-1, 2), vectors
 
 
-def split_energies(diagonal: np.ndarray, weight: np.ndarray, cluster: np.ndarray) -> np.ndarray:
-    """The reported energies of a pair of modes from their diagonal terms and their cluster's energy.
+def split_energies(
+    own: np.ndarray, roots: np.ndarray, vectors: np.ndarray, mode: np.ndarray, energy: np.ndarray
+) -> np.ndarray:
+    """Reported energies of modes in a neighbourhood: ``D_j = d_j N_j / (d_j + sum_r w_jr^2 e_r)``.
 
-    ``D_j = (1 - w) d_j + w E_C d_j / (d_j + d_k)``: the paper's diagonal term where the weight ``w`` is 0, the
-    cluster's energy ``E_C`` split in proportion to the diagonal terms where it is 1.
+    ``N_j = int e(y_j) df`` is the energy of the response of mode ``j``'s neighbourhood,
+    ``y_j = x_j + sum_r w_jr x_r`` (its own roots' response and the other roots' weighted by their cluster
+    weights), ``d_j`` the paper's diagonal term, ``e_r`` the other roots' own diagonal terms (a complex pair's
+    shared between its two roots) and the sum over the roots of the other modes. The denominator is the sum of
+    the diagonal terms of ``y_j``'s parts, so ``D_j`` is ``d_j`` times the neighbourhood's true energy over its
+    diagonal terms: where every weight is 0 this is ``d_j``; where a set of modes and roots are fully one
+    cluster (weights 1 within, 0 to the others) its modes share the cluster's energy in proportion to their
+    diagonal terms; a small weight to a root with a large diagonal term moves ``D_j`` by at most the pair's
+    correlation times ``d_j`` (the weight enters the energy and the denominator in the same square).
 
     Parameters
     ----------
-    diagonal : numpy.ndarray, shape (m, 2); the two modes' diagonal terms ``d_j, d_k``, J
-    weight : numpy.ndarray, shape (m,); the pair's cluster weight
-    cluster : numpy.ndarray, shape (m,); the cluster's energy ``E_C``, J
+    own : numpy.ndarray, shape (k,); each entry's mode's diagonal term ``d_j``, J
+    roots : numpy.ndarray, shape (k, 14); the diagonal terms ``e_r`` of each entry's design's roots, J
+    vectors : numpy.ndarray, shape (k, 14); :func:`neighbourhoods`
+    mode : numpy.ndarray, shape (k,), int; each entry's mode
+    energy : numpy.ndarray, shape (k,); the neighbourhood energies ``N_j``, J
 
     Returns
     -------
-    numpy.ndarray, shape (m, 2), J
+    numpy.ndarray, shape (k,), J
     """
-    total = diagonal.sum(axis=1)
+    others = np.array(vectors, dtype=float)
+    others[np.arange(mode.size)[:, None], 2 * mode[:, None] + np.arange(2)] = 0.0
+    weighted = own + (others * others * roots).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(total > 0.0, cluster / total, 1.0)
-    factor = 1.0 - weight + weight * ratio
-    return diagonal * factor[:, None]
+        return np.where(weighted > 0.0, energy * own / weighted, own)
+
+
+def bounded_by_total(energies: np.ndarray, total: np.ndarray) -> np.ndarray:
+    """Modes' energies no larger than the response's: ``D_j`` where ``D_j <= a D_total``, above it
+    ``D_total (1 - (1 - a) exp(-(D_j / D_total - a) / (1 - a)))``, ``a`` :data:`SATURATION_ONSET`.
+
+    Continuous with its slope at ``a D_total``, increasing, below ``D_total`` and never steeper than the
+    identity, so it keeps the order of designs and adds no step. It acts where heavily damped modes overlap
+    without coalescing and their cross terms cancel more than the total (``D_sum_ratio`` well above 1).
+
+    Parameters
+    ----------
+    energies : numpy.ndarray, shape (n, 7); the modes' energies, J (NaN passes through)
+    total : numpy.ndarray, shape (n, 1); the response's energy ``D_total``, J, positive
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 7), J
+    """
+    onset = SATURATION_ONSET
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = energies / total
+        saturated = total * (1.0 - (1.0 - onset) * np.exp(-(share - onset) / (1.0 - onset)))
+    return np.where(share > onset, saturated, energies)

@@ -18,8 +18,8 @@ or the design-adapted quadrature of :mod:`model.quadrature`) of one-sided PSDs o
                         ``sigma_TDF / F_0``, with ``F_0`` the static tyre load (sprung share + unsprung weight)
 ``D_<mode>``
                         motion-mode energy (MESD integral) of each of the seven modes, J;
-                        ``D_bounce, D_pitch, D_roll`` are those of the body modes; where two modes coalesce
-                        they share their cluster's energy (:mod:`model.energy`)
+                        ``D_bounce, D_pitch, D_roll`` are those of the body modes; where modes coalesce
+                        they share their cluster's energy, and none exceeds ``D_total`` (:mod:`model.energy`)
 ``D_total``
                         energy of the whole response, ``int x^H W x`` of the full state, J (not the sum of the
                         ``D_<mode>``: those are diagonal terms and miss the cross terms)
@@ -43,7 +43,7 @@ import numpy as np
 
 from .comfort import ComfortPoint, comfort_channels
 from .constants import N_DOF
-from .energy import coalescence_weights, coalescing_pairs, energy_rows, split_energies
+from .energy import bounded_by_total, coalescence_weights, energy_rows, neighbourhoods, root_unity, split_energies
 from .iso2631 import WEIGHTINGS, weighting_power
 from .modal import BODY_MODES, MODE_LABELS, REAL_ROOT_TOL, ModalDecomposition, Mode, modal_decomposition
 from .quadrature import GAUSS_NODES, gauss_panels, oscillatory_weights, weighting_poles
@@ -173,8 +173,8 @@ class _Group:
     power: np.ndarray  # (m, 2, R, C); per source and output: |F|^2 + |R|^2
     cross: np.ndarray  # (m, 2, 2, R, C); per source: the real and imaginary parts of F conj(R) per output
     products: np.ndarray  # (m, 7, 4, C); per mode: |B0|^2, |B1|^2, Re and Im of conj(B0) B1
-    clusters: np.ndarray  # (k,), the places in StackResponses.clusters of the group's coalescing pairs
-    cluster_power: np.ndarray  # (k, 2, C); per source: the pair's response energy |E x_F|^2 + |E x_R|^2
+    clusters: np.ndarray  # (k,), the places in StackResponses.clusters of the group's neighbourhoods
+    cluster_power: np.ndarray  # (k, 2, C); per source: the neighbourhood's response energy |E x_F|^2 + |E x_R|^2
     cluster_cross: np.ndarray  # (k, 2, 2, C); per source: Re and Im of (E x_F)^H (E x_R)
 
     def view(self, flat: np.ndarray) -> np.ndarray:
@@ -198,9 +198,10 @@ class StackResponses:
     nodes, weights : numpy.ndarray, shape (N,), Hz; the nodes and quadrature weights (zero on padding)
     forms : numpy.ndarray, shape (n, 7, 2, 2, 2, 2); per mode and source the plain and cross energy forms
     reliable : numpy.ndarray, shape (n,), bool; False: the modes' energies are not defined (NaN)
-    clusters : numpy.ndarray, shape (k, 3), int; design and the two modes of each coalescing pair
-        (:func:`model.energy.coalescing_pairs`)
-    cluster_weights : numpy.ndarray, shape (k,); their weights, in (0, 1]
+    clusters : numpy.ndarray, shape (k, 2), int; design and mode of each mode with a neighbourhood
+        (:func:`model.energy.neighbourhoods`)
+    cluster_weights : numpy.ndarray, shape (k, 14); their neighbourhoods' root weights, in [0, 1]
+    unity : numpy.ndarray, shape (n, 7); how far each mode's two roots act as one (:func:`model.energy.root_unity`)
     """
 
     basis: tuple
@@ -214,6 +215,7 @@ class StackResponses:
     reliable: np.ndarray
     clusters: np.ndarray
     cluster_weights: np.ndarray
+    unity: np.ndarray
 
 
 EVALUATION_METHODS = ("grid", "adaptive")
@@ -440,7 +442,9 @@ class Evaluator:
                 density = None
                 if q is not None:
                     density = mode_energy_density(modal, model, q)
-                    _, factor = self._split(model, modal, self._grid, q, density @ self._grid.gw)
+                    e_state = energy_rows(model.stiffness[None], model.mass[None])[0] @ state
+                    total = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ self._grid.gw)
+                    _, factor = self._split(model, modal, self._grid, q, density @ self._grid.gw, total)
                     density = density * factor[:, None]
             out = self._spectra(v, density)
         return Evaluation(idx, modal.modes, "modal" if modal.reliable else "direct", modal.condition, out)
@@ -510,12 +514,12 @@ class Evaluator:
         start = np.empty(n, dtype=int)
         start[sequence] = np.cumsum(counts[sequence]) - counts[sequence]
         rows_e = energy_rows(stiffness, mass)
-        pairs, pair_weight = coalescing_pairs(
+        clusters, cluster_weights = neighbourhoods(
             np.where(reliable[:, None, None], coalescence_weights(lam, right, rows_e), 0.0)
         )
-        design, slot = np.nonzero(pair_weight > 0.0)
-        clusters = np.column_stack([design, pairs[design, slot]]).astype(int).reshape(-1, 3)
-        res, forms, cluster_res = self._coefficients(stiffness, mass, b, lam, right, left, reliable, rows_e, clusters)
+        res, forms, cluster_res = self._coefficients(
+            stiffness, mass, b, lam, right, left, reliable, rows_e, clusters, cluster_weights
+        )
         gain = self._comfort_gain(nodes)
         groups = []
         for count in np.unique(counts):
@@ -550,7 +554,8 @@ class Evaluator:
             forms,
             reliable,
             clusters,
-            pair_weight[design, slot],
+            cluster_weights,
+            root_unity(lam, right, rows_e),
         )
 
     def evaluate_stack(
@@ -591,7 +596,7 @@ class Evaluator:
             responses = self.stack_responses(mass, damping, stiffness, b, modals, block=block)
         elif responses.basis != self.response_basis:
             raise ValueError("the responses were computed for another band, method or comfort point")
-        variances, energies, cluster_energy = self._road_variances(responses)
+        variances, energies, root_energies, cluster_energy = self._road_variances(responses)
         x_var, comfort_var = variances[:, :10], variances[:, 10:-1]
         out: dict[str, np.ndarray] = {}
         for c, (name, _, _) in enumerate(self._channels):
@@ -607,12 +612,12 @@ class Evaluator:
             out[f"sigma_TDF_{axle}"] = tdf
             out[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
         clusters = responses.clusters
-        if clusters.size:  # a coalescing pair's energy split between its labels (model.energy)
-            d, j, k = clusters.T
-            pair = split_energies(
-                np.stack([energies[d, j], energies[d, k]], axis=1), responses.cluster_weights, cluster_energy
+        if clusters.size:  # modes in a neighbourhood of coalescing modes (model.energy)
+            d, j = clusters.T
+            energies[d, j] = split_energies(
+                energies[d, j], root_energies[d], responses.cluster_weights, j, cluster_energy
             )
-            energies[d, j], energies[d, k] = pair[:, 0], pair[:, 1]
+        energies = bounded_by_total(energies, variances[:, -1:])
         for j, label in enumerate(MODE_LABELS):
             out[f"D_{label}"] = energies[:, j]
         for short, label in BODY_MODES.items():
@@ -635,9 +640,10 @@ class Evaluator:
             return _complex(responses.weights * np.cos(phase), responses.weights * np.sin(phase))
         return oscillatory_weights(responses.nodes, responses.weights, tau)
 
-    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _road_variances(self, responses: StackResponses) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Variances of the outputs (n, 10 + n_ch), then the whole response's energy (the last column, J), the
-        modes' energies (n, 7; the paper's diagonal terms) and the coalescing pairs' energies (k,) on this
+        modes' energies (n, 7; the paper's diagonal terms), the roots' (n, 14; a real root's own diagonal term, a
+        complex pair's mode's shared between its two roots) and the neighbourhoods' energies (k,) on this
         evaluator's road:
         ``sum_s [G_s . P_s + 2 Re(G_s W . X_s)]`` over the in- and anti-phase sources ``s``, with ``G_s`` the
         source PSD times the quadrature weights and ``W`` the weights of the rear delay's ``exp(2 pi j f tau)``
@@ -667,7 +673,7 @@ class Evaluator:
                     cross = grp.cross[:, s, 0] @ weights[:, 2 + 2 * s] - grp.cross[:, s, 1] @ weights[:, 3 + 2 * s]
                     var += 2.0 * cross
             variances[grp.rows] = var[..., 0]
-            if grp.clusters.size:  # the same sums of the coalescing pairs' energies, on their designs' weights
+            if grp.clusters.size:  # the same sums of the neighbourhoods' energies, on their designs' weights
                 place = {int(d): i for i, d in enumerate(grp.rows)}
                 mine = weights[[place[int(d)] for d in r.clusters[grp.clusters, 0]]]  # (k, n_columns, C, 1)
                 e = np.einsum("ksc,ksc->k", grp.cluster_power, mine[:, 0:2, :, 0])
@@ -682,18 +688,26 @@ class Evaluator:
         # then combined with each mode's quadratic forms
         sums = sums.reshape(r.n, n_modes, 4, columns.shape[0])  # (n, 7, |B0|^2 |B1|^2 Re Im c01, weight)
         energies = np.zeros((r.n, n_modes))
+        roots = np.zeros((r.n, n_modes, 2))  # the basis functions' own terms: a real root's diagonal term
         for s in range(2):
             p0, p1, cr = sums[:, :, 0, s], sums[:, :, 1, s], sums[:, :, 2, s]
             form = r.forms[:, :, s, 0]
+            roots[..., 0] += form[..., 0, 0] * p0
+            roots[..., 1] += form[..., 1, 1] * p1
             energies += form[..., 0, 0] * p0 + form[..., 1, 1] * p1 + 2.0 * form[..., 0, 1] * cr
             if delayed is not None:  # Re sum W (h00 |B0|^2 + h11 |B1|^2 + h01 c01 + h10 conj(c01))
                 k = 2 + 2 * s
                 p0, p1 = sums[:, :, 0, k], sums[:, :, 1, k]
                 a, b = sums[:, :, 2, k], sums[:, :, 3, k + 1]  # sum Re W Re c01, sum Im W Im c01
                 h = r.forms[:, :, s, 1]
+                roots[..., 0] += 2.0 * h[..., 0, 0] * p0
+                roots[..., 1] += 2.0 * h[..., 1, 1] * p1
                 energies += 2.0 * (h[..., 0, 0] * p0 + h[..., 1, 1] * p1)
                 energies += 2.0 * (h[..., 0, 1] * (a - b) + h[..., 1, 0] * (a + b))
-        return variances, np.where(r.reliable[:, None], energies, np.nan), cluster_energy
+        unity = r.unity[..., None]  # a mode whose roots are one shares its diagonal term between them
+        roots = (unity * 0.5 * energies[..., None] + (1.0 - unity) * roots).reshape(r.n, 2 * n_modes)
+        reliable = r.reliable[:, None]
+        return variances, np.where(reliable, energies, np.nan), np.where(reliable, roots, np.nan), cluster_energy
 
     def _coefficients(
         self,
@@ -706,6 +720,7 @@ class Evaluator:
         reliable: np.ndarray,
         rows_e: np.ndarray,
         clusters: np.ndarray,
+        cluster_weights: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The frequency-free part of the responses (:meth:`_group_responses`), for a whole stack at once (every
         operation acts on each design alone, so a design's numbers do not depend on the stack): the outputs' real
@@ -715,8 +730,9 @@ class Evaluator:
         eigenvectors ``right`` and ``left`` (n, 14, 14) in mode order; ``forms`` are zero where not ``reliable``.
         After the R outputs ``res`` holds 14 energy rows, ``rows_e`` (n, 14, 14) times the state
         (:func:`model.energy.energy_rows`): the squares of the whole response's summed give its energy. The
-        same rows of each coalescing pair's response (``clusters`` (k, 3): design, two modes) are
-        ``cluster_res`` (k, 4 columns x 14 rows, 15), on the pair's basis functions alone.
+        same rows of each neighbourhood's response (``clusters`` (k, 2): design and mode, ``cluster_weights``
+        (k, 14): the roots' weights in it) are ``cluster_res`` (k, 4 columns x 14 rows, 15): each basis
+        function's coefficients times its root's weight.
 
         A mode's state contribution per unit input is ``A_0 / (j w - lambda_0) + A_1 / (j w - lambda_1)``. Of a
         complex pair (``lambda_1 = conj(lambda_0)``, ``A_1 = conj(A_0)``) it is ``Re(A_0) B_0 + Im(A_0) B_1``
@@ -751,9 +767,8 @@ class Evaluator:
         res[..., -1] = 0.0  # the tyre deflection is wheel minus road: a constant term, on the basis function 1
         res[:, :, 6:10, -1] = -_AXLE_INPUTS.T
         cluster_res = np.zeros((clusters.shape[0], 4, n_e, 2 * n_modes + 1))
-        for c, (d, j, k) in enumerate(clusters):
-            for mode in (j, k):
-                cluster_res[c, :, :, 2 * mode : 2 * mode + 2] = res[d, :, n_out:, 2 * mode : 2 * mode + 2]
+        # a real root's basis function is its own 1 / (j w - lambda); a complex pair's two have one weight
+        cluster_res[..., :-1] = res[clusters[:, 0], :, n_out:, :-1] * cluster_weights[:, None, None]
         # energies: Gram matrices of the coefficient vectors in E, per mode, over (basis function, column)
         energy = np.zeros((n, 2 * N_DOF, 2 * N_DOF))
         energy[:, :N_DOF, :N_DOF] = 0.5 * stiffness
@@ -801,7 +816,7 @@ class Evaluator:
         - for the modes' energies (whose forms on ``(B_0, B_1)`` come from :meth:`_coefficients`):
           ``products`` (m, 7, 4, C), ``|B_0|^2``, ``|B_1|^2`` and the real and imaginary parts of
           ``conj(B_0) B_1``;
-        - of the coalescing pairs of ``clusters`` (k, 3) whose designs are in the group: their places in
+        - of the neighbourhoods of ``clusters`` (k, 2) whose designs are in the group: their places in
           ``clusters``, and the power (k, 2, C) and cross products (k, 2, 2, C) of their responses' energy
           (coefficients ``cluster_res``, :meth:`_coefficients`).
 
@@ -887,7 +902,7 @@ class Evaluator:
         y_re[:, :, 10:n_out] *= weighting  # the weighted acceleration
         y_im[:, :, 10:n_out] *= weighting
         power, cross = _power_and_cross(y_re, y_im, n_out)
-        # the coalescing pairs of the group's designs: their responses' energy rows, on their basis functions
+        # the neighbourhoods of the group's designs: their responses' energy rows, on their basis functions
         place = {int(d): i for i, d in enumerate(rows)}
         mine = np.flatnonzero(np.isin(clusters[:, 0], rows))
         k = mine.size
@@ -911,7 +926,7 @@ class Evaluator:
         state: np.ndarray,
     ) -> tuple[dict[str, float], np.ndarray | None]:
         """Every index from the responses at the nodes; also the modes' energy densities (or None), those of a
-        coalescing pair scaled as its energies are (:func:`model.energy.split_energies`)."""
+        mode in a neighbourhood scaled as its energy is (:func:`model.energy.split_energies`)."""
         x_abs2 = x.real**2 + x.imag**2
         v_abs2 = v.real**2 + v.imag**2
         x_var = x_abs2 @ nodes.gw
@@ -931,9 +946,12 @@ class Evaluator:
             idx[f"gamma_SWS_{axle}"] = sws / float(self._d0[c].mean())
             idx[f"sigma_TDF_{axle}"] = tdf
             idx[f"gamma_TDF_{axle}"] = tdf / float(self._f0[c].mean())
+        rows_e = energy_rows(model.stiffness[None], model.mass[None])[0]
+        e_state = rows_e @ state
+        idx["D_total"] = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ nodes.gw)
         if q is not None:
             density = mode_energy_density(modal, model, q)  # (7, n_f * n_src)
-            energies, factor = self._split(model, modal, nodes, q, density @ nodes.gw)
+            energies, factor = self._split(model, modal, nodes, q, density @ nodes.gw, idx["D_total"])
             density = density * factor[:, None]
         else:
             density = None
@@ -942,9 +960,6 @@ class Evaluator:
             idx[f"D_{label}"] = float(energy)
         for short, label in BODY_MODES.items():
             idx[f"D_{short}"] = idx[f"D_{label}"]
-        rows_e = energy_rows(model.stiffness[None], model.mass[None])[0]
-        e_state = rows_e @ state
-        idx["D_total"] = float((e_state.real**2 + e_state.imag**2).sum(axis=0) @ nodes.gw)
         idx["D_sum_ratio"] = float(np.sum(energies)) / idx["D_total"]
         for mode in modal.modes:
             idx[f"f_{mode.label}"] = mode.frequency_hz
@@ -952,23 +967,35 @@ class Evaluator:
         return idx, density
 
     def _split(
-        self, model: LinearModel, modal: ModalDecomposition, nodes: _Nodes, q: np.ndarray, diagonal: np.ndarray
+        self,
+        model: LinearModel,
+        modal: ModalDecomposition,
+        nodes: _Nodes,
+        q: np.ndarray,
+        diagonal: np.ndarray,
+        total: float,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, with each
-        coalescing pair's energy split between its labels (:mod:`model.energy`), and the factor (7,) each
-        mode's energy was scaled by (1 outside a pair)."""
+        """The modes' reported energies (7,) from their diagonal terms ``diagonal`` (7,) at the nodes, each mode
+        in a neighbourhood of coalescing modes given its share and every one bounded by the response's energy
+        ``total`` (:mod:`model.energy`), and the factor (7,) each mode's energy was scaled by (1 where neither
+        acts)."""
         order = modal.groups.ravel()
         rows_e = energy_rows(model.stiffness[None], model.mass[None])
         weights = coalescence_weights(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)
-        pairs, pair_weight = coalescing_pairs(weights)
+        entries, vectors = neighbourhoods(weights)
         energies = np.array(diagonal, dtype=float)
-        for (j, k), w in zip(pairs[0], pair_weight[0], strict=True):
-            if w <= 0.0:
-                continue
-            idx = np.concatenate([modal.groups[j], modal.groups[k]])
-            y = rows_e[0] @ (modal.right[:, idx] @ q[idx])  # the pair's response in energy rows
+        if entries.size:  # the roots' own terms: a real root's diagonal term, a complex pair's shared by its roots
+            y = (rows_e[0] @ modal.right[:, order])[:, :, None] * q[order][None]  # (14 rows, 14 roots, nodes)
+            unity = np.repeat(root_unity(modal.eigenvalues[order][None], modal.right[:, order][None], rows_e)[0], 2)
+            own = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
+            roots = unity * 0.5 * np.repeat(diagonal, 2) + (1.0 - unity) * np.where(unity < 1.0, own, 0.0)
+        for (_, j), vector in zip(entries, vectors, strict=True):
+            y = rows_e[0] @ (modal.right[:, order] @ (vector[:, None] * q[order]))  # the neighbourhood's response
             cluster = (y.real**2 + y.imag**2).sum(axis=0) @ nodes.gw
-            energies[[j, k]] = split_energies(energies[None, [j, k]], np.array([w]), np.array([cluster]))[0]
+            energies[j] = split_energies(
+                diagonal[None, j], roots[None], vector[None], np.array([j]), np.array([cluster])
+            )[0]
+        energies = bounded_by_total(energies[None], np.array([[total]]))[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             factor = np.where(diagonal != 0.0, energies / diagonal, 1.0)
         return energies, factor

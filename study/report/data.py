@@ -185,6 +185,7 @@ def _histories(ctx: DesignContext, models: dict[str, LinearModel]) -> tuple[pd.D
                 {
                     "manoeuvre": name,
                     "kind": manoeuvre.kind,
+                    "solver": solver,
                     "configuration": config,
                     "time_s": r.time[keep],
                     "deceleration": r.inputs.deceleration[keep],

@@ -1628,6 +1628,8 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
     """
     data = histories[histories.manoeuvre == manoeuvre]
     kind = data.kind.iloc[0]
+    solver = data.solver.iloc[0] if "solver" in data else "linear"  # runs reported before the column: linear
+    window = float(data.window_s.max()) if "window_s" in data else float("nan")
     fig = _page((8, 8))
     panels = [
         ("pitch_rad", "pitch [deg]", np.degrees),
@@ -1661,6 +1663,8 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
                 y = np.maximum(y, 0.0)
             ax.plot(t, transform(y) if transform else y, color=colour, label=name)
             drawn += 1
+        if drawn and np.isfinite(window) and window < data.time_s.max():  # a history simulated past it
+            ax.axvline(window, color="0.5", lw=0.8, ls="--")  # the metrics' window ends here
         if not drawn:  # nothing to draw: an empty 0-1 frame would read as a flat zero history
             ax.set_axis_off()
             quantity = label.split(" [")[0]
@@ -1691,10 +1695,17 @@ def manoeuvre_figure(histories: pd.DataFrame, manoeuvre: str) -> Figure:
             ax.legend(fontsize=7)
             legend_drawn = True
     fig.tight_layout(rect=(0, 0.04, 1, 1))
+    lift = (
+        "linear solver: its results after the first lift are not physical"
+        if solver == "linear"
+        else "gas-law solver: the wheel flies until it touches down"
+    )
+    longer = np.isfinite(window) and window < data.time_s.max()
+    ends = f"; dashed: the end of the metrics' window ({window:g} s, the same for both)" if longer else ""
     _caption(
         fig,
         f"Manoeuvre {manoeuvre!r} ({kind.replace('_', ' ')}): the best compromise against the ACS; shaded: a "
-        "wheel is off the road (linear solver: its results after the first lift are not physical).",
+        f"wheel is off the road ({lift}){ends}.",
     )
     return fig
 

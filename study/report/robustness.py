@@ -9,6 +9,7 @@ law's limit. The page states the sample (size, seed, Latin hypercube) and each p
 from __future__ import annotations
 
 import hashlib
+import re
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -27,8 +28,31 @@ DESIGNS_PER_TABLE = 3  # columns of designs in one table of the page
 
 
 def _indexes(campaign: Campaign, columns: tuple[str, ...], bounds) -> list[str]:
-    wanted = [*campaign.objectives, *(b.index for b in bounds), "phi_static", "M_roll_limit"]
+    wanted = [*map(_plain_index, campaign.objectives), *(b.index for b in bounds), "phi_static", "M_roll_limit"]
     return [i for i in dict.fromkeys(wanted) if i in columns]
+
+
+def _plain_index(name: str) -> str:
+    """The base output an objective of a scenario campaign aggregates (``max(R_I)``, ``exposure(R_I over a+b)``:
+    ``R_I``); any other name unchanged. The sample is evaluated at the base's operating point."""
+    match = re.fullmatch(r"(?:exposure|mean|max|min)\((.+?)(?: over [a-z0-9_+]+)?\)", name)
+    return match.group(1) if match else name
+
+
+def _base_bounds(campaign: Campaign, constraints: list[dict]) -> list[SimpleNamespace]:
+    """The constraints as they bound the base's outputs: a plain campaign's as they are; a scenario campaign's
+    expanded ones of a scenario that changes nothing (its bound is the base's), under the output's plain name."""
+    nominal = {s.name for s in campaign.base.scenarios if not s.overrides}
+    out = []
+    for c in constraints:
+        index = c["index"]
+        if campaign.base.scenarios:
+            scenario, _, rest = index.partition(".")
+            if scenario not in nominal or not rest:
+                continue
+            index = rest
+        out.append(SimpleNamespace(index=index, side=c["side"], value=c["bound"]))
+    return out
 
 
 def robustness_table(
@@ -55,7 +79,7 @@ def robustness_table(
     names = campaign.variable_names
     designs = selected[list(names)].to_numpy(float) if len(selected) else np.empty((0, len(names)))
     values, errors, columns = evaluate_over(plain, names, designs, campaign.uncertain, points, evaluate=evaluate)
-    bounds = [SimpleNamespace(index=c["index"], side=c["side"], value=c["bound"]) for c in constraints]
+    bounds = _base_bounds(campaign, constraints)
     indexes = _indexes(campaign, columns, bounds)
     labels = [*selected["label"], "ACS"] if len(selected) else ["ACS"]
     frames = []
@@ -74,14 +98,23 @@ def cached_robustness_table(
     evaluate: Evaluate | None = None,
 ) -> pd.DataFrame:
     """:func:`robustness_table`, read back from ``data_directory/robustness.csv`` when that was computed for the
-    same campaign file and selected designs (its ``key`` column), else computed: a report's drawing processes,
-    each of which recomputes the report's tables, then evaluate the sample once (``evaluate`` None:
-    :func:`study.campaign.robustness.per_design`)."""
-    from model import MODEL_VERSION
+    same campaign file, selected designs, model and evaluation source and libraries (its ``key`` column), else
+    computed: a report's drawing processes, each of which recomputes the report's tables, then evaluate the
+    sample once (``evaluate`` None: :func:`study.campaign.robustness.per_design`)."""
+    from ..common.provenance import evaluation_source_hash, library_versions, model_source_hash
 
     names = list(campaign.variable_names)
     designs = selected[names].to_numpy(float) if len(selected) else np.empty((0, len(names)))
-    digest = hashlib.sha256(campaign.source.encode() + designs.tobytes() + MODEL_VERSION.encode()).hexdigest()[:24]
+    # what the table follows from: the campaign, the designs, the model's and the evaluation's source, this
+    # module (which indexes and bounds), the libraries; not a version string someone must remember to bump
+    determines = [
+        campaign.source,
+        model_source_hash(),
+        evaluation_source_hash(),
+        hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
+        repr(sorted(library_versions().items())),
+    ]
+    digest = hashlib.sha256("\n".join(determines).encode() + designs.tobytes()).hexdigest()[:24]
     path = Path(data_directory) / "robustness.csv"
     if path.exists():
         try:

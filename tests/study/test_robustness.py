@@ -208,3 +208,23 @@ def test_the_batched_and_the_per_design_paths_agree_over_the_sample():
     reference = evaluate_over(BASE, VARIABLES, designs, entries, points, evaluate=per_design)
     np.testing.assert_allclose(batched[0], reference[0], rtol=1e-9, equal_nan=True)
     assert (batched[1] == reference[1]).all()
+
+
+def test_a_scenario_campaigns_objectives_and_nominal_bounds_reach_the_robustness_table():
+    """The sample is evaluated at the base: an aggregate objective is shown by the output it aggregates, and a
+    constraint by its bound in the scenario that changes nothing (the others' bounds are other conditions')."""
+    from study.campaign.scenarios import Scenario
+    from study.report.robustness import _base_bounds, _plain_index
+
+    assert _plain_index("max(R_I)") == "R_I"
+    assert _plain_index("exposure(R_I over urban_loaded+highway_loaded)") == "R_I"
+    assert _plain_index("brake.pitch_peak") == "brake.pitch_peak"
+    scenarios = (Scenario("nominal", 1.0), Scenario("cold", 1.0, {"gas_temperature": 253.15}))
+    campaign = type("C", (), {"base": replace(BASE, scenarios=scenarios)})
+    constraints = [
+        {"index": "nominal.phi_static", "side": "upper", "bound": 0.08},
+        {"index": "cold.phi_static", "side": "upper", "bound": 0.09},
+        {"index": "nominal.dlc.roll_peak", "side": "upper", "bound": 0.1},
+    ]
+    got = [(b.index, b.value) for b in _base_bounds(campaign, constraints)]
+    assert got == [("phi_static", 0.08), ("dlc.roll_peak", 0.1)]

@@ -170,6 +170,12 @@ def _engineering(value: float, unit: str) -> tuple[float, str]:
     return (float(np.degrees(value)), "deg") if unit == "rad" else (float(value), unit)
 
 
+def _ordinal(n: int) -> str:
+    """``n`` as an English ordinal: 2nd, 3rd, 4th, 11th, 21st."""
+    suffix = "th" if 10 <= n % 100 <= 20 else {1: "st", 2: "nd", 3: "rd"}.get(n % 10, "th")
+    return f"{n}{suffix}"
+
+
 def _page(size: tuple[float, float] = PAGE) -> Figure:
     from matplotlib.figure import Figure
 
@@ -502,9 +508,27 @@ UNITS = {"phi_static": "rad", "sigma_PAD": "rad", "sigma_RAD": "rad", "M_roll_li
 
 
 def _unit_of(index: str) -> str:
-    """The SI unit of a report index (``D_*``: J; a ratio: 1)."""
+    """The SI unit of a report index (``D_*``: J; a ratio: 1): of the output an aggregate (``max(R_I)``,
+    ``exposure(R_I over a+b)``) or a scenario's column (``urban.R_I``) is made of, and of a manoeuvre's metric
+    (``brake.pitch_peak``: rad)."""
+    import re
+
+    from model.indexes import INDEX_UNITS
+    from model.transient import TRANSIENT_UNITS
+
+    aggregate = re.fullmatch(r"(?:exposure|mean|max|min)\((.+?)(?: over [a-z0-9_+]+)?\)", index)
+    if aggregate:
+        return _unit_of(aggregate.group(1))
     if index in UNITS:
         return UNITS[index]
+    if index in INDEX_UNITS:
+        return INDEX_UNITS[index] or "1"
+    if "." in index:
+        rest = index.partition(".")[2]
+        metric = rest.rpartition(".")[2]
+        if metric in TRANSIENT_UNITS:
+            return TRANSIENT_UNITS[metric] or "1"
+        return _unit_of(rest)
     return "J" if index.startswith("D_") else "1"
 
 
@@ -887,7 +911,7 @@ def parallel_figure(
         ax.text(k, -0.04, f"{lo[k]:.4g}", ha="center", va="top", fontsize=7)
         ax.text(k, 1.03, f"{hi[k]:.4g}", ha="center", va="bottom", fontsize=7)
     ax.set_ylim(-0.12, 1.12)
-    drawn = f"{len(f)} designs" + (f", every {step}th drawn" if step > 1 else "")
+    drawn = f"{len(f)} designs" + (f", every {_ordinal(step)} drawn" if step > 1 else "")
     ax.set_title(
         f"Pareto front, {drawn}: parallel coordinates\n(colour: rank in {_short_aggregate(objectives[0])})",
         fontsize=10,
@@ -1771,19 +1795,21 @@ def scenario_figure(changes: pd.DataFrame, worst: pd.DataFrame) -> Figure:
     for objective in dict.fromkeys(worst.objective):
         rows = worst[worst.objective == objective].assign(design=lambda f: f.design.map(_short_aggregate))
         first = rows.iloc[0]
-        unit = f" {first.unit}" if "unit" in rows and isinstance(first.unit, str) and first.unit else ""
+        si = first.unit if "unit" in rows and isinstance(first.unit, str) else ""
+        scale, shown = _engineering(1.0, si)  # angles in degrees, as on every other page
+        unit = f" {shown}" if shown else ""
         parts = [
-            f"{r.design} in {r.scenario} ({r.value:.4g}{unit}; ACS there {r.acs_in_that_scenario:.4g})"
+            f"{r.design} in {r.scenario} ({scale * r.value:.4g}{unit}; ACS there {scale * r.acs_in_that_scenario:.4g})"
             for r in rows.itertuples()
         ]
         lines.append(
-            f"{_short_aggregate(objective)}: ACS worst in {first.acs_worst_scenario} ({first.acs_worst:.4g}{unit}); "
-            + "; ".join(parts)
+            f"{_short_aggregate(objective)}: ACS worst in {first.acs_worst_scenario} "
+            f"({scale * first.acs_worst:.4g}{unit}); " + "; ".join(parts)
         )
     _text_block(fig, y, "Worst scenario of each objective", lines or ["(no objective over the scenarios)"], width=120)
     _caption(
         fig,
         "Each cell: the design's index in that scenario against the ACS's in the same scenario, percent (negative:\n"
-        "lower). Columns: the scenarios with their share of the mission time. Worst-case values in SI units.",
+        "lower). Columns: the scenarios with their share of the mission time. Angles in degrees.",
     )
     return fig

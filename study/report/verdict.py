@@ -547,6 +547,9 @@ def ranked_warnings(decisive: list[tuple[str, str]], others: list[str]) -> pd.Da
     return frame.sort_values("rank", kind="stable").reset_index(drop=True)
 
 
+TIE_PERCENT = 0.5  # %: a change against the ACS smaller than this is stated as the same, not better or worse
+
+
 def headline(changes: pd.DataFrame | None, objectives: list[str], warnings: pd.DataFrame, suspension: str) -> list[str]:
     """The verdict in words: the recommended design's change against the ACS in each objective (and R_I), and
     what the heaviest warnings say, one sentence each."""
@@ -566,20 +569,31 @@ def headline(changes: pd.DataFrame | None, objectives: list[str], warnings: pd.D
         for text in heavy["warning"]:
             lines.append(text.split(": ")[0] + "." if text.startswith("No feasible design") else text)
     senses = {i: ("higher" if i == "M_roll_limit" else "lower") for i in shown_indexes}
-    worse = [
-        f"{i} ({table.loc[i, 'change_vs_acs [%]']:+.1f} %)"
-        for i in shown_indexes
-        if np.isfinite(table.loc[i, "change_vs_acs [%]"])
-        and (table.loc[i, "change_vs_acs [%]"] > 0) == (senses[i] == "lower")
-        and table.loc[i, "change_vs_acs [%]"] != 0
+    worse, better, same = [], [], []
+    for i in shown_indexes:
+        change = table.loc[i, "change_vs_acs [%]"]
+        if not np.isfinite(change):
+            continue
+        if abs(change) < TIE_PERCENT:  # within the model's and the optimiser's resolution: a tie, not a win
+            same.append(i)
+        elif (change > 0) == (senses[i] == "lower"):
+            worse.append(f"{i} ({change:+.1f} %)")
+        else:
+            better.append(i)
+    tail = [
+        f"better on {', '.join(better)}" if better else "",
+        f"within {TIE_PERCENT:g} % of it on {', '.join(same)}" if same else "",
     ]
-    better = [i for i in shown_indexes if f"{i} (" not in " ".join(worse)]
+    tail = [t for t in tail if t]
     if worse:
+        sentence = f"It is worse than the ACS on {', '.join(worse)}"
+        sentence += (", " if len(tail) == 2 else " and ") + " and ".join(tail) if tail else ""
+        lines.insert(1, sentence + ".")
+    else:
         lines.insert(
             1,
-            f"It is worse than the ACS on {', '.join(worse)}"
-            + (f" and better on {', '.join(better)}." if better else "."),
+            f"It is no worse than the ACS on any of {', '.join(shown_indexes)}"
+            + (f" ({tail[-1]})" if same else "")
+            + ".",
         )
-    else:
-        lines.insert(1, f"It is no worse than the ACS on any of {', '.join(shown_indexes)}.")
     return lines

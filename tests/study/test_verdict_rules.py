@@ -142,7 +142,8 @@ def test_the_headline_calls_a_change_under_half_a_percent_a_tie():
     """transient-liftoff's roll moment, +0.0 % on its constraint, was called "better"."""
     changes = pd.DataFrame({"index": ["R_I", "D_roll", "M_roll_limit"], "change_vs_acs [%]": [0.8, 15.9, 0.04]})
     lines = verdict.headline(changes, ["R_I", "D_roll"], verdict.ranked_warnings([], []), "apr_ihps")
-    assert lines[1] == "It is worse than the ACS on R_I (+0.8 %), D_roll (+15.9 %) and within 0.5 % of it on M_roll_limit."
+    expected = "It is worse than the ACS on R_I (+0.8 %), D_roll (+15.9 %) and within 0.5 % of it on M_roll_limit."
+    assert lines[1] == expected
     changes["change_vs_acs [%]"] = [-0.2, -30.0, 12.0]
     lines = verdict.headline(changes, ["R_I", "D_roll"], verdict.ranked_warnings([], []), "apr_ihps")
     assert lines[1].endswith("(within 0.5 % of it on R_I).") and "better" not in lines[1]

@@ -666,6 +666,7 @@ def compute_report_data(directory: str | Path, evaluate=None) -> ReportData:
         decisive += [("convergence", w) for w in verdict.convergence_warnings(run.history, len(front), len(plain))]
     decisive += [("valve", w) for w in valves]
     decisive += [("modes", w) for w in verdict.wheel_mode_warnings(compromise)]
+    decisive += [("handling", w) for w in verdict.lift_warnings(list(campaign.base.manoeuvres), compromise, refs)]
     if run.manifest.get("model_warning"):  # made by another model than the installed one: say so first
         decisive.insert(0, ("model", f"MODEL MISMATCH: {run.manifest['model_warning']}"))
     tables["warnings"] = verdict.ranked_warnings(decisive, warnings)

@@ -500,6 +500,42 @@ def wheel_mode_warnings(compromise: pd.Series | None) -> list[str]:
     return out
 
 
+def lift_warnings(manoeuvres: list[dict], compromise: pd.Series | None, references: pd.DataFrame) -> list[str]:
+    """A wheel that lifts in a manoeuvre solved with the linear solver, for the recommended design or the ACS:
+    the linear tyres pull the wheel back, so that manoeuvre's metrics after the lift are not physical (only
+    ``solver = "nonlinear"`` lets the wheel fly), whatever its constraints say.
+
+    Parameters
+    ----------
+    manoeuvres : the campaign's ``[[manoeuvres]]`` entries (``name``, ``solver``)
+    compromise : the recommended design's outputs (plain names), or None
+    references : the references' outputs, by configuration name (``acs``)
+    """
+    out = []
+    for spec in manoeuvres:
+        name = spec["name"]
+        if spec.get("solver", "linear") != "linear":
+            continue
+        column = f"{name}.wheel_lift"
+        who = []
+        if compromise is not None and float(compromise.get(column, 0.0) or 0.0) > 0:
+            who.append("the recommended design")
+        if "acs" in references.index and column in references and float(references.loc["acs", column] or 0.0) > 0:
+            who.append("the ACS")
+        if who:
+            load = f"{name}.tyre_load_min"
+            lowest = float(compromise.get(load, np.nan)) if compromise is not None else np.nan
+            subject = " and ".join(who)
+            out.append(
+                f"{subject[0].upper()}{subject[1:]} lift{'' if len(who) > 1 else 's'} a wheel in manoeuvre {name!r} "
+                "(linear solver"
+                + (f"; the recommended design's smallest tyre load {lowest:.0f} N" if np.isfinite(lowest) else "")
+                + f"): its linear tyres pull, so {name}'s metrics after the lift are not physical and its "
+                f'constraints do not hold what they say. Solve it with solver = "nonlinear".'
+            )
+    return out
+
+
 def convergence_warnings(history: pd.DataFrame, front_size: int, evaluations: int) -> list[str]:
     """A run too small or unconverged: the hypervolume rising more than :data:`HV_RISE` over the last quarter of
     the generations, or fewer than :data:`FEW_FRONT` front designs."""

@@ -147,3 +147,22 @@ def test_the_headline_calls_a_change_under_half_a_percent_a_tie():
     changes["change_vs_acs [%]"] = [-0.2, -30.0, 12.0]
     lines = verdict.headline(changes, ["R_I", "D_roll"], verdict.ranked_warnings([], []), "apr_ihps")
     assert lines[1].endswith("(within 0.5 % of it on R_I).") and "better" not in lines[1]
+
+
+def test_a_wheel_lifting_in_a_linear_manoeuvre_is_a_warning():
+    """transient-design's double lane change lifts a wheel of every design, the ACS's too, under the linear
+    solver; a gas-law manoeuvre's lift is physics, not a warning."""
+    manoeuvres = [
+        {"name": "dlc", "kind": "double_lane_change"},
+        {"name": "bump", "kind": "bump", "solver": "nonlinear"},
+    ]
+    compromise = pd.Series({"dlc.wheel_lift": 1.0, "dlc.tyre_load_min": -707.0, "bump.wheel_lift": 1.0})
+    references = pd.DataFrame({"dlc.wheel_lift": [1.0], "bump.wheel_lift": [1.0]}, index=["acs"])
+    texts = verdict.lift_warnings(manoeuvres, compromise, references)
+    assert len(texts) == 1
+    assert texts[0].startswith("The recommended design and the ACS lift a wheel in manoeuvre 'dlc'")
+    assert "-707 N" in texts[0] and 'solver = "nonlinear"' in texts[0]
+    quiet = pd.Series({"dlc.wheel_lift": 0.0})
+    only_acs = verdict.lift_warnings(manoeuvres, quiet, references)
+    assert only_acs[0].startswith("The ACS lifts a wheel")
+    assert verdict.lift_warnings(manoeuvres, quiet, references.assign(**{"dlc.wheel_lift": [0.0]})) == []

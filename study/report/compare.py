@@ -556,7 +556,7 @@ def _best_change(run: ComparedRun, index: str, higher: bool) -> float:
 
 def _caveats(runs: list[ComparedRun]) -> list[str]:
     """What decides whether the comparison is fair: variables that differ, another road, comfort point, band or
-    scenarios, a lightly damped baseline."""
+    scenarios, different budgets, a run unconverged or too small, a lightly damped baseline."""
     out = []
     names = {r.label: set(r.campaign.variable_names) for r in runs}
     for a in runs:
@@ -598,6 +598,17 @@ def _caveats(runs: list[ComparedRun]) -> list[str]:
                 f"{r.label} and {runs[0].label} differ in their {', '.join(differ)}: their values are not comparable "
                 "as absolutes; every number here is a change against each run's own ACS."
             )
+    budgets = {r.label: len(r.run.evaluations) for r in runs}
+    if len(set(budgets.values())) > 1:
+        out.append(
+            "Different budgets: "
+            + ", ".join(f"{label} {n} evaluations" for label, n in budgets.items())
+            + "; the larger search may owe part of its front to its budget, not to its suspension."
+        )
+    from .verdict import convergence_warnings
+
+    for r in runs:
+        out += [f"{r.label}: {w}" for w in convergence_warnings(r.run.history, len(r.front), len(r.run.evaluations))]
     acs = runs[0].acs
     light = [
         f"{m.removeprefix('zeta_').replace('_', ' ')} ζ {float(acs[m]):.3f}"

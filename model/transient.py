@@ -51,6 +51,7 @@ __all__ = [
     "manoeuvre_loads",
     "metric_names",
     "modal_step_response",
+    "patient_accelerations",
     "simulate",
     "simulate_linear",
     "simulate_nonlinear",
@@ -201,6 +202,16 @@ def _response(
     load = static_tyre_load(vehicle)[None, :] + vehicle.tyre_rate * (inputs.road - x[:, 3:])  # compression +
     if contact is not None:
         load = np.where(contact, np.maximum(load, 0.0), 0.0)
+    patient = patient_accelerations(acc, x, inputs, comfort)
+    return TransientResponse(inputs.time, x, v, acc, travel, load, patient, inputs, solver, contact, airborne)
+
+
+def patient_accelerations(
+    acc: np.ndarray, x: np.ndarray, inputs: ManoeuvreInput, comfort: ComfortPoint
+) -> dict[str, np.ndarray]:
+    """The patient's channels (:data:`PATIENT_CHANNELS`), m/s^2, from the body's heave, pitch and roll
+    accelerations ``acc`` and the coordinates ``x``, indexed along axis 1: one history, ``acc`` (T, 3) and ``x``
+    (T, 7), or a stack, (n, 3, T) and (n, 7, T); ``inputs``' decelerations and lateral accelerations (T,)."""
     patient = {}
     for name, px in (("pelvis", comfort.pelvis_x), ("head", comfort.head_x)):
         patient[f"{name}_vertical"] = acc[:, 0] - px * acc[:, 1] + comfort.lateral_y * acc[:, 2]
@@ -208,7 +219,7 @@ def _response(
     g = STANDARD_GRAVITY
     patient["longitudinal"] = -inputs.deceleration + comfort.height * acc[:, 1] - g * x[:, 1]
     patient["lateral"] = inputs.lateral - comfort.height * acc[:, 2] + g * x[:, 2]
-    return TransientResponse(inputs.time, x, v, acc, travel, load, patient, inputs, solver, contact, airborne)
+    return patient
 
 
 def _steady_index(inputs: ManoeuvreInput) -> int | None:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .comfort import ComfortPoint
-from .constants import N_DOF, STANDARD_GRAVITY
+from .constants import N_DOF
 from .iso2631 import weighted_history
 from .manoeuvres import Manoeuvre, ManoeuvreInput
 from .statics import body_loads
@@ -36,6 +36,7 @@ from .transient import (
     SETTLE_CONFIRM,
     manoeuvre_loads,
     metric_names,
+    patient_accelerations,
 )
 from .vehicle import Vehicle, corner_deflection_matrix, static_tyre_load
 
@@ -113,13 +114,7 @@ def _simulate(
     acc = y[:, N_DOF + 2 :] + b[:, N_DOF : N_DOF + 3] @ u.T  # heave, pitch, roll accelerations
     travel = corner_deflection_matrix(vehicle) @ x
     tyre = static_tyre_load(vehicle)[:, None] + vehicle.tyre_rate * (inputs.road.T[None] - x[:, 3:])
-    c = comfort
-    patient = {}
-    for name, px in (("pelvis", c.pelvis_x), ("head", c.head_x)):
-        patient[f"{name}_vertical"] = acc[:, 0] - px * acc[:, 1] + c.lateral_y * acc[:, 2]
-    g = STANDARD_GRAVITY
-    patient["longitudinal"] = -inputs.deceleration + c.height * acc[:, 1] - g * x[:, 1]
-    patient["lateral"] = inputs.lateral - c.height * acc[:, 2] + g * x[:, 2]
+    patient = patient_accelerations(acc, x, inputs, comfort)
     steady = None
     if inputs.steady is not None:
         i = int(np.searchsorted(inputs.time, 0.5 * (inputs.steady[0] + inputs.steady[1])))

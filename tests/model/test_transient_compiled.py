@@ -29,16 +29,10 @@ def _context():
 
 def _designs(n: int, seed: int) -> np.ndarray:
     """``n`` designs uniform in the campaign's box (log-uniform where its scale is log)."""
+    from study.campaign.sensitivity import from_unit
+
     campaign, _ = _context()
-    rng = np.random.default_rng(seed)
-    columns = []
-    for v in campaign.variables:
-        u = rng.random(n)
-        if v.scale == "log":
-            columns.append(np.exp(np.log(v.low) + u * (np.log(v.high) - np.log(v.low))))
-        else:
-            columns.append(v.low + u * (v.high - v.low))
-    return np.column_stack(columns)
+    return from_unit(campaign.variables, np.random.default_rng(seed).random((len(campaign.variables), n)).T)
 
 
 def _both(x: np.ndarray, which: tuple[int, ...]) -> list[tuple[dict, dict, tuple, tuple]]:

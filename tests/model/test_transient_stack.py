@@ -73,15 +73,10 @@ def test_the_stack_flags_a_lift_as_the_linear_solver_does():
 
 
 def _designs(campaign, n: int, seed: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    columns = []
-    for v in campaign.variables:
-        u = rng.random(n)
-        if v.scale == "log":
-            columns.append(np.exp(np.log(v.low) + u * (np.log(v.high) - np.log(v.low))))
-        else:
-            columns.append(v.low + u * (v.high - v.low))
-    return np.column_stack(columns)
+    """``n`` designs uniform in the campaign's box, as the optimiser searches it (log-uniform where log-scaled)."""
+    from study.campaign.sensitivity import from_unit
+
+    return from_unit(campaign.variables, np.random.default_rng(seed).random((len(campaign.variables), n)).T)
 
 
 SAMPLES = [("transient-design", 60), ("mission-transient", 12)]

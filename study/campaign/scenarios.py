@@ -33,6 +33,7 @@ are the other's times ``sqrt(r)``, its mode energies times ``r`` and everything 
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -44,6 +45,7 @@ __all__ = [
     "Scenario",
     "aggregate_column",
     "aggregate_values",
+    "aggregated_output",
     "exposure_allowed",
     "exposure_rule",
     "roughness_ratio",
@@ -107,6 +109,14 @@ def aggregate_column(kind: str, index: str, subset: tuple[str, ...] = ()) -> str
     """The column name of aggregate ``kind`` (one of :data:`COLUMN_KINDS`) of output ``index``: over every
     scenario, ``kind(index)``; over the scenarios ``subset`` only, ``kind(index over a+b)``."""
     return f"{kind}({index} over {'+'.join(subset)})" if subset else f"{kind}({index})"
+
+
+def aggregated_output(column: str) -> str | None:
+    """The output an aggregate column (:func:`aggregate_column`) is made of: ``max(R_I)`` and
+    ``exposure(R_I over a+b)`` give ``R_I``; any other column None."""
+    kinds = "|".join(COLUMN_KINDS)
+    match = re.fullmatch(rf"(?:{kinds})\((.+?)(?: over [a-z0-9_+]+)?\)", column)
+    return match.group(1) if match else None
 
 
 def exposure_rule(index: str) -> str | None:

@@ -511,14 +511,14 @@ def _unit_of(index: str) -> str:
     """The SI unit of a report index (``D_*``: J; a ratio: 1): of the output an aggregate (``max(R_I)``,
     ``exposure(R_I over a+b)``) or a scenario's column (``urban.R_I``) is made of, and of a manoeuvre's metric
     (``brake.pitch_peak``: rad)."""
-    import re
-
     from model.indexes import INDEX_UNITS
     from model.transient import TRANSIENT_UNITS
 
-    aggregate = re.fullmatch(r"(?:exposure|mean|max|min)\((.+?)(?: over [a-z0-9_+]+)?\)", index)
+    from ..campaign.scenarios import aggregated_output
+
+    aggregate = aggregated_output(index)
     if aggregate:
-        return _unit_of(aggregate.group(1))
+        return _unit_of(aggregate)
     if index in UNITS:
         return UNITS[index]
     if index in INDEX_UNITS:

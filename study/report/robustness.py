@@ -9,7 +9,6 @@ law's limit. The page states the sample (size, seed, Latin hypercube) and each p
 from __future__ import annotations
 
 import hashlib
-import re
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -19,6 +18,7 @@ import pandas as pd
 
 from ..campaign.parse import Campaign
 from ..campaign.robustness import Evaluate, evaluate_over, per_design, summarise
+from ..campaign.scenarios import aggregated_output
 from ..campaign.uncertainty import CHARGE_TEMPERATURE, sample
 from . import figures
 
@@ -35,8 +35,7 @@ def _indexes(campaign: Campaign, columns: tuple[str, ...], bounds) -> list[str]:
 def _plain_index(name: str) -> str:
     """The base output an objective of a scenario campaign aggregates (``max(R_I)``, ``exposure(R_I over a+b)``:
     ``R_I``); any other name unchanged. The sample is evaluated at the base's operating point."""
-    match = re.fullmatch(r"(?:exposure|mean|max|min)\((.+?)(?: over [a-z0-9_+]+)?\)", name)
-    return match.group(1) if match else name
+    return aggregated_output(name) or name
 
 
 def _base_bounds(campaign: Campaign, constraints: list[dict]) -> list[SimpleNamespace]:

@@ -326,6 +326,7 @@ class DesignContext:
         acc = p.accumulator.replace(**_fields_of(values, ACCUMULATOR_FIELDS))
         if "C_a" in values:
             acc = acc.with_capacity(values["C_a"])
+        acc = acc.at_gas_temperature(self.base.gas_temperature)  # the design as charged, working at this base's
         changes: dict[str, Any] = {"accumulator": acc} | _fields_of(values, VALVE_FIELDS)
         if {"eta_f", "eta_r", "mu"} & values.keys():
             ratios = p.area_ratios
@@ -333,7 +334,7 @@ class DesignContext:
             s_rt = p.rear.t_area
             changes["front"] = cylinder_from_areas(mu * s_rt, eta_f * mu * s_rt)
             changes["rear"] = cylinder_from_areas(s_rt, eta_r * s_rt)
-        return self.base.at_gas_temperature(interconnected_model(vehicle, p.replace(**changes)))
+        return interconnected_model(vehicle, p.replace(**changes))
 
     def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, str]:
         """All outputs of design ``x`` in :attr:`columns` order, and an error message ("" if none).

@@ -326,6 +326,7 @@ HANDLING_INDEXES = {"phi_static": "lower", "M_roll_limit": "higher"}
 """Handling indexes and the direction that is better: steady roll angle in the turn, roll moment at the limit."""
 HV_RISE = 0.01  # a hypervolume that rises more than this (relative) over the last quarter of the run: unconverged
 FEW_FRONT = 10  # fewer front designs than this: the front is too thin to choose from
+TIE_PERCENT = 0.5  # %: a change against the ACS smaller than this is stated as the same, not better or worse
 VALVES = ("Z_A", "Z_H", "Z_R")
 REFERENCE_NAMES = {"apr_ihps_original": "the original APR-IHPS (App. 2)", "apr_ihps_optimized": "Table 1's APR-IHPS"}
 
@@ -524,7 +525,7 @@ def lift_warnings(manoeuvres: list[dict], compromise: pd.Series | None, referenc
             who.append("the ACS")
         if who:
             load = f"{name}.tyre_load_min"
-            lowest = float(compromise.get(load, np.nan)) if compromise is not None else np.nan
+            lowest = float(compromise.get(load, np.nan)) if "the recommended design" in who else np.nan
             subject = " and ".join(who)
             out.append(
                 f"{subject[0].upper()}{subject[1:]} lift{'' if len(who) > 1 else 's'} a wheel in manoeuvre {name!r} "
@@ -581,9 +582,6 @@ def ranked_warnings(decisive: list[tuple[str, str]], others: list[str]) -> pd.Da
     frame = pd.DataFrame(rows, columns=["kind", "warning"])
     frame.insert(0, "rank", frame.kind.map(RANK).astype(int) if len(frame) else pd.Series(dtype=int))
     return frame.sort_values("rank", kind="stable").reset_index(drop=True)
-
-
-TIE_PERCENT = 0.5  # %: a change against the ACS smaller than this is stated as the same, not better or worse
 
 
 def headline(changes: pd.DataFrame | None, objectives: list[str], warnings: pd.DataFrame, suspension: str) -> list[str]:

@@ -401,9 +401,7 @@ def _render_forked(k: int) -> bytes | None:
     """Page ``k`` of the pages a forked drawing process inherited in :data:`_FORKED`, as a one-page PDF; ``k = -1``:
     the inherited ``also`` task instead (None)."""
     pages, target, footer, also = _FORKED
-    if k < 0:
-        return also()
-    return render_pages(pages, [k], target, footer)[k]
+    return also() if k < 0 else _render_sent(pages, k, target, footer)
 
 
 def _render_sent(pages: list[Page], k: int, target: Path, footer: str) -> bytes:

@@ -2,9 +2,9 @@
 statistics of their indexes.
 
 :func:`evaluate_over` evaluates design vectors (and the ACS) at every sample point: the point's vehicle
-overrides make a base of their own, the gas pressures scale by the point's ``T / T_charge`` (the pre-charge
-``P_p`` and, when it is a design variable or fixed, ``C_a`` with it, so that the gas volume ``V_p`` is the
-charged one), and the designs go through ``evaluate``: the batched evaluator
+overrides and gas temperature make a base of their own (``gas_temperature``: the designs' accumulators, stated
+as charged, at the point's temperature, :meth:`model.Accumulator.at_gas_temperature`), and the designs go
+through ``evaluate``: the batched evaluator
 (:func:`study.execution.vectorised.evaluate_designs`, which the API and the command line pass), or by default
 :meth:`~study.campaign.design.DesignContext.evaluate` design by design (the same outputs, slower).
 :func:`summarise` gives per index the mean and the 5-95 % band, per constraint bound the probability that it is
